@@ -1,0 +1,349 @@
+"""One AUV's mind: perception of messages, consensus, hunting strategy and planning.
+
+`AuvAgent` is sans-IO. A host (the in-process runner or a live Zenoh node)
+hands it observations from the world, messages from other AUVs and timer
+calls, always with `now`; it returns `Outbound` messages for the host to
+send. It knows the static chart a priori (a nautical chart: Assumption 2 of
+the paper gives AUVs the obstacle positions) but learns everything else —
+the target, dynamic obstacles, the other AUVs — only from messages.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from agents.consensus import ConsensusConfig, Heartbeat, RaftNode
+from agents.hunting.formation import HuntingConfig
+from agents.hunting.leader import HuntPlanner, goal_for
+from agents.messages import AuvState, Command, Observation, PlanView
+from agents.methods import Method
+from agents.planner.config import PlannerConfig, traditional_dwa_config
+from agents.planner.planner import Planner
+from agents.planner.types import NeighbourTrack, ObstacleTrack
+from agents.task import TaskState
+from world.gridmap import GridMap
+from world.kinematics import VehicleLimits
+
+NEIGHBOUR_STALE_S = 3.0  # ignore a neighbour's state older than this when planning
+TARGET_STALE_S = 30.0  # beyond this the target estimate is too old to chase
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    """Everything one agent needs, resolved from the scenario by the host."""
+
+    auv_id: int
+    members: tuple[int, ...]
+    method: Method
+    limits: VehicleLimits
+    body_radius: float
+    target_radius: float
+    planner: PlannerConfig
+    consensus: ConsensusConfig
+    hunting: HuntingConfig
+    plan_period_s: float = 0.5
+    state_period_s: float = 0.5
+    hunt_period_s: float = 1.0
+    standoff_m: float = 30.0
+    seed: int = 0
+    publish_plan: bool = False  # send PlanView messages for a viewer
+
+
+@dataclass(frozen=True)
+class Outbound:
+    """A message for the host to send: channel 'cmd' | 'state' | 'raft' | 'plan'."""
+
+    channel: str
+    msg: Any
+    to: int | None = None  # raft only: None = broadcast to all members
+
+
+@dataclass
+class TargetEstimate:
+    t: float
+    x: float
+    y: float
+    vx: float = 0.0
+    vy: float = 0.0
+
+    def at(self, now: float) -> tuple[float, float]:
+        dt = max(0.0, now - self.t)
+        return self.x + self.vx * dt, self.y + self.vy * dt
+
+
+@dataclass
+class _Neighbour:
+    state: AuvState
+    heard: float
+
+
+@dataclass
+class AgentStatus:
+    role: str
+    term: int
+    leader: int | None
+    has_quorum: bool
+    goal: tuple[float, float] | None
+    mode: str
+    task_version: int
+    counters: dict[str, int] = field(default_factory=dict)
+
+
+class AuvAgent:
+    """The composed agent; one instance per AUV, in-process or in its own process."""
+
+    def __init__(self, params: AgentParams, chart: GridMap) -> None:
+        self.p = params
+        self.id = params.auv_id
+        planner_cfg = (
+            params.planner
+            if params.method.planner == "improved"
+            else traditional_dwa_config(params.planner)
+        )
+        self.planner = Planner(planner_cfg, params.limits, chart, seed=params.seed)
+        self.raft = RaftNode(params.auv_id, params.members, params.consensus, seed=params.seed)
+        self.hunt = HuntPlanner(params.hunting, params.limits, params.members)
+        self.obs: Observation | None = None
+        self.neighbours: dict[int, _Neighbour] = {}
+        self.target: TargetEstimate | None = None
+        self._last_fix: tuple[float, float, float] | None = None
+        self._last_plan_t = -math.inf
+        self._last_state_t = -math.inf
+        self._last_hunt_t = -math.inf
+        self._seen_leader = False
+        self.goal: tuple[float, float] | None = None
+        self.mode = "idle"
+        self.counters: dict[str, int] = {"plans": 0, "tasks_proposed": 0}
+
+    # --- inputs ---------------------------------------------------------------
+    def on_observation(self, obs: Observation, now: float) -> list[Outbound]:
+        """The world's tick for this AUV: update perception, maybe plan."""
+        self.obs = obs
+        self._perceive(obs)
+        out: list[Outbound] = []
+        if now - self._last_plan_t >= self.p.plan_period_s - 1e-9:
+            self._last_plan_t = now
+            out.extend(self._plan(obs, now))
+        return out
+
+    def on_message(self, sender: int, msg: Any, now: float) -> list[Outbound]:
+        """A message from another AUV (state or consensus)."""
+        if sender == self.id:
+            return []
+        if isinstance(msg, AuvState):
+            if sender in self.p.members:
+                self.neighbours[sender] = _Neighbour(msg, now)
+                if msg.target is not None:
+                    self._fuse_target(*msg.target)
+            return []
+        if self.raft_active(now):
+            out = self.raft.receive(msg, now)
+        else:
+            out = self.raft.receive(msg, now) if isinstance(msg, Heartbeat) else []
+        self._note_leader()
+        return [Outbound("raft", e.msg, e.to) for e in out]
+
+    def on_timer(self, now: float) -> list[Outbound]:
+        """Called often (every world tick in-process): consensus, state, leader duties."""
+        out: list[Outbound] = []
+        if self.raft_active(now):
+            out.extend(Outbound("raft", e.msg, e.to) for e in self.raft.tick(now))
+        self._note_leader()
+        if self.obs is not None and now - self._last_state_t >= self.p.state_period_s - 1e-9:
+            self._last_state_t = now
+            out.append(Outbound("state", self._state_msg(now)))
+        if (
+            self.raft.role == "leader"
+            and self.p.method.strategy == "cpppea"
+            and now - self._last_hunt_t >= self.p.hunt_period_s - 1e-9
+        ):
+            self._last_hunt_t = now
+            out.extend(self._lead(now))
+        return out
+
+    def on_peer_lost(self, peer: int, now: float) -> list[Outbound]:
+        """The transport saw a peer's liveliness token vanish."""
+        self.neighbours.pop(peer, None)
+        if not self.raft_active(now):
+            return []
+        return [Outbound("raft", e.msg, e.to) for e in self.raft.peer_lost(peer, now)]
+
+    # --- consensus --------------------------------------------------------------
+    def raft_active(self, now: float) -> bool:
+        """Whether this node still runs elections.
+
+        Without the consistency algorithm (method no-consensus) the first
+        leader is elected normally, but once a leader has been seen followers
+        never start another election: after the leader fails they keep the
+        assignment they last received, the paper's Table 6 failure mode.
+        """
+        return self.p.method.reelect or not self._seen_leader or self.raft.role == "leader"
+
+    def _note_leader(self) -> None:
+        if self.raft.leader_id is not None:
+            self._seen_leader = True
+
+    def _lead(self, now: float) -> list[Outbound]:
+        states = {self.id: self._own_state_tuple()}
+        for nid, n in self.neighbours.items():
+            if now - n.heard <= NEIGHBOUR_STALE_S:
+                s = n.state
+                dt = max(0.0, now - s.t)
+                states[nid] = (
+                    s.x + s.v * math.cos(s.phi) * dt,
+                    s.y + s.v * math.sin(s.phi) * dt,
+                    s.phi,
+                    s.v,
+                    0.0,
+                )
+        live = tuple(sorted(states))
+        task = self.hunt.plan(now, states, live, self.raft.task)
+        if task is None:
+            return []
+        self.counters["tasks_proposed"] += 1
+        return [Outbound("raft", e.msg, e.to) for e in self.raft.propose(task, now)]
+
+    # --- perception ---------------------------------------------------------------
+    def _perceive(self, obs: Observation) -> None:
+        for c in obs.contacts:
+            if c.kind == "target":
+                self._set_target(TargetEstimate(obs.t, c.x, c.y, c.vx, c.vy))
+        if obs.target_fix is not None:
+            t, x, y = obs.target_fix
+            self._fuse_target(t, x, y, None, None)
+
+    def _fuse_target(
+        self, t: float, x: float, y: float, vx: float | None, vy: float | None
+    ) -> None:
+        """Keep the freshest target estimate; derive velocity from successive fixes."""
+        if self.target is not None and t <= self.target.t:
+            return
+        if vx is None or vy is None:
+            vx, vy = 0.0, 0.0
+            prev = self.target
+            if prev is not None and t - prev.t > 1e-6:
+                gain = min(1.0, (t - prev.t) / 2.0)  # smooth noisy fixes over ~2 s
+                vx = (1 - gain) * prev.vx + gain * (x - prev.x) / (t - prev.t)
+                vy = (1 - gain) * prev.vy + gain * (y - prev.y) / (t - prev.t)
+        self._set_target(TargetEstimate(t, x, y, vx, vy))
+
+    def _set_target(self, est: TargetEstimate) -> None:
+        if self.target is None or est.t >= self.target.t:
+            self.target = est
+            self.hunt.observe_target(est.t, est.x, est.y)
+
+    # --- planning -------------------------------------------------------------
+    def _plan(self, obs: Observation, now: float) -> list[Outbound]:
+        goal, final = self._choose_goal(obs, now)
+        self.goal = goal
+        obstacles = [
+            ObstacleTrack(c.x, c.y, c.vx, c.vy, c.radius)
+            for c in obs.contacts
+            if c.kind == "obstacle"
+        ]
+        if self.target is not None and now - self.target.t <= TARGET_STALE_S:
+            tx, ty = self.target.at(now)
+            obstacles.append(
+                ObstacleTrack(tx, ty, self.target.vx, self.target.vy, self.p.target_radius)
+            )
+        neighbours = []
+        for nid, n in sorted(self.neighbours.items()):
+            if now - n.heard > NEIGHBOUR_STALE_S:
+                continue
+            s = n.state
+            dt = max(0.0, now - s.t)
+            neighbours.append(
+                NeighbourTrack(
+                    nid,
+                    s.x + s.v * math.cos(s.phi) * dt,
+                    s.y + s.v * math.sin(s.phi) * dt,
+                    s.phi,
+                    s.v,
+                )
+            )
+        if goal is None:
+            self.mode = "idle"
+            return [Outbound("cmd", Command(obs.tick, 0.0, 0.0))]
+        plan = self.planner.plan(
+            now, obs.x, obs.y, obs.phi, obs.v, obs.w, goal, obstacles, neighbours, final_goal=final
+        )
+        self.mode = plan.info.mode
+        self.counters["plans"] += 1
+        out = [Outbound("cmd", Command(obs.tick, float(plan.v_cmd), float(plan.w_cmd)))]
+        if self.p.publish_plan:
+            chosen = plan.info.chosen_xy
+            step = max(1, len(chosen) // 10)
+            out.append(
+                Outbound(
+                    "plan",
+                    PlanView(
+                        now,
+                        tuple((float(px), float(py)) for px, py in chosen[::step]),
+                        tuple((float(gx), float(gy)) for gx, gy in plan.info.guidance),
+                        plan.info.mode,
+                        bool(plan.info.trap),
+                        goal,
+                    ),
+                )
+            )
+        return out
+
+    def _choose_goal(self, obs: Observation, now: float) -> tuple[tuple[float, float] | None, bool]:
+        """Where this AUV wants to be, by the method's strategy; (goal, is_final)."""
+        tgt = self.target if self.target and now - self.target.t <= TARGET_STALE_S else None
+        if self.p.method.strategy == "cpppea":
+            task = self.raft.task
+            if task is not None and task.point_for(self.id) is not None:
+                est = (tgt.t, tgt.x, tgt.y, tgt.vx, tgt.vy) if tgt else None
+                g = goal_for(task, self.id, est, (obs.x, obs.y), now, self.p.hunting)
+                return (float(g[0]), float(g[1])), True
+        if tgt is None:
+            return None, False
+        # Tracking hunting: steer at the target's current position, holding a standoff range.
+        tx, ty = tgt.at(now)
+        dx, dy = obs.x - tx, obs.y - ty
+        d = math.hypot(dx, dy)
+        if d <= 1e-6:
+            return (tx, ty), True
+        s = min(self.p.standoff_m, d)
+        return (tx + dx / d * s, ty + dy / d * s), True
+
+    # --- outputs -------------------------------------------------------------------
+    def _own_state_tuple(self) -> tuple[float, float, float, float, float]:
+        o = self.obs
+        assert o is not None
+        return (o.x, o.y, o.phi, o.v, o.w)
+
+    def _state_msg(self, now: float) -> AuvState:
+        o = self.obs
+        assert o is not None
+        tgt = self.target
+        return AuvState(
+            t=now,
+            x=o.x,
+            y=o.y,
+            phi=o.phi,
+            v=o.v,
+            role=self.raft.role,
+            term=self.raft.term,
+            leader=self.raft.leader_id if self.raft.leader_id is not None else -1,
+            target=(tgt.t, tgt.x, tgt.y, tgt.vx, tgt.vy) if tgt else None,
+            goal=self.goal,
+        )
+
+    def status(self) -> AgentStatus:
+        return AgentStatus(
+            role=self.raft.role,
+            term=self.raft.term,
+            leader=self.raft.leader_id,
+            has_quorum=self.raft.has_quorum,
+            goal=self.goal,
+            mode=self.mode,
+            task_version=self.raft.task_version,
+            counters={**self.counters, **self.planner.counters},
+        )
+
+
+__all__ = ["AgentParams", "AuvAgent", "Outbound", "TargetEstimate", "TaskState"]

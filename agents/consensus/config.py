@@ -1,0 +1,77 @@
+"""Consensus timing and feature switches, with the reasons for the defaults.
+
+Raft needs broadcastTime << electionTimeout << MTBF (Raft paper, section 5.6).
+Our links are acoustic-like: the chaos harness injects up to 500 ms one-way
+latency plus jitter, so one request/response round trip can take over a
+second. The Raft paper's 150-300 ms would fire elections on every slow
+heartbeat; we follow etcd (100 ms heartbeat, election after 10 heartbeats)
+and randomise over [1.0, 2.0) s. The 1 s spread is what keeps split votes
+rare: with PreVote two nodes only collide if their timers fire within about
+one one-way delay of each other. Failover (~1-3 s) is short against a hunt of
+hundreds of seconds, and a liveliness hint (`RaftNode.peer_lost`) cuts it
+further when the transport notices a crash.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from world.params import param
+
+
+@dataclass(frozen=True)
+class ConsensusConfig:
+    """Parameters of `RaftNode`; all times in seconds of the caller's clock."""
+
+    enabled: bool = param(
+        True,
+        help="run the consensus node at all; False makes it inert (never campaigns, never"
+        " leads), for baselines without the consistency algorithm",
+    )
+    heartbeat_s: float = param(
+        0.1, min=0.005, max=10.0, unit="s",
+        help="leader heartbeat period (etcd's default 100 ms; our choice, the paper gives none)",
+    )
+    election_timeout_min_s: float = param(
+        1.0, min=0.01, max=60.0, unit="s",
+        help="lower end of the randomised election timeout; also the leader-lease length during"
+        " which a follower refuses (pre)votes and the CheckQuorum window. 10 heartbeats like"
+        " etcd, well above a 0.5 s acoustic one-way delay (our choice)",
+    )
+    election_timeout_max_s: float = param(
+        2.0, min=0.02, max=120.0, unit="s",
+        help="upper end (exclusive) of the randomised election timeout; the 1 s spread over the"
+        " minimum exceeds the worst one-way delay, which keeps split votes rare (our choice)",
+    )
+    peer_lost_delay_max_s: float = param(
+        0.2, min=0.0, max=60.0, unit="s",
+        help="after the transport reports the leader's liveliness token gone, start an election"
+        " after a random delay in [0, this): 0 means at once; a little spread stops all"
+        " followers campaigning in the same instant (our choice)",
+    )
+    prevote: bool = param(
+        True,
+        help="PreVote (Raft thesis 9.6): poll a majority before bumping the term, so a node"
+        " rejoining after a partition cannot depose a healthy leader",
+    )
+    check_quorum: bool = param(
+        True,
+        help="CheckQuorum: a leader not acknowledged by a majority within the minimum election"
+        " timeout steps down, so a leader cut off from the majority does not lead on alone",
+    )
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Reject timings that make Raft's timer reasoning false."""
+        if not self.election_timeout_min_s < self.election_timeout_max_s:
+            raise ValueError(
+                "election_timeout_min_s must be < election_timeout_max_s, got "
+                f"{self.election_timeout_min_s} and {self.election_timeout_max_s}"
+            )
+        if not self.heartbeat_s < self.election_timeout_min_s:
+            raise ValueError(
+                f"heartbeat_s ({self.heartbeat_s}) must be < election_timeout_min_s "
+                f"({self.election_timeout_min_s}), or followers time out between heartbeats"
+            )

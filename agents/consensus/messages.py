@@ -1,0 +1,110 @@
+"""Wire messages of the consensus layer (Raft election and heartbeats).
+
+Every message carries the sender's `term` and `sender` id, as Raft's RPCs do:
+terms order everything, so a receiver can adopt a newer term or ignore a
+stale message without knowing anything else. Log consistency is reduced to
+one register, the task state, stamped (task_term, task_version); candidates
+advertise that stamp instead of (lastLogTerm, lastLogIndex).
+
+Frozen dataclasses with codec-friendly annotations only (see notes/common.md):
+the swarm codec encodes and validates them from these annotations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from agents.task import TaskState
+
+
+@dataclass(frozen=True, slots=True)
+class PreVoteRequest:
+    """'Would you vote for me at `term`?' (Raft thesis 9.6); `term` is the sender's term + 1.
+
+    Receiving one never changes the receiver's term or vote, so a node that
+    rejoins after a partition cannot depose a healthy leader by asking.
+    """
+
+    KIND: ClassVar[str] = "raft.prevote"
+    term: int
+    sender: int
+    task_term: int
+    task_version: int
+
+
+@dataclass(frozen=True, slots=True)
+class PreVoteResponse:
+    """Answer to a PreVoteRequest; `term` is the responder's current term.
+
+    `prevote_term` echoes the term asked about, so a pre-candidate counts only
+    answers to its current poll.
+    """
+
+    KIND: ClassVar[str] = "raft.prevote_resp"
+    term: int
+    sender: int
+    granted: bool
+    prevote_term: int
+
+
+@dataclass(frozen=True, slots=True)
+class VoteRequest:
+    """RequestVote: a candidate at `term` with its task-register stamp."""
+
+    KIND: ClassVar[str] = "raft.vote"
+    term: int
+    sender: int
+    task_term: int
+    task_version: int
+
+
+@dataclass(frozen=True, slots=True)
+class VoteResponse:
+    """Vote granted or refused; `term` is the voter's term after handling the request."""
+
+    KIND: ClassVar[str] = "raft.vote_resp"
+    term: int
+    sender: int
+    granted: bool
+
+
+@dataclass(frozen=True, slots=True)
+class Heartbeat:
+    """The leader's periodic message carrying the whole replicated task register.
+
+    The task state is small, so it travels in full every time: a follower that
+    missed any number of heartbeats is repaired by the next one.
+    """
+
+    KIND: ClassVar[str] = "raft.heartbeat"
+    term: int
+    sender: int
+    leader_id: int
+    task_term: int
+    task_version: int
+    task: TaskState | None
+
+
+@dataclass(frozen=True, slots=True)
+class HeartbeatAck:
+    """A follower's answer; ok=False (with its newer term) tells a stale leader to step down."""
+
+    KIND: ClassVar[str] = "raft.heartbeat_ack"
+    term: int
+    sender: int
+    ok: bool
+    task_version: int
+
+
+Message = PreVoteRequest | PreVoteResponse | VoteRequest | VoteResponse | Heartbeat | HeartbeatAck
+
+__all__ = [
+    "Heartbeat",
+    "HeartbeatAck",
+    "Message",
+    "PreVoteRequest",
+    "PreVoteResponse",
+    "VoteRequest",
+    "VoteResponse",
+]

@@ -1,0 +1,514 @@
+"""A sans-IO Raft node electing a leader and replicating one register: the task state.
+
+Like etcd's raft library, `RaftNode` is a pure state machine. The host hands
+it `now` with every call (`tick`, `receive`, `peer_lost`, `propose`) and sends
+the `Envelope`s it returns; it never reads a clock or touches a socket, so the
+same code runs on a virtual clock in tests and chaos runs and on a monotonic
+clock over Zenoh. `next_deadline` tells an event-driven host when the next
+`tick` is due; calling `tick` more often (every world step) is also fine.
+
+Single-register Raft. There is no log: the replicated state is one register,
+the leader's `TaskState`, stamped (task_term, task_version). Only the leader of
+term T writes stamps with task_term == T, and it bumps task_version on every
+write, so one stamp names one value. A new leader starts from its own last
+task state and re-publishes it under its own term as (T, 1) (also when that
+state is None), so its stamp beats every stamp of earlier terms, and followers
+replace their register whenever a current-term leader's stamp is newer. The
+stamp also stands in for (lastLogTerm, lastLogIndex): a candidate is "up to
+date" when its (task_term, task_version) is lexicographically >= the voter's,
+so a task state acknowledged by a majority survives into the next term.
+
+Rules implemented (Raft paper section 5, thesis 4.2.3 and 9.6, etcd):
+- Any message with a higher term makes the receiver adopt it and become a
+  follower, except a PreVoteRequest (never changes the receiver's state) and a
+  (pre)vote request that arrives during a leader lease (ignored entirely).
+- Messages from an older term change nothing; stale heartbeats and vote
+  requests are answered with the receiver's term so the sender can catch up.
+- At most one vote per term (persisted across restarts), only to up-to-date
+  candidates; a majority of the configured membership elects.
+- Candidates step down on a heartbeat of a term >= theirs.
+- Election timeouts are uniform in [min, max), redrawn on every reset (a valid
+  heartbeat, a granted vote, starting a campaign, a term change).
+- Leader lease: a follower that heard a leader less than election_timeout_min_s
+  ago, and a leader acknowledged by a majority within that window, ignore
+  (pre)vote requests (active when prevote or check_quorum is on).
+- PreVote: a node first polls for term + 1 without bumping its own term; only a
+  majority of grants lets it campaign. A pre-candidate still reports role
+  'follower' (its term and vote are untouched), with `pre_candidate` True.
+- CheckQuorum: a leader that has not been acknowledged by a majority within
+  election_timeout_min_s steps down to follower.
+
+Losing the majority: a leader needs votes from a majority of `members`, not of
+the nodes alive, so with 3 of 5 dead no one can be elected and survivors can
+never split into two leaders. A leader left in the minority steps down by
+CheckQuorum. Survivors keep the last agreed task state (`task`, which the
+hunting layer keeps following) and report `has_quorum` False until a majority
+is back.
+
+Crash and restart: `crash()` stops the node; `restart(now)` loses the volatile
+state (role, leader, votes, acks, timers, lease) and keeps what Raft persists:
+term, vote, and the task register (the single-register stand-in for the log).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.consensus.config import ConsensusConfig
+from agents.consensus.messages import (
+    Heartbeat,
+    HeartbeatAck,
+    Message,
+    PreVoteRequest,
+    PreVoteResponse,
+    VoteRequest,
+    VoteResponse,
+)
+from agents.task import TaskState
+
+FOLLOWER = "follower"
+CANDIDATE = "candidate"
+LEADER = "leader"
+_NEVER = -math.inf
+
+
+@dataclass(frozen=True, slots=True)
+class Envelope:
+    """A message to send; `to` None means broadcast to every other member."""
+
+    to: int | None
+    msg: Message
+
+
+class _Uniforms:
+    """Uniform [0, 1) draws from a seeded Generator, fetched in blocks.
+
+    A scalar Generator call costs about a microsecond; timers are redrawn on
+    every heartbeat, so blocks keep the chaos harness fast. Same seed, same
+    sequence.
+    """
+
+    __slots__ = ("_rng", "_buf", "_i")
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self._buf: list[float] = []
+        self._i = 0
+
+    def next(self) -> float:
+        if self._i >= len(self._buf):
+            self._buf = self._rng.random(256).tolist()
+            self._i = 0
+        u = self._buf[self._i]
+        self._i += 1
+        return u
+
+
+class RaftNode:
+    """One member of a Raft group; see the module docstring for the rules."""
+
+    def __init__(
+        self,
+        node_id: int,
+        members: tuple[int, ...],
+        config: ConsensusConfig | None = None,
+        seed: int = 0,
+    ) -> None:
+        members = tuple(members)
+        if len(set(members)) != len(members):
+            raise ValueError(f"members must be unique, got {members}")
+        if node_id not in members:
+            raise ValueError(f"node {node_id} is not among the members {members}")
+        self._id = node_id
+        self._members = members
+        self._peers = tuple(m for m in members if m != node_id)
+        self._quorum = len(members) // 2 + 1
+        self._cfg = config if config is not None else ConsensusConfig()
+        # Mix the node id in: hosts often hand every node the scenario's seed.
+        self._rand = _Uniforms(np.random.default_rng((seed, node_id)))
+        self._lease_on = self._cfg.prevote or self._cfg.check_quorum
+        self._handlers = {
+            PreVoteRequest: self._on_prevote_request,
+            PreVoteResponse: self._on_prevote_response,
+            VoteRequest: self._on_vote_request,
+            VoteResponse: self._on_vote_response,
+            Heartbeat: self._on_heartbeat,
+            HeartbeatAck: self._on_heartbeat_ack,
+        }
+        # Persistent state (survives restart).
+        self._term = 0
+        self._voted_for: int | None = None
+        self._task: TaskState | None = None
+        self._task_term = 0
+        self._task_version = 0
+        # Volatile state.
+        self._up = True
+        self._now = 0.0
+        self.elections_started = 0  # terms this node opened as a candidate
+        self._reset_volatile()
+
+    # --- host interface -------------------------------------------------------------
+    def tick(self, now: float) -> list[Envelope]:
+        """Fire due timers: heartbeats and CheckQuorum (leader), elections (others)."""
+        if not self._ready(now):
+            return []
+        if self._role == LEADER:
+            cfg = self._cfg
+            if (
+                cfg.check_quorum
+                and now - self._leader_since >= cfg.election_timeout_min_s
+                and not self._quorum_acked(now)
+            ):
+                self._become_follower(self._term, None, now)
+                return []
+            if now >= self._next_heartbeat:
+                self._next_heartbeat = now + cfg.heartbeat_s
+                return [self._heartbeat()]
+            return []
+        if now >= self._election_deadline:
+            return self._campaign(now)
+        return []
+
+    def receive(self, msg: Message, now: float) -> list[Envelope]:
+        """Handle one message from a peer; returns what to send in reply."""
+        if not self._ready(now):
+            return []
+        handler = self._handlers.get(type(msg))
+        if handler is None or msg.sender == self._id or msg.sender not in self._peers:
+            return []
+        return handler(msg, now)
+
+    def peer_lost(self, peer_id: int, now: float) -> list[Envelope]:
+        """The transport saw `peer_id`'s liveliness token vanish.
+
+        A follower whose leader vanished drops the leader (and its lease) and
+        campaigns within peer_lost_delay_max_s instead of waiting a whole
+        election timeout; PreVote keeps this safe if the hint was wrong.
+        """
+        if not self._ready(now):
+            return []
+        if self._role != FOLLOWER or self._leader_id != peer_id:
+            return []
+        self._leader_id = None
+        self._heard_leader_at = _NEVER
+        delay = self._rand.next() * self._cfg.peer_lost_delay_max_s
+        self._election_deadline = min(self._election_deadline, now + delay)
+        return self.tick(now)
+
+    def propose(self, task: TaskState, now: float) -> list[Envelope]:
+        """Leader only: replace the task state (new version) and broadcast it at once."""
+        if not self._ready(now) or self._role != LEADER:
+            return []
+        self._task = task
+        self._task_version += 1
+        return [self._heartbeat()]
+
+    def crash(self) -> None:
+        """Stop: the node ignores every call until `restart`."""
+        self._up = False
+
+    def restart(self, now: float) -> None:
+        """Come back as a follower with the persistent state only (term, vote, task register)."""
+        self._up = True
+        self._now = now
+        self._reset_volatile()
+        self._arm_election(now)
+
+    # --- read-only state ------------------------------------------------------------
+    @property
+    def node_id(self) -> int:
+        return self._id
+
+    @property
+    def members(self) -> tuple[int, ...]:
+        return self._members
+
+    @property
+    def config(self) -> ConsensusConfig:
+        return self._cfg
+
+    @property
+    def up(self) -> bool:
+        return self._up
+
+    @property
+    def role(self) -> str:
+        """'follower' | 'candidate' | 'leader' (a pre-candidate is still a follower)."""
+        return self._role
+
+    @property
+    def pre_candidate(self) -> bool:
+        """True while polling pre-votes (role stays 'follower', term unchanged)."""
+        return self._pre_candidate
+
+    @property
+    def term(self) -> int:
+        return self._term
+
+    @property
+    def voted_for(self) -> int | None:
+        return self._voted_for
+
+    @property
+    def leader_id(self) -> int | None:
+        return self._leader_id
+
+    @property
+    def task(self) -> TaskState | None:
+        """The last task state this node holds (kept when the quorum is lost)."""
+        return self._task
+
+    @property
+    def task_term(self) -> int:
+        return self._task_term
+
+    @property
+    def task_version(self) -> int:
+        return self._task_version
+
+    @property
+    def votes_granted(self) -> int:
+        """Votes (or pre-votes) collected in the current campaign, own vote included."""
+        return len(self._votes)
+
+    @property
+    def quorum_size(self) -> int:
+        return self._quorum
+
+    @property
+    def election_timeout(self) -> float:
+        """The current randomised election timeout, in [min, max)."""
+        return self._timeout
+
+    @property
+    def next_deadline(self) -> float:
+        """When `tick` next has something to do (an event-driven host's timer)."""
+        if not self._up or not self._cfg.enabled:
+            return math.inf
+        if not self._armed:
+            return self._now
+        if self._role == LEADER:
+            return self._next_heartbeat
+        return self._election_deadline
+
+    @property
+    def has_quorum(self) -> bool:
+        """As of the last call: leader acked by a majority, or follower hearing a leader,
+        within election_timeout_min_s. False for candidates and pre-candidates."""
+        if not self._up:
+            return False
+        if self._role == LEADER:
+            return self._quorum_acked(self._now)
+        if self._role == FOLLOWER and self._leader_id is not None:
+            return self._now - self._heard_leader_at < self._cfg.election_timeout_min_s
+        return False
+
+    @property
+    def acked_version(self) -> int:
+        """Leader: the highest task_version of its term acknowledged by a majority."""
+        if self._role != LEADER:
+            return 0
+        versions = sorted([self._task_version, *self._acked.values()], reverse=True)
+        return versions[self._quorum - 1] if len(versions) >= self._quorum else 0
+
+    # --- roles ----------------------------------------------------------------------
+    def _reset_volatile(self) -> None:
+        self._role = FOLLOWER
+        self._pre_candidate = False
+        self._leader_id: int | None = None
+        self._votes: set[int] = set()
+        self._rejects: set[int] = set()
+        self._heard_leader_at = _NEVER
+        self._leader_since = _NEVER
+        self._last_ack: dict[int, float] = {}
+        self._acked: dict[int, int] = {}
+        self._next_heartbeat = _NEVER
+        self._election_deadline = math.inf
+        self._timeout = self._cfg.election_timeout_min_s
+        self._armed = False
+
+    def _ready(self, now: float) -> bool:
+        if not self._up or not self._cfg.enabled:
+            return False
+        self._now = now
+        if not self._armed:
+            self._arm_election(now)
+        return True
+
+    def _arm_election(self, now: float) -> None:
+        cfg = self._cfg
+        lo, hi = cfg.election_timeout_min_s, cfg.election_timeout_max_s
+        self._timeout = lo + (hi - lo) * self._rand.next()
+        self._election_deadline = now + self._timeout
+        self._armed = True
+
+    def _become_follower(self, term: int, leader: int | None, now: float) -> None:
+        if term > self._term:
+            self._term = term
+            self._voted_for = None
+        self._role = FOLLOWER
+        self._pre_candidate = False
+        self._leader_id = leader
+        self._votes = set()
+        self._rejects = set()
+        self._arm_election(now)
+
+    def _campaign(self, now: float) -> list[Envelope]:
+        """Election timeout: poll pre-votes (PreVote) or stand as a candidate."""
+        self._leader_id = None
+        self._arm_election(now)
+        if not self._cfg.prevote:
+            return self._become_candidate(now)
+        self._role = FOLLOWER
+        self._pre_candidate = True
+        self._votes = {self._id}
+        self._rejects = set()
+        if len(self._votes) >= self._quorum:
+            return self._become_candidate(now)
+        req = PreVoteRequest(self._term + 1, self._id, self._task_term, self._task_version)
+        return [Envelope(None, req)]
+
+    def _become_candidate(self, now: float) -> list[Envelope]:
+        self._term += 1
+        self._voted_for = self._id
+        self._role = CANDIDATE
+        self._pre_candidate = False
+        self._leader_id = None
+        self._votes = {self._id}
+        self._rejects = set()
+        self.elections_started += 1
+        self._arm_election(now)
+        if len(self._votes) >= self._quorum:
+            return self._become_leader(now)
+        req = VoteRequest(self._term, self._id, self._task_term, self._task_version)
+        return [Envelope(None, req)]
+
+    def _become_leader(self, now: float) -> list[Envelope]:
+        self._role = LEADER
+        self._pre_candidate = False
+        self._leader_id = self._id
+        self._leader_since = now
+        self._last_ack = {}
+        self._acked = {}
+        # Re-publish the last task state under this term (single-register Raft).
+        self._task_term = self._term
+        self._task_version = 1
+        self._next_heartbeat = now + self._cfg.heartbeat_s
+        return [self._heartbeat()]
+
+    def _heartbeat(self) -> Envelope:
+        hb = Heartbeat(
+            self._term, self._id, self._id, self._task_term, self._task_version, self._task
+        )
+        return Envelope(None, hb)
+
+    # --- helpers --------------------------------------------------------------------
+    def _quorum_acked(self, now: float) -> bool:
+        window = self._cfg.election_timeout_min_s
+        count = 1
+        for t in self._last_ack.values():
+            if now - t < window:
+                count += 1
+        return count >= self._quorum
+
+    def _in_lease(self, now: float) -> bool:
+        """Raft 4.2.3: a live leader is known, so (pre)vote requests are not honoured."""
+        if not self._lease_on:
+            return False
+        if self._role == LEADER:
+            return self._quorum_acked(now)
+        return (
+            self._leader_id is not None
+            and now - self._heard_leader_at < self._cfg.election_timeout_min_s
+        )
+
+    def _up_to_date(self, task_term: int, task_version: int) -> bool:
+        return (task_term, task_version) >= (self._task_term, self._task_version)
+
+    # --- message handlers -----------------------------------------------------------
+    def _on_prevote_request(self, m: PreVoteRequest, now: float) -> list[Envelope]:
+        if self._in_lease(now):
+            return []
+        grant = m.term > self._term and self._up_to_date(m.task_term, m.task_version)
+        return [Envelope(m.sender, PreVoteResponse(self._term, self._id, grant, m.term))]
+
+    def _on_prevote_response(self, m: PreVoteResponse, now: float) -> list[Envelope]:
+        if m.term > self._term:
+            self._become_follower(m.term, None, now)
+            return []
+        if not self._pre_candidate or m.prevote_term != self._term + 1:
+            return []
+        if m.granted:
+            self._votes.add(m.sender)
+            if len(self._votes) >= self._quorum:
+                return self._become_candidate(now)
+        else:
+            self._rejects.add(m.sender)
+            if len(self._rejects) >= self._quorum:
+                self._pre_candidate = False  # lost the poll; wait for the timer
+        return []
+
+    def _on_vote_request(self, m: VoteRequest, now: float) -> list[Envelope]:
+        if m.term > self._term and self._in_lease(now):
+            return []  # do not even adopt the term (Raft 4.2.3)
+        if m.term > self._term:
+            self._become_follower(m.term, None, now)
+        if m.term < self._term:
+            return [Envelope(m.sender, VoteResponse(self._term, self._id, False))]
+        free = self._voted_for is None and self._leader_id is None
+        grant = (free or self._voted_for == m.sender) and self._up_to_date(
+            m.task_term, m.task_version
+        )
+        if grant:
+            self._voted_for = m.sender
+            self._arm_election(now)
+        return [Envelope(m.sender, VoteResponse(self._term, self._id, grant))]
+
+    def _on_vote_response(self, m: VoteResponse, now: float) -> list[Envelope]:
+        if m.term > self._term:
+            self._become_follower(m.term, None, now)
+            return []
+        if self._role != CANDIDATE or m.term != self._term:
+            return []
+        if m.granted:
+            self._votes.add(m.sender)
+            if len(self._votes) >= self._quorum:
+                return self._become_leader(now)
+        else:
+            self._rejects.add(m.sender)
+            if len(self._rejects) >= self._quorum:
+                self._become_follower(self._term, None, now)
+        return []
+
+    def _on_heartbeat(self, m: Heartbeat, now: float) -> list[Envelope]:
+        if m.term < self._term:
+            ack = HeartbeatAck(self._term, self._id, False, self._task_version)
+            return [Envelope(m.sender, ack)]
+        if self._role == LEADER and m.term == self._term:
+            return []  # another leader in our term: impossible by the voting rules
+        if m.term > self._term or self._role != FOLLOWER or self._pre_candidate:
+            self._become_follower(m.term, m.sender, now)
+        else:
+            self._arm_election(now)
+        self._leader_id = m.sender
+        self._heard_leader_at = now
+        if (m.task_term, m.task_version) > (self._task_term, self._task_version):
+            self._task = m.task
+            self._task_term = m.task_term
+            self._task_version = m.task_version
+        ack = HeartbeatAck(self._term, self._id, True, self._task_version)
+        return [Envelope(m.sender, ack)]
+
+    def _on_heartbeat_ack(self, m: HeartbeatAck, now: float) -> list[Envelope]:
+        if m.term > self._term:
+            self._become_follower(m.term, None, now)
+            return []
+        if self._role != LEADER or m.term != self._term or not m.ok:
+            return []
+        self._last_ack[m.sender] = now
+        if m.task_version > self._acked.get(m.sender, 0):
+            self._acked[m.sender] = m.task_version
+        return []

@@ -1,0 +1,155 @@
+"""The encirclement: potential points on a circle round the base point (paper 5.2.3).
+
+Also home of `HuntingConfig`, every tunable of the hunting layer, and of the
+safety conditions of 5.2.3 (checked with errors that name the parameter).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from agents.hunting.prediction import PredictionConfig
+from world.params import param
+
+Array = NDArray[np.float64]
+
+
+class FormationConfigError(ValueError):
+    """A hunting configuration breaks a safety condition of paper 5.2.3."""
+
+
+@dataclass(frozen=True)
+class HuntingConfig:
+    """Encirclement geometry, assignment and replanning of the hunt."""
+
+    r_h: float = param(
+        30.0, min=0.0, unit="m",
+        help="Encirclement radius r_h round the base point / target. Must agree with the "
+        "success criterion's encirclement radius (30 m by default).",
+    )
+    r_p: float = param(
+        2.5, min=0.0, unit="m", help="Radius r_p of a potential point's area (paper 5.2.3)."
+    )
+    r_d: float = param(
+        2.5, min=0.0, unit="m", help="Radius r_d of the hunted target's body (paper 5.2.3)."
+    )
+    d_s: float = param(
+        5.0, min=0.0, unit="m",
+        help="Safety distance d_s between AUVs; must exceed r_p and r_d (paper 5.2.3).",
+    )
+    beta1: float = param(
+        1.2, min=0.0, help="Safety factor beta1 >= 1 on d_s along the arc (paper 5.2.3)."
+    )
+    beta2: float = param(
+        2.0, min=0.0, help="Safety factor beta2 >= 1 on d_s along the radius (paper 5.2.3)."
+    )
+    assignment: str = param(
+        "polar", choices=("polar", "optimal"),
+        help="'polar': the paper's polar-angle order; 'optimal': minimise the latest arrival "
+        "(bottleneck assignment, our addition).",
+    )
+    polar_best_shift: bool = param(
+        True,
+        help="Polar order: rotate the order-preserving matching to the cyclic shift with the "
+        "least angular travel (False: the paper's fixed phase, first AUV -> T_1; our choice).",
+    )
+    deviation_m: float = param(
+        10.0, min=0.0, unit="m",
+        help="Replan when the target is this far from its predicted track (our choice).",
+    )
+    period_s: float = param(
+        10.0, min=0.1, unit="s", help="Replan at least this often (our choice)."
+    )
+    min_replan_interval_s: float = param(
+        1.0, min=0.0, unit="s",
+        help="Deviation replans no more often than this, so noise cannot replan every tick "
+        "(initial and membership replans are immediate; our choice).",
+    )
+    hysteresis: float = param(
+        0.1, min=0.0, max=1.0,
+        help="Keep the previous assignment unless the new one lowers the latest arrival time "
+        "by more than this fraction (our choice).",
+    )
+    close_in_m: float = param(
+        30.0, min=0.0, unit="m",
+        help="Once the target is within this distance of the base point, the potential "
+        "points move with the target (our choice).",
+    )
+    close_in_auv_m: float = param(
+        60.0, min=0.0, unit="m",
+        help="An AUV within this distance of the target keeps its slot round the moving "
+        "target instead of the planned point (our choice).",
+    )
+    min_heading_speed: float = param(
+        0.05, min=0.0, unit="m/s",
+        help="Below this estimated target speed its heading is taken from the plan, not "
+        "from its velocity (our choice).",
+    )
+    track_dt: float = param(
+        1.0, min=0.05, unit="s",
+        help="Spacing tau of the predicted target points P_i (the paper's motion cycle).",
+    )
+    horizon_s: float = param(
+        300.0, min=1.0, unit="s", help="How far ahead the target track is predicted."
+    )
+    track_points: int = param(
+        40, min=2, help="Predicted (t, x, y) samples kept in the replicated task state."
+    )
+    target_max_speed: float = param(
+        0.0, min=0.0, unit="m/s",
+        help="Known max speed of the target bounding its extrapolation; 0 = unknown, use "
+        "prediction.max_speed_factor (our choice).",
+    )
+    prediction: PredictionConfig = field(default_factory=PredictionConfig)
+
+
+def capacity(r_p: float, r_d: float, d_s: float, beta1: float, beta2: float) -> int:
+    """Most AUVs the minimal safe circle holds: floor(2 pi (r_p + r_d + b2 d_s) / (2 r_p + b1 d_s))."""
+    return int(math.floor(2.0 * math.pi * (r_p + r_d + beta2 * d_s) / (2.0 * r_p + beta1 * d_s)))
+
+
+def validate_formation(config: HuntingConfig, n_auvs: int) -> None:
+    """Raise FormationConfigError, naming the parameter, if the formation is unsafe for n_auvs."""
+    c = config
+    if n_auvs < 1:
+        raise FormationConfigError(f"the formation needs at least one AUV, got n_auvs={n_auvs}")
+    if c.d_s <= c.r_p:
+        raise FormationConfigError(f"d_s={c.d_s} must exceed r_p={c.r_p} (paper 5.2.3)")
+    if c.d_s <= c.r_d:
+        raise FormationConfigError(f"d_s={c.d_s} must exceed r_d={c.r_d} (paper 5.2.3)")
+    for name in ("beta1", "beta2"):
+        if getattr(c, name) < 1.0:
+            raise FormationConfigError(f"{name}={getattr(c, name)} must be >= 1 (paper 5.2.3)")
+    l_p = 2.0 * math.pi * c.r_h / n_auvs
+    if 2.0 * c.r_p + c.beta1 * c.d_s > l_p:
+        raise FormationConfigError(
+            f"2*r_p + beta1*d_s = {2 * c.r_p + c.beta1 * c.d_s:.3g} m exceeds the arc "
+            f"l_p = 2*pi*r_h/m = {l_p:.3g} m between {n_auvs} points: raise r_h={c.r_h} or "
+            "lower r_p, beta1, d_s"
+        )
+    if c.r_d + c.r_p + c.beta2 * c.d_s > c.r_h:
+        raise FormationConfigError(
+            f"r_d + r_p + beta2*d_s = {c.r_d + c.r_p + c.beta2 * c.d_s:.3g} m exceeds "
+            f"r_h={c.r_h} m: raise r_h or lower r_d, r_p, beta2, d_s"
+        )
+    cap = capacity(c.r_p, c.r_d, c.d_s, c.beta1, c.beta2)
+    if cap < n_auvs:
+        raise FormationConfigError(
+            f"capacity m = {cap} < {n_auvs} AUVs: lower r_p, beta1 or d_s, or raise r_d or "
+            "beta2 (paper 5.2.3)"
+        )
+
+
+def slot_angles(heading: float, m: int) -> Array:
+    """Angles (rad, CCW) of the m slots: phi_d + (i - 1) 2 pi / m, i = 1..m."""
+    return heading + 2.0 * np.pi * np.arange(m) / m
+
+
+def potential_points(base_xy: tuple[float, float], heading: float, r_h: float, m: int) -> Array:
+    """T_1..T_m, shape (m, 2): on the circle of radius r_h round P_h, T_1 at the heading phi_d."""
+    ang = slot_angles(heading, m)
+    return np.column_stack((base_xy[0] + r_h * np.cos(ang), base_xy[1] + r_h * np.sin(ang)))

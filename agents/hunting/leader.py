@@ -1,0 +1,217 @@
+"""The leader's hunt planning and the follower's goal (paper 5.2, replanning our design).
+
+`HuntPlanner` is sans-IO: the leader feeds it fused target observations and
+asks it, each tick, whether a new plan is due; a plan is an
+`agents.task.TaskState` that consensus replicates. `goal_for` is what each
+follower does with the replicated plan: head for its potential point, and
+once the hunt closes in, keep its slot round the moving target.
+
+Replanning happens when there is no plan yet ("initial"), when the set of
+live AUVs changed ("failure" if one was lost, "membership" if one joined:
+m changes, so points and assignment are rebuilt among the live AUVs), when
+the target is more than `deviation_m` off its predicted track
+("deviation", rate-limited by `min_replan_interval_s`), and every
+`period_s` ("periodic"). On deviation and periodic replans the previous
+assignment is kept unless the new one is better by the `hysteresis`
+margin, so AUVs do not swap points back and forth on noise.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+from agents.hunting.assignment import assign, assignment_cost, clockwise_angle
+from agents.hunting.formation import HuntingConfig, potential_points, validate_formation
+from agents.hunting.intercept import base_point_index, encounter_points, reach_times
+from agents.hunting.prediction import PolynomialPredictor
+from agents.task import TaskState
+from world.kinematics import VehicleLimits
+
+AuvState = tuple[float, float, float, float, float]  # x, y, phi, v, w
+
+_SAME_T = 1e-9
+
+
+class HuntPlanner:
+    """Leader-side planner: target history -> prediction -> base point -> points -> assignment."""
+
+    def __init__(self, config: HuntingConfig, limits: VehicleLimits, auv_ids: Iterable[int]):
+        self.config = config
+        self.limits = limits
+        self.auv_ids = tuple(sorted(set(auv_ids)))
+        validate_formation(config, len(self.auv_ids))
+        self._predictor = PolynomialPredictor(config.prediction)
+        self._t: list[float] = []
+        self._x: list[float] = []
+        self._y: list[float] = []
+
+    # -- target observations ------------------------------------------------
+    def observe_target(self, t: float, x: float, y: float) -> None:
+        """Record one fused target observation; a repeat of an already seen time is ignored."""
+        if not (math.isfinite(t) and math.isfinite(x) and math.isfinite(y)):
+            return
+        i = bisect.bisect_left(self._t, t)
+        for j in (i - 1, i):
+            if 0 <= j < len(self._t) and abs(self._t[j] - t) <= _SAME_T:
+                return
+        self._t.insert(i, float(t))
+        self._x.insert(i, float(x))
+        self._y.insert(i, float(y))
+        keep_from = self._t[-1] - self.config.prediction.history_s - self.config.track_dt
+        cut = bisect.bisect_left(self._t, keep_from)
+        if cut:
+            del self._t[:cut], self._x[:cut], self._y[:cut]
+
+    @property
+    def observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The retained observations (t, x, y), sorted by time."""
+        return np.array(self._t), np.array(self._x), np.array(self._y)
+
+    # -- replanning -----------------------------------------------------------
+    def replan_reason(self, now: float, live: tuple[int, ...], current: TaskState | None
+                      ) -> str | None:
+        """Why a new plan is due now, or None."""
+        if current is None:
+            return "initial"
+        if live != tuple(current.live):
+            return "failure" if set(current.live) - set(live) else "membership"
+        since = now - current.t
+        if self._t and current.track and since >= self.config.min_replan_interval_s:
+            t_obs, x_obs, y_obs = self._t[-1], self._x[-1], self._y[-1]
+            if t_obs > current.t and self._off_track(current, t_obs, x_obs, y_obs):
+                return "deviation"
+        if since >= self.config.period_s:
+            return "periodic"
+        return None
+
+    def _off_track(self, task: TaskState, t: float, x: float, y: float) -> bool:
+        tr = np.asarray(task.track, float)
+        px = np.interp(t, tr[:, 0], tr[:, 1])
+        py = np.interp(t, tr[:, 0], tr[:, 2])
+        return bool(math.hypot(x - px, y - py) > self.config.deviation_m)
+
+    def plan(
+        self,
+        now: float,
+        auv_states: Mapping[int, AuvState],
+        live_ids: Iterable[int],
+        current: TaskState | None,
+    ) -> TaskState | None:
+        """A new TaskState if a replan is due (see module doc), else None.
+
+        Only live AUVs whose state is known take part. Returns None also when
+        there is nothing to plan with (no target observation, no live AUV).
+        """
+        live = tuple(sorted(i for i in set(live_ids) if i in auv_states))
+        if not live or not self._t:
+            return None
+        reason = self.replan_reason(now, live, current)
+        if reason is None:
+            return None
+        cfg = self.config
+        validate_formation(cfg, len(live))
+        ts, xs, ys = self.observations
+        model = self._predictor.fit(ts, xs, ys, max_speed=cfg.target_max_speed or None)
+        track_ts = now + np.arange(0.0, cfg.horizon_s + 0.5 * cfg.track_dt, cfg.track_dt)
+        px, py = model.predict(track_ts)
+        states = np.array([auv_states[i] for i in live], dtype=float).reshape(-1, 5)
+        idx, times = encounter_points(states, track_ts, np.column_stack((px, py)), self.limits,
+                                      now)
+        k = base_point_index(idx, times)
+        base = (float(px[k]), float(py[k]))
+        heading = model.heading_at(float(track_ts[k]))
+        m = len(live)
+        points = potential_points(base, heading, cfg.r_h, m)
+        cols = assign(cfg.assignment, states, base, heading, points, self.limits,
+                      cfg.polar_best_shift)
+        if current is not None and reason in ("deviation", "periodic"):
+            cols = self._with_hysteresis(current, live, states, base, heading, points, cols)
+        keep = np.unique(np.round(np.linspace(0, track_ts.size - 1, cfg.track_points)).astype(int))
+        x_now, y_now = model.predict(np.array([now]))
+        return TaskState(
+            t=float(now),
+            target_xy=(float(x_now[0]), float(y_now[0])),
+            target_heading=float(heading),
+            base_point=base,
+            radius=float(cfg.r_h),
+            points=tuple((float(a), float(b)) for a, b in points),
+            assignment=tuple((int(a), int(c)) for a, c in zip(live, cols, strict=True)),
+            track=tuple((float(track_ts[j]), float(px[j]), float(py[j])) for j in keep),
+            live=live,
+            reason=reason,
+        )
+
+    def _score(self, states: np.ndarray, base: tuple[float, float], heading: float,
+               points: np.ndarray, cols: np.ndarray) -> float:
+        """What the configured method minimises, lower is better.
+
+        'optimal': the latest arrival time; 'polar': the total angular travel
+        round the circle between each AUV's polar angle and its point's.
+        """
+        if self.config.assignment == "optimal":
+            cost = reach_times(states, points[:, 0], points[:, 1], self.limits)
+            return assignment_cost(cost, cols)[0]
+        th_a = clockwise_angle(states[:, :2], base, heading)
+        th_p = clockwise_angle(points[cols], base, heading)
+        return float(np.abs(np.angle(np.exp(1j * (th_a - th_p)))).sum())
+
+    def _with_hysteresis(self, current: TaskState, live: tuple[int, ...], states: np.ndarray,
+                         base: tuple[float, float], heading: float, points: np.ndarray,
+                         cols: np.ndarray) -> np.ndarray:
+        """The previous assignment unless `cols` beats it by the hysteresis margin."""
+        prev = dict(current.assignment)
+        if len(current.points) != len(points) or any(i not in prev for i in live):
+            return cols
+        old = np.array([prev[i] for i in live], dtype=int)
+        if np.unique(old).size != old.size or old.min() < 0 or old.max() >= len(points):
+            return cols
+        new_score = self._score(states, base, heading, points, cols)
+        old_score = self._score(states, base, heading, points, old)
+        return cols if new_score < old_score * (1.0 - self.config.hysteresis) else old
+
+
+def goal_for(
+    task: TaskState,
+    auv_id: int,
+    target_estimate: tuple[float, float, float, float, float] | None,
+    my_xy: tuple[float, float],
+    now: float,
+    config: HuntingConfig,
+) -> tuple[float, float]:
+    """Where this AUV should head now under the replicated plan.
+
+    Towards its assigned potential point; once the hunt closes in (the
+    target's estimate within `close_in_m` of the base point, or this AUV
+    within `close_in_auv_m` of the target), the point moves with the target:
+    the target's estimated position now plus r_h at the slot's angle relative
+    to the target's current heading (slot i sits at heading + 2 pi i / m, as
+    T_{i+1} does round the base point), so the formation is kept round the
+    moving target. `target_estimate` is (t, x, y, vx, vy), extrapolated to
+    `now` at constant velocity. An AUV the plan does not include (it was not
+    live when planned) heads for the target itself, or the base point if the
+    target is unknown (our choice).
+    """
+    slot = next((j for aid, j in task.assignment if aid == auv_id and 0 <= j < len(task.points)),
+                None)
+    target: tuple[float, float] | None = None
+    heading = task.target_heading
+    if target_estimate is not None:
+        t_e, x, y, vx, vy = target_estimate
+        dt = max(now - t_e, 0.0)
+        target = (x + vx * dt, y + vy * dt)
+        if math.hypot(vx, vy) >= config.min_heading_speed:
+            heading = math.atan2(vy, vx)
+    if slot is None:
+        return target if target is not None else task.base_point
+    if target is not None:
+        near_base = math.dist(target, task.base_point) <= config.close_in_m
+        near_me = math.dist(target, my_xy) <= config.close_in_auv_m
+        if near_base or near_me:
+            radius = task.radius if task.radius > 0.0 else config.r_h
+            ang = heading + 2.0 * math.pi * slot / len(task.points)
+            return (target[0] + radius * math.cos(ang), target[1] + radius * math.sin(ang))
+    return task.points[slot]

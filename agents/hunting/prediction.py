@@ -1,0 +1,332 @@
+"""Target trajectory prediction (paper 5.2.1).
+
+x(t) and y(t) are fitted separately by polynomial regression on standardised
+data, as the paper does. Instead of the paper's gradient descent we solve the
+least-squares problem directly (`numpy.linalg.lstsq`: the same minimiser,
+no learning rate, no convergence worry), and instead of "raise the degree
+until the error stops falling" on the training data (which always falls) we
+pick the degree by *held-out extrapolation* error: fit on the older part of
+the window, score on the most recent part. Prediction is extrapolation, so
+that is the error that matters.
+
+Guard against wild extrapolation (our choice; the paper has none). A fitted
+polynomial is trusted beyond the last sample only
+  - for at most `trust_factor` times the fitted time span, and
+  - only while its speed stays below the target's plausible maximum speed
+    (`max_speed` if the caller knows it, else `max_speed_factor` times the
+    largest speed the fit shows over the observed span).
+Past that point the track continues in a straight line with the polynomial's
+velocity there (speed clamped to the plausible maximum): a constant-velocity
+tail. High-degree terms can therefore bend the near future but never fling
+the far future away. Before the first sample the same linear rule applies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import polynomial as npoly
+from numpy.typing import ArrayLike, NDArray
+
+from world.params import param
+
+Array = NDArray[np.float64]
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class PredictionConfig:
+    """Parameters of the target-track fit (paper 5.2.1 leaves all of them open)."""
+
+    window_s: float = param(
+        60.0, min=1.0, unit="s",
+        help="Only observations from the last window_s seconds are fitted (our choice).",
+    )
+    min_degree: int = param(
+        1, min=0, max=8, help="Lowest polynomial degree tried (1 = straight line; our choice)."
+    )
+    max_degree: int = param(
+        3, min=0, max=8,
+        help="Highest polynomial degree tried; the paper raises the degree until the error "
+        "stops falling, we cap it (our choice).",
+    )
+    window_fractions: tuple[float, ...] = param(
+        (1.0, 0.5, 0.25),
+        help="Candidate fit windows as fractions of window_s, chosen by held-out error "
+        "like the degree: a short window follows a target that changed course (our choice).",
+    )
+    holdout_fraction: float = param(
+        0.25, min=0.05, max=1.0,
+        help="Held-out span H = holdout_fraction * window_s: candidates are scored on how "
+        "well they extrapolate H seconds past a cut (our choice).",
+    )
+    holdout_folds: int = param(
+        3, min=1, max=10,
+        help="Number of rolling held-out splits pooled when choosing window and degree "
+        "(our choice).",
+    )
+    fold_step_fraction: float = param(
+        0.5, min=0.05, max=2.0,
+        help="Spacing of the held-out splits as a fraction of the held-out span (our choice).",
+    )
+    degree_tolerance: float = param(
+        0.1, min=0.0, max=1.0,
+        help="A higher degree is chosen only if it lowers the held-out RMSE by more than "
+        "this fraction of the best lower degree's (prefer simple models; our choice).",
+    )
+    min_samples: int = param(
+        6, min=2,
+        help="Fewer samples in the window than this: fall back to a constant-velocity fit "
+        "(our choice).",
+    )
+    max_speed_factor: float = param(
+        1.5, min=1.0,
+        help="Plausible target max speed = this times the fastest speed the fit shows on the "
+        "observed span, unless the caller gives the max speed (our choice).",
+    )
+    trust_factor: float = param(
+        0.25, min=0.0,
+        help="The polynomial is trusted beyond the last sample for at most this times the "
+        "fitted span, then continues at constant velocity (our choice).",
+    )
+    cv_window_s: float = param(
+        10.0, min=0.5, unit="s",
+        help="The constant-velocity predictor fits its velocity on the last cv_window_s "
+        "seconds (our choice).",
+    )
+
+    @property
+    def history_s(self) -> float:
+        """How much history a fit uses: the longest window plus the held-out splits after it."""
+        hold = self.holdout_fraction * self.window_s
+        return self.window_s + hold * (1.0 + self.fold_step_fraction * (self.holdout_folds - 1))
+
+
+@dataclass(frozen=True, eq=False)
+class TrackModel:
+    """A fitted target track: polynomial in standardised time, linear tails outside [t_lo, t_hi].
+
+    Coefficients act on u = (t - t_mu) / t_sd and give standardised coordinates
+    (x - x_mu) / x_sd; between t_lo and t_hi the polynomial is used, outside
+    it the track is extended linearly with the (speed-clamped) velocity at the
+    nearer end.
+    """
+
+    t_mu: float
+    t_sd: float
+    x_mu: float
+    x_sd: float
+    y_mu: float
+    y_sd: float
+    cx: Array  # increasing-power coefficients for x
+    cy: Array  # increasing-power coefficients for y
+    t_lo: float  # first fitted sample time
+    t_last: float  # last fitted sample time
+    t_hi: float  # end of the trusted polynomial span (>= t_last)
+    v_cap: float  # plausible max speed (m/s); inf = no clamp
+    fallback_heading: float  # heading used when the fitted velocity vanishes
+
+    @property
+    def degree(self) -> tuple[int, int]:
+        """Polynomial degrees of x(t) and y(t)."""
+        return len(self.cx) - 1, len(self.cy) - 1
+
+    def _poly(self, t: Array) -> tuple[Array, Array]:
+        u = (t - self.t_mu) / self.t_sd
+        return (
+            self.x_mu + self.x_sd * npoly.polyval(u, self.cx),
+            self.y_mu + self.y_sd * npoly.polyval(u, self.cy),
+        )
+
+    def _poly_velocity(self, t: Array) -> tuple[Array, Array]:
+        u = (t - self.t_mu) / self.t_sd
+        dx = npoly.polyval(u, npoly.polyder(self.cx)) if len(self.cx) > 1 else 0.0 * u
+        dy = npoly.polyval(u, npoly.polyder(self.cy)) if len(self.cy) > 1 else 0.0 * u
+        return self.x_sd * dx / self.t_sd, self.y_sd * dy / self.t_sd
+
+    def _clamped_velocity(self, t: Array) -> tuple[Array, Array]:
+        vx, vy = self._poly_velocity(t)
+        speed = np.hypot(vx, vy)
+        scale = np.where(speed > self.v_cap, self.v_cap / np.maximum(speed, _EPS), 1.0)
+        return vx * scale, vy * scale
+
+    def velocity_at(self, t: ArrayLike) -> tuple[Array, Array]:
+        """Velocity (vx, vy) of the guarded track at times t."""
+        tc = np.clip(np.asarray(t, float), self.t_lo, self.t_hi)
+        return self._clamped_velocity(tc)
+
+    def predict(self, t: ArrayLike) -> tuple[Array, Array]:
+        """Predicted positions (xs, ys) at times t (any shape)."""
+        t = np.asarray(t, float)
+        tc = np.clip(t, self.t_lo, self.t_hi)
+        xs, ys = self._poly(tc)
+        ends = np.array([self.t_lo, self.t_hi])
+        vxe, vye = self._clamped_velocity(ends)
+        after = np.maximum(t - self.t_hi, 0.0)
+        before = np.minimum(t - self.t_lo, 0.0)
+        xs = xs + after * vxe[1] + before * vxe[0]
+        ys = ys + after * vye[1] + before * vye[0]
+        return xs, ys
+
+    def heading_at(self, t: float) -> float:
+        """Heading of the predicted motion at time t (rad, CCW from +x)."""
+        vx, vy = self.velocity_at(np.array([t]))
+        if np.hypot(vx[0], vy[0]) < 1e-6:
+            return self.fallback_heading
+        return float(np.arctan2(vy[0], vx[0]))
+
+
+def _prepare(ts: ArrayLike, xs: ArrayLike, ys: ArrayLike) -> tuple[Array, Array, Array]:
+    """Sorted samples with duplicate times averaged (repeated fused observations)."""
+    t = np.asarray(ts, float).ravel()
+    x = np.asarray(xs, float).ravel()
+    y = np.asarray(ys, float).ravel()
+    if not (t.size == x.size == y.size):
+        raise ValueError("ts, xs and ys must have the same length")
+    if t.size == 0:
+        raise ValueError("cannot fit a track to no samples")
+    ok = np.isfinite(t) & np.isfinite(x) & np.isfinite(y)
+    t, x, y = t[ok], x[ok], y[ok]
+    if t.size == 0:
+        raise ValueError("no finite samples to fit")
+    tu, inv = np.unique(t, return_inverse=True)
+    counts = np.bincount(inv).astype(float)
+    return tu, np.bincount(inv, x) / counts, np.bincount(inv, y) / counts
+
+
+def _scale(z: Array) -> tuple[float, float]:
+    mu = float(np.mean(z))
+    sd = float(np.std(z))
+    return mu, (sd if sd > _EPS else 1.0)
+
+
+def _lstsq_poly(u: Array, z: Array, degree: int) -> Array:
+    a = np.vander(u, degree + 1, increasing=True)
+    coef, *_ = np.linalg.lstsq(a, z, rcond=None)
+    return coef
+
+
+def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[float, int]:
+    """(window, degree) with the lowest held-out extrapolation RMSE.
+
+    Rolling-origin validation: for each of `holdout_folds` cut times (the
+    latest at t_last - H, H = holdout_fraction * window_s, earlier ones
+    `fold_step_fraction * H` apart) a candidate is fitted on the samples in
+    its window just before the cut and scored on how well its guarded track
+    extrapolates into the next H seconds (position error, both axes, pooled
+    over folds). Candidates are a window length from `window_fractions` and a
+    degree from `min_degree..max_degree`, tried from simple to complex (low
+    degree first, long window first); a more complex one wins only if it
+    lowers the error by more than `degree_tolerance`. A candidate needs
+    degree + 2 training samples in every fold (it must not merely
+    interpolate). Short windows follow a target that changed course; low
+    degrees keep the noise down; several folds keep one lucky split from
+    deciding.
+    """
+    hold_s = cfg.holdout_fraction * cfg.window_s
+    lo = min(cfg.min_degree, cfg.max_degree)
+    windows = sorted({min(max(f, 0.05), 1.0) * cfg.window_s for f in cfg.window_fractions},
+                     reverse=True)
+    ends = t[-1] - cfg.fold_step_fraction * hold_s * np.arange(cfg.holdout_folds)
+    best, best_err = (windows[0], lo), np.inf
+    for deg in range(lo, cfg.max_degree + 1):
+        for win in windows:
+            sq, n = 0.0, 0
+            for t_end in ends:
+                t_cut = t_end - hold_s
+                test = (t > t_cut) & (t <= t_end)
+                train = (t <= t_cut) & (t >= t_cut - win)
+                if np.count_nonzero(train) < deg + 2 or not test.any():
+                    n = 0
+                    break
+                tt, tx, ty = t[train], x[train], y[train]
+                model = _build_model(tt, tx, ty, deg, deg, None, cfg.max_speed_factor,
+                                     cfg.trust_factor * float(tt[-1] - tt[0]))
+                px, py = model.predict(t[test])
+                sq += float(np.sum((px - x[test]) ** 2 + (py - y[test]) ** 2))
+                n += int(np.count_nonzero(test))
+            if n == 0:
+                continue
+            err = np.sqrt(sq / n)
+            if err < best_err * (1.0 - cfg.degree_tolerance):
+                best, best_err = (win, deg), err
+    return best
+
+
+def _build_model(
+    t: Array, x: Array, y: Array, deg_x: int, deg_y: int, v_cap: float | None,
+    max_speed_factor: float, trust_s: float,
+) -> TrackModel:
+    t_mu, t_sd = _scale(t)
+    x_mu, x_sd = _scale(x)
+    y_mu, y_sd = _scale(y)
+    u = (t - t_mu) / t_sd
+    cx = _lstsq_poly(u, (x - x_mu) / x_sd, deg_x) if t.size > 1 else np.zeros(1)
+    cy = _lstsq_poly(u, (y - y_mu) / y_sd, deg_y) if t.size > 1 else np.zeros(1)
+    chord = float(np.arctan2(y[-1] - y[0], x[-1] - x[0])) if t.size > 1 else 0.0
+    model = TrackModel(
+        t_mu=t_mu, t_sd=t_sd, x_mu=x_mu, x_sd=x_sd, y_mu=y_mu, y_sd=y_sd, cx=cx, cy=cy,
+        t_lo=float(t[0]), t_last=float(t[-1]), t_hi=float(t[-1]), v_cap=np.inf,
+        fallback_heading=chord,
+    )
+    if max(deg_x, deg_y) <= 1:
+        return model  # a line extrapolates itself; nothing to guard
+    grid = np.linspace(t[0], t[-1], 128)
+    vx, vy = model._poly_velocity(grid)
+    cap = float(v_cap) if v_cap is not None else max_speed_factor * float(np.max(np.hypot(vx, vy)))
+    # Trust the polynomial ahead only while its speed stays plausible.
+    ahead = np.linspace(t[-1], t[-1] + trust_s, 128)
+    ax, ay = model._poly_velocity(ahead)
+    over = np.nonzero(np.hypot(ax, ay) > cap)[0]
+    t_hi = float(ahead[-1]) if over.size == 0 else float(ahead[max(over[0] - 1, 0)])
+    return TrackModel(
+        t_mu=t_mu, t_sd=t_sd, x_mu=x_mu, x_sd=x_sd, y_mu=y_mu, y_sd=y_sd, cx=cx, cy=cy,
+        t_lo=float(t[0]), t_last=float(t[-1]), t_hi=t_hi, v_cap=cap, fallback_heading=chord,
+    )
+
+
+def _window(t: Array, x: Array, y: Array, span_s: float) -> tuple[Array, Array, Array]:
+    keep = t >= t[-1] - span_s
+    if np.count_nonzero(keep) < 2 and t.size >= 2:
+        keep = np.arange(t.size) >= t.size - 2
+    return t[keep], x[keep], y[keep]
+
+
+@dataclass(frozen=True)
+class ConstantVelocityPredictor:
+    """Straight-line prediction with the velocity fitted on the most recent samples."""
+
+    config: PredictionConfig = PredictionConfig()
+
+    def fit(self, ts: ArrayLike, xs: ArrayLike, ys: ArrayLike) -> TrackModel:
+        """Least-squares line through the last `cv_window_s` seconds (one sample: stationary)."""
+        t, x, y = _window(*_prepare(ts, xs, ys), self.config.cv_window_s)
+        return _build_model(t, x, y, 1, 1, None, 1.0, 0.0)
+
+
+@dataclass(frozen=True)
+class PolynomialPredictor:
+    """Polynomial regression of x(t) and y(t), degree by held-out error, guarded tails."""
+
+    config: PredictionConfig = PredictionConfig()
+
+    def fit(
+        self, ts: ArrayLike, xs: ArrayLike, ys: ArrayLike, max_speed: float | None = None
+    ) -> TrackModel:
+        """Fit the last `window_s` seconds of observations.
+
+        `max_speed` (m/s), if known, bounds the extrapolated speed; otherwise
+        it is `max_speed_factor` times the fit's fastest speed on the data.
+        With fewer than `min_samples` samples this is the constant-velocity fit.
+        """
+        cfg = self.config
+        t, x, y = _window(*_prepare(ts, xs, ys), cfg.history_s)
+        if t.size < cfg.min_samples:
+            return ConstantVelocityPredictor(cfg).fit(t, x, y)
+        win, deg = select_fit(t, x, y, cfg)
+        t, x, y = _window(t, x, y, win)
+        deg = min(deg, max(t.size - 2, 0))
+        trust_s = cfg.trust_factor * float(t[-1] - t[0])
+        return _build_model(t, x, y, deg, deg, max_speed, cfg.max_speed_factor, trust_s)

@@ -1,0 +1,66 @@
+"""The hunting methods compared in the paper, by name.
+
+A method is a combination of a strategy (where each AUV wants to go), a
+planner preset (improved or traditional DWA) and whether the swarm re-elects
+a leader after a failure. Choosing one is a config value or `--method NAME`;
+all share the same agent code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    strategy: str  # "tracking": steer at the target; "cpppea": potential points from the leader
+    planner: str  # "improved" | "traditional"
+    reelect: bool  # elect a new leader after the leader fails
+    help: str
+
+
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method(
+            "proposed",
+            "cpppea",
+            "improved",
+            True,
+            "the paper's method: CPPPEA hunting (prediction, base point, polygon potential"
+            " points) planned by an elected leader, improved DWA with SAGRRT/DAGRRT and the"
+            " avoid-right rule",
+        ),
+        Method(
+            "tracking",
+            "tracking",
+            "improved",
+            True,
+            "tracking hunting: every AUV steers at the target's current position (improved DWA)",
+        ),
+        Method(
+            "dwa-tracking",
+            "tracking",
+            "traditional",
+            True,
+            "tracking hunting with the traditional DWA (one-cycle window, no sampling window,"
+            " no RRT guidance, no avoid-right rule): the Table 8 baseline",
+        ),
+        Method(
+            "no-consensus",
+            "cpppea",
+            "improved",
+            False,
+            "CPPPEA without the consistency algorithm: after the leader fails no new leader is"
+            " elected and followers keep the assignment they had (the Table 6 baseline)",
+        ),
+    )
+}
+
+
+def get_method(name: str) -> Method:
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; choose from {', '.join(METHODS)}") from None

@@ -1,0 +1,226 @@
+"""The vectorised DWA core: roll out every sample, filter, score, pick.
+
+Samples form an n_v x n_w grid of set-points (v, w). Under the shared model
+(`world.kinematics`) speed ramps towards v independently of w, and turn rate
+towards w independently of v, so the speed profiles depend on the v index only
+and the heading profiles on the w index only. `world.kinematics.rollout` is
+therefore called on the n_v speeds and n_w turn rates (one call, ~21 rows),
+and the positions of all S = n_v * n_w samples follow from the model's own
+position update, x_k = x + sum_{j<=k} v_j cos(phi_j) dt, as one outer product
+and one triangular matrix product over (H, S). This is the same model to
+rounding (a test compares it with a full `rollout`), at a fraction of the cost
+of evaluating cos/sin on every (sample, step). The chosen trajectory reported
+in PlanInfo is rolled out with `world.kinematics.rollout` itself.
+
+Arrays are time-major (H, S) so reductions over steps are row-wise, and work
+buffers are reused across cycles (fresh ~100 kB arrays cost page faults).
+
+A sample is inadmissible when, within the horizon, it
+- comes closer to a static obstacle than body radius + static margin,
+- comes within (obstacle radius + body radius + margin) of a dynamic obstacle
+  on its constant-velocity prediction,
+- comes inside R_d of another AUV on its constant-velocity prediction,
+or when it cannot brake in time: continuing straight from its end pose, the
+free distance is shorter than the braking distance at its end speed (a
+straight stop is what the next cycle can always fall back to).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from agents.planner import scoring
+from agents.planner.config import PlannerConfig
+from agents.planner.field import ClearanceLookup
+from world.kinematics import VehicleLimits, rollout
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class MovingSet:
+    """Constant-velocity movers as arrays: positions, velocities and keep-out radii (N,)."""
+
+    x: Array
+    y: Array
+    vx: Array
+    vy: Array
+    keep_out: Array  # centre distance below which a sample collides
+
+    @property
+    def size(self) -> int:
+        return int(self.x.shape[0])
+
+    @classmethod
+    def empty(cls) -> MovingSet:
+        z = np.zeros(0)
+        return cls(z, z, z, z, z)
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """One cycle's samples: set-points, end states, admissibility, scores; best = -1 if none.
+
+    rel_x/rel_y (H, S) are offsets from the start position held in reused
+    buffers: valid until the next `evaluate` call.
+    """
+
+    v_cmd: Array  # (S,)
+    w_cmd: Array  # (S,)
+    rel_x: Array  # (H, S)
+    rel_y: Array
+    end_x: Array  # (S,)
+    end_y: Array
+    end_phi: Array
+    end_v: Array
+    admissible: NDArray[np.bool_]  # (S,)
+    total: Array  # (S,) -inf where inadmissible
+    best: int
+
+
+class DwaCore:
+    """Precomputed pieces (time grid, triangular sum, braking probe, buffers) reused every cycle."""
+
+    def __init__(self, config: PlannerConfig, limits: VehicleLimits, lookup: ClearanceLookup,
+                 resolution: float) -> None:
+        self.cfg = config
+        self.limits = limits
+        self.lookup = lookup
+        self.steps = h = max(1, int(round(config.horizon_s / config.dt)))
+        self.nv, self.nw = config.v_samples, config.w_samples
+        self.samples = s = self.nv * self.nw
+        self.t = config.dt * np.arange(1, h + 1, dtype=float)  # (H,)
+        self._cum = np.tril(np.ones((h, h))) * config.dt  # running sum times dt
+        self.static_min = config.body_radius_m + config.static_margin_m
+        probe_step = 0.5 * resolution
+        d_max = float(limits.braking_distance(limits.v_max))
+        n_probe = max(1, int(np.ceil(d_max / probe_step)))
+        self.probe = probe_step * np.arange(1, n_probe + 1, dtype=float)  # (J,)
+        self.probe_step = probe_step
+        self._prod = np.empty((h, self.nv, self.nw))
+        self._rx = np.empty((h, s))
+        self._ry = np.empty((h, s))
+        self._mover_bufs: dict[int, tuple[Array, Array]] = {}
+
+    # --- rollout of the whole grid ----------------------------------------------------------
+    def profiles(self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array,
+                 w_axis: Array) -> tuple[Array, Array, Array]:
+        """Speed (n_v, H), heading (n_w, H) and turn-rate (n_w, H) profiles from the shared model."""
+        m = max(v_axis.shape[0], w_axis.shape[0])
+        v_in = np.resize(v_axis, m)
+        w_in = np.resize(w_axis, m)
+        _, _, phis, vs, ws = rollout(x, y, phi, v, w, v_in, w_in, self.limits, self.cfg.dt,
+                                     self.steps)
+        return vs[: v_axis.shape[0]], phis[: w_axis.shape[0]], ws[: w_axis.shape[0]]
+
+    def _positions(self, vs: Array, phis: Array) -> None:
+        """Fill self._rx/_ry (H, S) with the offsets of every sample after every step."""
+        h = self.steps
+        vt = vs.T[:, :, None]  # (H, n_v, 1)
+        np.multiply(vt, np.cos(phis).T[:, None, :], out=self._prod)
+        np.matmul(self._cum, self._prod.reshape(h, self.samples), out=self._rx)
+        np.multiply(vt, np.sin(phis).T[:, None, :], out=self._prod)
+        np.matmul(self._cum, self._prod.reshape(h, self.samples), out=self._ry)
+
+    # --- admissibility pieces ---------------------------------------------------------
+    def _min_gap(self, x: float, y: float, movers: MovingSet) -> Array:
+        """Smallest centre distance minus keep-out over steps, per mover, min over movers (S,)."""
+        n = movers.size
+        bufs = self._mover_bufs.get(n)
+        if bufs is None:
+            bufs = (np.empty((n, self.steps, self.samples)), np.empty((n, self.steps, self.samples)))
+            self._mover_bufs[n] = bufs
+        d, e = bufs
+        px = (movers.x - x)[:, None] + movers.vx[:, None] * self.t[None, :]  # (N, H)
+        py = (movers.y - y)[:, None] + movers.vy[:, None] * self.t[None, :]
+        np.subtract(self._rx[None], px[:, :, None], out=d)
+        np.multiply(d, d, out=d)
+        np.subtract(self._ry[None], py[:, :, None], out=e)
+        np.multiply(e, e, out=e)
+        d += e
+        closest = np.sqrt(d.min(axis=1))  # (N, S)
+        closest -= movers.keep_out[:, None]
+        return closest.min(axis=0)
+
+    def _can_brake(self, ex: Array, ey: Array, ephi: Array, ev: Array) -> NDArray[np.bool_]:
+        """True where the straight stop from the end pose stays clear of static obstacles."""
+        need = self.limits.braking_distance(ev)  # (S,)
+        probe = self.probe[:, None]  # (J, 1)
+        px = np.cos(ephi)[None, :] * probe
+        py = np.sin(ephi)[None, :] * probe
+        px += ex
+        py += ey
+        blocked = self.lookup.at_offset(0.0, 0.0, px, py) < self.static_min  # (J, S)
+        relevant = probe <= (need[None, :] + self.probe_step)
+        return ~(blocked & relevant).any(axis=0)
+
+    # --- the cycle ------------------------------------------------------------------------
+    def evaluate(
+        self,
+        x: float,
+        y: float,
+        phi: float,
+        v: float,
+        w: float,
+        v_axis: Array,
+        w_axis: Array,
+        goal: tuple[float, float],
+        v_desired: float,
+        obstacles: MovingSet,
+        neighbours: MovingSet,
+        avoid_direction: float | None,
+    ) -> Evaluation:
+        """Score the grid v_axis x w_axis (sample k = i * n_w + j) from state (x, y, phi, v, w)."""
+        cfg = self.cfg
+        vs, phis, _ = self.profiles(x, y, phi, v, w, v_axis, w_axis)
+        self._positions(vs, phis)
+        v_cmd = np.repeat(v_axis, self.nw)
+        w_cmd = np.tile(w_axis, self.nv)
+        ex = self._rx[-1] + x
+        ey = self._ry[-1] + y
+        ephi = np.tile(phis[:, -1], self.nv)
+        ev = np.repeat(vs[:, -1], self.nw)
+
+        static_clear = self.lookup.at_offset(x, y, self._rx, self._ry).min(axis=0)
+        ok = static_clear >= self.static_min
+        ok &= self._can_brake(ex, ey, ephi, ev)
+        dyn_gap = nbr_gap = None
+        if obstacles.size:
+            dyn_gap = self._min_gap(x, y, obstacles)
+            ok &= dyn_gap >= cfg.dynamic_margin_m
+        if neighbours.size:
+            nbr_gap = self._min_gap(x, y, neighbours)
+            ok &= nbr_gap > 0.0
+
+        total = np.full(self.samples, -np.inf)
+        if not ok.any():
+            return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, -1)
+
+        score = cfg.w_heading * scoring.normalise(
+            scoring.heading_score(ex, ey, ephi, goal[0], goal[1]), ok)
+        score += cfg.w_clearance * scoring.normalise(
+            scoring.clearance_score(static_clear - self.static_min, cfg.clearance_cap_m), ok)
+        score += cfg.w_speed * scoring.normalise(
+            scoring.speed_score(ev, v_desired, self.limits.v_max), ok)
+        if dyn_gap is not None:
+            score += cfg.w_dynamic * scoring.normalise(
+                scoring.clearance_score(dyn_gap - cfg.dynamic_margin_m, cfg.dynamic_cap_m), ok)
+        if nbr_gap is not None:
+            score += cfg.w_neighbours * scoring.normalise(
+                scoring.clearance_score(nbr_gap, cfg.neighbour_cap_m), ok)
+        if avoid_direction is not None:
+            score += cfg.w_rule * scoring.normalise(
+                scoring.rule_score(ephi, avoid_direction), ok)
+        total[ok] = score[ok]
+        best = int(np.argmax(total))
+        return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, best)
+
+    def trajectory(self, x: float, y: float, phi: float, v: float, w: float, v_cmd: float,
+                   w_cmd: float) -> tuple[Array, Array, Array, Array, Array]:
+        """The exact rollout (world model) of one set-point: (x, y, phi, v, w), each (H,)."""
+        out = rollout(x, y, phi, v, w, np.array([v_cmd]), np.array([w_cmd]), self.limits,
+                      self.cfg.dt, self.steps)
+        return tuple(a[0] for a in out)  # type: ignore[return-value]

@@ -1,0 +1,305 @@
+"""The improved DWA planner of paper sections 3 and 4, as a sans-IO state machine.
+
+`Planner.plan` is handed `now`, the AUV's own state, the global goal the
+strategy wants this cycle and what the AUV perceives (dynamic obstacles,
+other AUVs); it returns a (v, w) set-point and what it considered. Between
+calls it keeps its own state: guidance points from SAGRRT/DAGRRT, the stall
+detector and counters. It never reads a clock; the RRT searches are bounded
+by iteration counts and seeded from the planner's seed.
+
+One cycle:
+1. final goal reached -> stop;
+2. stall detector and obstacle sampling window (trap flag F_a);
+3. static guidance: keep/advance/drop SAGRRT guidance points, or search for
+   new ones on F_a = 1 (or a stall) while the goal is out of sight;
+4. dynamic guidance: on reaching a moving obstacle's danger boundary, DAGRRT
+   guidance points lead round it;
+5. avoid-right direction from the other AUVs inside R_a;
+6. the vectorised DWA towards the local goal; if nothing is admissible, a safe
+   fallback (full deceleration, turn to the freer side).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from agents.planner import dagrrt as dag
+from agents.planner import sagrrt as sag
+from agents.planner.avoid_rule import avoidance_direction
+from agents.planner.config import PlannerConfig
+from agents.planner.dwa import DwaCore, Evaluation, MovingSet
+from agents.planner.field import ClearanceLookup
+from agents.planner.sampling_window import trap_flag
+from agents.planner.stall import StallDetector
+from agents.planner.types import NeighbourTrack, ObstacleTrack, Plan, PlanInfo
+from agents.planner.window import velocity_window, window_axes
+from world.gridmap import GridMap
+from world.kinematics import VehicleLimits
+
+Array = NDArray[np.float64]
+Point = tuple[float, float]
+
+COUNTERS = (
+    "cycles",
+    "fallbacks",
+    "stalls",
+    "trap_flags",
+    "sagrrt_runs",
+    "sagrrt_failures",
+    "dagrrt_runs",
+    "dagrrt_failures",
+    "guidance_reached",
+    "arrivals",
+)
+
+
+class Planner:
+    """One AUV's local planner; keep one instance per AUV for the whole run."""
+
+    def __init__(self, config: PlannerConfig, limits: VehicleLimits, chart: GridMap,
+                 seed: int) -> None:
+        self.config = config
+        self.limits = limits
+        self.chart = chart
+        self.seed = int(seed)
+        self._lookup = ClearanceLookup(chart)
+        self._core = DwaCore(config, limits, self._lookup, chart.resolution)
+        self._stall = StallDetector(config.stall_window_s, config.stall_progress_m,
+                                    config.stall_goal_jump_m)
+        self._counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
+        self._los_margin = config.body_radius_m + config.static_margin_m
+        # static guidance (SAGRRT) and the goal it was planned for
+        self._static_guide: list[Point] = []
+        self._static_goal: Point | None = None
+        # dynamic guidance (DAGRRT)
+        self._dyn_guide: list[Point] = []
+        self._last_dagrrt: float = -math.inf
+        self._edges: Array = np.zeros((0, 4))
+        self._searches = 0  # RRT stream index, for seeding
+        self._was_stalled = False
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Event counts since construction (copy)."""
+        return dict(self._counters)
+
+    @property
+    def steps(self) -> int:
+        """Rollout steps per sample (horizon / dt)."""
+        return self._core.steps
+
+    # --- helpers ---------------------------------------------------------------------------
+    def _rng(self) -> np.random.Generator:
+        self._searches += 1
+        return np.random.default_rng([self.seed, self.config.rrt_seed_offset, self._searches])
+
+    def _visible(self, x: float, y: float, p: Point) -> bool:
+        return bool(self.chart.segments_free(x, y, p[0], p[1], self._los_margin))
+
+    def _obstacle_set(self, obstacles: Sequence[ObstacleTrack]) -> MovingSet:
+        if not obstacles:
+            return MovingSet.empty()
+        a = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=float)
+        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3],
+                         a[:, 4] + self.config.body_radius_m)
+
+    def _neighbour_set(self, x: float, y: float,
+                       neighbours: Sequence[NeighbourTrack]) -> MovingSet:
+        r_s2 = self.config.r_s_m ** 2
+        rows = [(n.x, n.y, n.speed * math.cos(n.heading), n.speed * math.sin(n.heading))
+                for n in neighbours if (n.x - x) ** 2 + (n.y - y) ** 2 <= r_s2]
+        if not rows:
+            return MovingSet.empty()
+        a = np.array(rows, dtype=float)
+        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3],
+                         np.full(a.shape[0], self.config.r_d_m))
+
+    def _desired_speed(self, dist: float, final_goal: bool) -> float:
+        """Cruise at v_max; towards a final goal, no faster than a stop at it allows."""
+        if not final_goal:
+            return self.limits.v_max
+        return min(self.limits.v_max, math.sqrt(2.0 * self.limits.a_max * max(dist, 0.0)))
+
+    def _fallback(self, x: float, y: float, phi: float) -> tuple[float, float]:
+        """Full deceleration and a turn towards the side with more free water."""
+        side = self.chart.raycast(x, y, np.array([phi + math.pi / 2, phi - math.pi / 2]),
+                                  self.config.rho_m)
+        return 0.0, (self.limits.w_max if side[0] >= side[1] else -self.limits.w_max)
+
+    # --- guidance management --------------------------------------------------------------
+    def _advance(self, guide: list[Point], x: float, y: float) -> None:
+        """Drop reached guidance points; jump to the furthest later one in sight."""
+        reach2 = self.config.guide_reach_m ** 2
+        while guide and (guide[0][0] - x) ** 2 + (guide[0][1] - y) ** 2 <= reach2:
+            guide.pop(0)
+            self._counters["guidance_reached"] += 1
+        if len(guide) > 1:
+            pts = np.asarray(guide[1:], dtype=float)
+            seen = self.chart.segments_free(x, y, pts[:, 0], pts[:, 1], self._los_margin)
+            if seen.any():
+                last = int(np.nonzero(seen)[0][-1]) + 1
+                self._counters["guidance_reached"] += last
+                del guide[:last]
+
+    def _update_static_guidance(self, now: float, x: float, y: float, goal: Point,
+                                goal_visible: bool, want_search: bool) -> None:
+        cfg = self.config
+        if self._static_guide:
+            moved = self._static_goal is not None and math.dist(goal, self._static_goal) > \
+                cfg.guidance_goal_shift_m
+            if goal_visible or moved:
+                self._static_guide.clear()
+            else:
+                self._advance(self._static_guide, x, y)
+                if self._static_guide and not self._visible(x, y, self._static_guide[0]):
+                    self._static_guide.clear()  # lost sight of it: plan again below
+        if self._static_guide or goal_visible or not (cfg.sagrrt and want_search):
+            return
+        self._counters["sagrrt_runs"] += 1
+        result = sag.sagrrt(self.chart, (x, y), goal, cfg, self._rng())
+        self._edges = result.edges
+        if result.found:
+            self._static_guide = list(result.guidance)
+            self._static_goal = goal
+            self._stall.reset()
+        else:
+            self._counters["sagrrt_failures"] += 1
+
+    def _update_dynamic_guidance(self, now: float, x: float, y: float, phi: float, v: float,
+                                 goal: Point, obstacles: Sequence[ObstacleTrack]
+                                 ) -> float | None:
+        """Keep or (re)plan DAGRRT guidance; returns d_s of the most urgent mover."""
+        cfg = self.config
+        zones = [dag.danger_zone(o, self.limits, cfg) for o in obstacles
+                 if math.hypot(o.vx, o.vy) >= cfg.dagrrt_min_speed]
+        if not zones:
+            self._dyn_guide.clear()
+            return None
+        gaps = [z.boundary_gap(x, y) for z in zones]
+        k = int(np.argmin(gaps))
+        zone = zones[k]
+        if self._dyn_guide:
+            if not any(z.in_risk(x, y) for z in zones):
+                self._dyn_guide.clear()
+            else:
+                self._advance(self._dyn_guide, x, y)
+        if (not self._dyn_guide and gaps[k] <= cfg.dagrrt_trigger_band_m
+                and now - self._last_dagrrt >= cfg.dagrrt_replan_s):
+            self._last_dagrrt = now
+            self._counters["dagrrt_runs"] += 1
+            result = dag.dagrrt(self.chart, (x, y), goal, zones, self.limits, cfg, self._rng())
+            self._edges = result.edges
+            if result.found:
+                self._dyn_guide = list(result.guidance)
+            else:
+                self._counters["dagrrt_failures"] += 1
+        return zone.d_s
+
+    # --- the cycle -----------------------------------------------------------------------
+    def plan(
+        self,
+        now: float,
+        x: float,
+        y: float,
+        phi: float,
+        v: float,
+        w: float,
+        goal: tuple[float, float],
+        obstacles: Sequence[ObstacleTrack] = (),
+        neighbours: Sequence[NeighbourTrack] = (),
+        final_goal: bool = False,
+    ) -> Plan:
+        cfg = self.config
+        self._counters["cycles"] += 1
+        goal = (float(goal[0]), float(goal[1]))
+        dist = math.hypot(goal[0] - x, goal[1] - y)
+        if final_goal and dist <= cfg.goal_tolerance_m:
+            self._counters["arrivals"] += 1
+            self._static_guide.clear()
+            self._dyn_guide.clear()
+            return Plan(0.0, 0.0, PlanInfo(mode="arrived", local_goal=goal,
+                                           counters=self.counters))
+
+        stalled = self._stall.update(now, dist, goal)
+        if stalled and not self._was_stalled:
+            self._counters["stalls"] += 1
+        self._was_stalled = stalled
+
+        trap = False
+        if cfg.sampling_window:
+            trap, _, _ = trap_flag(self.chart, x, y, phi, cfg.theta_r, cfg.rho_m, cfg.n_rays)
+        want_search = trap or (stalled and cfg.sagrrt_on_stall)
+        goal_visible = True
+        if self._static_guide or (cfg.sagrrt and want_search):
+            goal_visible = self._visible(x, y, goal)
+        if trap and not goal_visible:
+            self._counters["trap_flags"] += 1
+        self._update_static_guidance(now, x, y, goal, goal_visible, want_search)
+
+        d_s = None
+        if cfg.dagrrt and obstacles:
+            d_s = self._update_dynamic_guidance(now, x, y, phi, v, goal, obstacles)
+
+        if self._dyn_guide:
+            local, mode = self._dyn_guide[0], "dagrrt"
+        elif self._static_guide:
+            local, mode = self._static_guide[0], "sagrrt"
+        else:
+            local, mode = goal, ("stalled" if stalled else "goal")
+
+        nbrs = self._neighbour_set(x, y, neighbours)
+        avoid = None
+        if cfg.avoid_rule and nbrs.size:
+            avoid = avoidance_direction(x, y, phi, v, nbrs.x, nbrs.y, nbrs.vx, nbrs.vy,
+                                        cfg.r_a_m, cfg.delta_theta_av, cfg.rule_only_closing)
+
+        span = cfg.horizon_s if cfg.improved_window else cfg.control_period_s
+        window = velocity_window(v, w, self.limits, span)
+        v_axis, w_axis = window_axes(window, cfg.v_samples, cfg.w_samples)
+        local_dist = math.hypot(local[0] - x, local[1] - y)
+        v_des = self._desired_speed(local_dist if local == goal else dist, final_goal)
+        ev = self._core.evaluate(x, y, phi, v, w, v_axis, w_axis, local, v_des,
+                                 self._obstacle_set(obstacles), nbrs, avoid)
+        return self._finish(ev, x, y, phi, v, w, window, trap, stalled, local, mode, avoid, d_s)
+
+    def _finish(self, ev: Evaluation, x: float, y: float, phi: float, v: float, w: float,
+                window: tuple[float, float, float, float], trap: bool, stalled: bool,
+                local: Point, mode: str, avoid: float | None, d_s: float | None) -> Plan:
+        guidance = tuple(self._dyn_guide) + tuple(self._static_guide)
+        n_ok = int(ev.admissible.sum())
+        candidates = np.stack([ev.end_x, ev.end_y], axis=1)
+        if ev.best < 0:
+            self._counters["fallbacks"] += 1
+            v_cmd, w_cmd = self._fallback(x, y, phi)
+            info = PlanInfo(candidates_xy=candidates, admissible_mask=ev.admissible,
+                            window=window, trap=trap, stalled=stalled, guidance=guidance,
+                            local_goal=local, rrt_edges=self._edges, mode="fallback",
+                            admissible=0, avoid_direction=avoid, d_s=d_s,
+                            counters=self.counters)
+            return Plan(v_cmd, w_cmd, info)
+        b = ev.best
+        v_cmd, w_cmd = float(ev.v_cmd[b]), float(ev.w_cmd[b])
+        tx, ty, _, tv, tw = self._core.trajectory(x, y, phi, v, w, v_cmd, w_cmd)
+        info = PlanInfo(
+            candidates_xy=candidates,
+            admissible_mask=ev.admissible,
+            chosen_xy=np.stack([tx, ty], axis=1),
+            chosen_v=tv,
+            chosen_w=tw,
+            window=window,
+            trap=trap,
+            stalled=stalled,
+            guidance=guidance,
+            local_goal=local,
+            rrt_edges=self._edges,
+            mode=mode,
+            admissible=n_ok,
+            avoid_direction=avoid,
+            d_s=d_s,
+            counters=self.counters,
+        )
+        return Plan(v_cmd, w_cmd, info)

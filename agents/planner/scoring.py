@@ -1,0 +1,55 @@
+"""The DWA's scoring terms, one small function each.
+
+Every term maps a raw per-sample quantity to [0, 1] (1 = best) with a fixed,
+physically meaningful scale; `normalise` then divides by the sum over the
+admissible samples, as classic DWA implementations do, so that a term whose
+values barely differ across the window cannot dominate the others.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+_PI = np.pi
+_TWO_PI = 2.0 * np.pi
+
+
+def _abs_wrapped(a: Array) -> Array:
+    """|a| wrapped to [0, pi] (cheaper than wrap_angle then abs on hot paths)."""
+    return np.abs(_PI - np.mod(_PI - a, _TWO_PI))
+
+
+def heading_score(end_x: Array, end_y: Array, end_phi: Array, gx: float, gy: float) -> Array:
+    """1 when the trajectory ends pointing at the goal, 0 when pointing away."""
+    to_goal = np.arctan2(gy - end_y, gx - end_x)
+    return 1.0 - _abs_wrapped(to_goal - end_phi) / _PI
+
+
+def clearance_score(min_clearance: Array, cap: float) -> Array:
+    """Closest approach to anything (m beyond the allowed minimum), saturating at cap."""
+    return np.clip(min_clearance / cap, 0.0, 1.0)
+
+
+def speed_score(v_end: Array, v_desired: float, v_max: float) -> Array:
+    """1 at the desired speed (v_max cruising, less when stopping at a final goal)."""
+    return 1.0 - np.minimum(np.abs(v_end - v_desired) / v_max, 1.0)
+
+
+def rule_score(end_phi: Array, direction: float) -> Array:
+    """Paper 4.2: closeness of the final heading to the avoidance direction phi_ob.
+
+    The paper scores 2*pi - |delta| (delta wrapped); this is the same order,
+    mapped to [0, 1].
+    """
+    return 1.0 - _abs_wrapped(end_phi - direction) / _PI
+
+
+def normalise(score: Array, admissible: NDArray[np.bool_]) -> Array:
+    """Divide by the sum over the admissible set; inadmissible samples get 0."""
+    s = np.where(admissible, score, 0.0)
+    total = float(s.sum())
+    if total <= 0.0:
+        return s
+    return s / total

@@ -1,0 +1,1 @@
+"""Runtime: messages, buses, nodes, launcher, CLI, Rerun, experiments."""

@@ -1,0 +1,222 @@
+"""The wire format: msgpack envelopes around the project's message dataclasses.
+
+An envelope is the msgpack array ``[schema_version, kind, swarm, sender, seq, body]``
+where body lists the message's fields in declaration order (nested messages
+as nested lists). Decoding is driven by each dataclass's type annotations,
+compiled once per class into a converter that checks every value: ints are
+ints (not bools), floats are finite, tuples have the declared arity and a
+bounded length, strings are bounded. Anything that does not fit, including
+foreign swarms, other schema versions, unknown kinds and oversized payloads,
+is dropped and counted: `decode` returns None and never raises.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import msgpack
+
+SCHEMA_VERSION = 1
+MAX_PAYLOAD_BYTES = 256 * 1024
+MAX_SEQUENCE = 4096
+MAX_STRING = 256
+
+
+class WireError(ValueError):
+    """A value does not match its declared type (internal to decoding)."""
+
+
+@dataclass(frozen=True)
+class Received:
+    """A decoded envelope."""
+
+    kind: str
+    sender: int
+    seq: int
+    msg: Any
+
+
+Converter = Callable[[Any], Any]
+
+
+def _int(v: Any) -> int:
+    if type(v) is not int:
+        raise WireError(f"expected int, got {type(v).__name__}")
+    return v
+
+
+def _float(v: Any) -> float:
+    if type(v) is float:
+        if not math.isfinite(v):
+            raise WireError("non-finite float")
+        return v
+    if type(v) is int:
+        return float(v)
+    raise WireError(f"expected float, got {type(v).__name__}")
+
+
+def _bool(v: Any) -> bool:
+    if type(v) is not bool:
+        raise WireError(f"expected bool, got {type(v).__name__}")
+    return v
+
+
+def _str(v: Any) -> str:
+    if type(v) is not str or len(v) > MAX_STRING:
+        raise WireError("expected a short string")
+    return v
+
+
+def _compile(tp: Any) -> tuple[Converter, Converter]:
+    """Return (to_wire, from_wire) converters for a type annotation."""
+    if tp is int:
+        return int, _int
+    if tp is float:
+        return float, _float
+    if tp is bool:
+        return bool, _bool
+    if tp is str:
+        return (lambda v: v), _str
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (types.UnionType, typing.Union):
+        inner = [a for a in args if a is not type(None)]
+        if len(inner) != 1 or len(args) != 2:
+            raise TypeError(f"only 'X | None' unions are supported, got {tp}")
+        enc, dec = _compile(inner[0])
+        return (lambda v: None if v is None else enc(v)), (lambda v: None if v is None else dec(v))
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            enc, dec = _compile(args[0])
+
+            def dec_var(v: Any) -> tuple:
+                if type(v) is not list or len(v) > MAX_SEQUENCE:
+                    raise WireError("expected a bounded list")
+                return tuple(dec(x) for x in v)
+
+            return (lambda v: [enc(x) for x in v]), dec_var
+        pairs = [_compile(a) for a in args]
+
+        def enc_fixed(v: Any) -> list:
+            return [e(x) for (e, _), x in zip(pairs, v, strict=True)]
+
+        def dec_fixed(v: Any) -> tuple:
+            if type(v) is not list or len(v) != len(pairs):
+                raise WireError(f"expected a list of {len(pairs)}")
+            return tuple(d(x) for (_, d), x in zip(pairs, v, strict=True))
+
+        return enc_fixed, dec_fixed
+    if dataclasses.is_dataclass(tp):
+        return _compile_dataclass(tp)
+    raise TypeError(f"unsupported wire type {tp!r}")
+
+
+_COMPILED: dict[type, tuple[Converter, Converter]] = {}
+
+
+def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
+    if cls in _COMPILED:
+        return _COMPILED[cls]
+    hints = typing.get_type_hints(cls)
+    fields = [f for f in dataclasses.fields(cls)]
+    convs = [_compile(hints[f.name]) for f in fields]
+    names = [f.name for f in fields]
+    required = sum(
+        1
+        for f in fields
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    )
+
+    def enc(obj: Any) -> list:
+        return [e(getattr(obj, n)) for (e, _), n in zip(convs, names, strict=True)]
+
+    def dec(v: Any) -> Any:
+        if type(v) is not list or not (required <= len(v) <= len(convs)):
+            raise WireError(f"{cls.__name__}: wrong field count")
+        return cls(*(d(x) for (_, d), x in zip(convs, v, strict=False)))
+
+    _COMPILED[cls] = (enc, dec)
+    return enc, dec
+
+
+class Codec:
+    """Encodes and decodes envelopes for one swarm; counts what it drops."""
+
+    def __init__(self, swarm: str, message_types: Iterable[type] | None = None) -> None:
+        self.swarm = swarm
+        self.kinds: dict[str, type] = {}
+        for cls in message_types if message_types is not None else default_message_types():
+            kind = cls.KIND
+            if kind in self.kinds and self.kinds[kind] is not cls:
+                raise ValueError(f"duplicate message kind {kind!r}")
+            self.kinds[kind] = cls
+            _compile_dataclass(cls)
+        self.dropped: Counter[str] = Counter()
+
+    def encode(self, msg: Any, sender: int, seq: int) -> bytes:
+        enc, _ = _COMPILED[type(msg)]
+        return msgpack.packb(
+            [SCHEMA_VERSION, type(msg).KIND, self.swarm, sender, seq, enc(msg)],
+            use_bin_type=True,
+        )
+
+    def decode(self, data: bytes) -> Received | None:
+        """Decode one envelope, or count why not and return None."""
+        if len(data) > MAX_PAYLOAD_BYTES:
+            self.dropped["oversized"] += 1
+            return None
+        try:
+            env = msgpack.unpackb(data, raw=False, strict_map_key=True, use_list=True)
+        except Exception:  # noqa: BLE001 - any parse failure is just malformed input
+            self.dropped["malformed"] += 1
+            return None
+        if type(env) is not list or len(env) != 6:
+            self.dropped["malformed"] += 1
+            return None
+        version, kind, swarm, sender, seq, body = env
+        if version != SCHEMA_VERSION:
+            self.dropped["version"] += 1
+            return None
+        if swarm != self.swarm:
+            self.dropped["foreign"] += 1
+            return None
+        cls = self.kinds.get(kind) if type(kind) is str else None
+        if cls is None:
+            self.dropped["unknown_kind"] += 1
+            return None
+        if type(sender) is not int or type(seq) is not int:
+            self.dropped["malformed"] += 1
+            return None
+        try:
+            msg = _COMPILED[cls][1](body)
+        except (WireError, TypeError, ValueError):
+            self.dropped["invalid"] += 1
+            return None
+        return Received(kind, sender, seq, msg)
+
+    @property
+    def dropped_total(self) -> int:
+        return sum(self.dropped.values())
+
+
+def default_message_types() -> list[type]:
+    """Every message kind the project sends."""
+    from agents import messages as m
+
+    kinds: list[type] = [m.Observation, m.Command, m.AuvState, m.PlanView]
+    try:
+        from agents.consensus import messages as cm
+    except ImportError:  # consensus layer not present in this build
+        return kinds
+    for name in getattr(cm, "__all__", dir(cm)):
+        obj = getattr(cm, name)
+        if isinstance(obj, type) and dataclasses.is_dataclass(obj) and hasattr(obj, "KIND"):
+            kinds.append(obj)
+    return kinds

@@ -1,0 +1,163 @@
+"""Hosts: the glue between the pure world/agents and a bus.
+
+`WorldHost` publishes what each AUV senses and takes their commands;
+`AuvHost` feeds one `AuvAgent` from the bus and publishes what it returns.
+Both are used unchanged by the in-process runner (memory bus, virtual clock)
+and by the live nodes (Zenoh bus, wall clock): the only difference between a
+simulation and a live run is which bus and which clock they are handed.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+
+from agents.auv import AuvAgent, Outbound
+from agents.messages import AuvState, Command, Contact, Observation, PlanView
+from swarm.bus import WORLD_ID, Bus, Keys
+from swarm.codec import Codec
+from world.simulation import Sensed, World
+
+Clock = Callable[[], float]
+
+
+def observation_of(s: Sensed, tick: int, t: float) -> Observation:
+    return Observation(
+        tick=tick,
+        t=t,
+        x=s.x,
+        y=s.y,
+        phi=s.phi,
+        v=s.v,
+        w=s.w,
+        contacts=tuple(Contact(*c) for c in s.contacts),
+        target_fix=s.target_fix,
+        failed=s.failed,
+    )
+
+
+class WorldHost:
+    """Publishes observations, applies commands; remembers what AUVs report for viewers."""
+
+    def __init__(self, world: World, bus: Bus, codec: Codec, keys: Keys) -> None:
+        self.world = world
+        self.bus = bus
+        self.codec = codec
+        self.keys = keys
+        self.seq = 0
+        self.states: dict[int, AuvState] = {}
+        self.plans: dict[int, PlanView] = {}
+        self.commands_received: Counter[int] = Counter()
+        self.drops: Counter[str] = Counter()
+        bus.subscribe(keys.cmd("*"), self._on_cmd)
+        bus.subscribe(keys.state("*"), self._on_state)
+        bus.subscribe(keys.plan("*"), self._on_plan)
+
+    def publish_observations(self) -> None:
+        w = self.world
+        for s in w.sense():
+            if s.failed:
+                continue  # a failed vehicle's computer no longer listens
+            self.seq += 1
+            msg = observation_of(s, w.tick, w.t)
+            self.bus.publish(self.keys.obs(s.auv_id), self.codec.encode(msg, WORLD_ID, self.seq))
+
+    def _decode(self, key: str, payload: bytes, cls: type) -> tuple[int, object] | None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return None
+        if not isinstance(r.msg, cls) or key.split("/")[3] != str(r.sender):
+            self.drops["mismatched"] += 1
+            return None
+        return r.sender, r.msg
+
+    def _on_cmd(self, key: str, payload: bytes) -> None:
+        got = self._decode(key, payload, Command)
+        if got is None:
+            return
+        sender, msg = got
+        assert isinstance(msg, Command)
+        self.commands_received[sender] += 1
+        self.world.set_command(sender, msg.v, msg.w)
+
+    def _on_state(self, key: str, payload: bytes) -> None:
+        got = self._decode(key, payload, AuvState)
+        if got is not None:
+            self.states[got[0]] = got[1]  # type: ignore[assignment]
+
+    def _on_plan(self, key: str, payload: bytes) -> None:
+        got = self._decode(key, payload, PlanView)
+        if got is not None:
+            self.plans[got[0]] = got[1]  # type: ignore[assignment]
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        return dict(self.codec.dropped + self.drops)
+
+
+class AuvHost:
+    """Runs one agent on a bus: decode, dispatch with `now`, encode and publish."""
+
+    def __init__(self, agent: AuvAgent, bus: Bus, codec: Codec, keys: Keys, clock: Clock) -> None:
+        self.agent = agent
+        self.id = agent.id
+        self.bus = bus
+        self.codec = codec
+        self.keys = keys
+        self.clock = clock
+        self.seq = 0
+        self.drops: Counter[str] = Counter()
+        self.sent: Counter[str] = Counter()
+        bus.subscribe(keys.obs(self.id), self._on_obs)
+        bus.subscribe(keys.state("*"), self._on_peer_msg)
+        bus.subscribe(keys.raft(self.id, "*"), self._on_peer_msg)
+        bus.subscribe(keys.raft("all", "*"), self._on_peer_msg)
+
+    def _on_obs(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        if r.sender != WORLD_ID or not isinstance(r.msg, Observation):
+            self.drops["mismatched"] += 1
+            return
+        self.send(self.agent.on_observation(r.msg, self.clock()))
+
+    def _on_peer_msg(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        parts = key.split("/")
+        claimed = parts[3] if parts[2] == "auv" else parts[-1]
+        if claimed != str(r.sender) or r.sender == self.id:
+            if r.sender != self.id:
+                self.drops["mismatched"] += 1
+            return
+        if isinstance(r.msg, (Observation, Command, PlanView)):
+            self.drops["mismatched"] += 1
+            return
+        self.send(self.agent.on_message(r.sender, r.msg, self.clock()))
+
+    def on_timer(self) -> None:
+        self.send(self.agent.on_timer(self.clock()))
+
+    def on_peer_lost(self, peer: int) -> None:
+        self.send(self.agent.on_peer_lost(peer, self.clock()))
+
+    def send(self, outs: list[Outbound]) -> None:
+        k = self.keys
+        for o in outs:
+            self.seq += 1
+            if o.channel == "cmd":
+                key = k.cmd(self.id)
+            elif o.channel == "state":
+                key = k.state(self.id)
+            elif o.channel == "plan":
+                key = k.plan(self.id)
+            else:
+                key = k.raft("all" if o.to is None else o.to, self.id)
+            self.sent[o.channel] += 1
+            self.bus.publish(key, self.codec.encode(o.msg, self.id, self.seq))
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        return dict(self.codec.dropped + self.drops)

@@ -1,0 +1,343 @@
+"""The deterministic in-process runner: a whole hunt in one process on a virtual clock.
+
+The world and one agent per AUV talk only through an in-memory bus with the
+same msgpack messages the live Zenoh runtime carries. Each world tick:
+
+1. scheduled failures and network faults that are due are applied;
+2. every live agent gets its timer call (consensus, state broadcast, leader duties);
+3. the world publishes what each AUV senses;
+4. the hub delivers everything due (observations, commands, states, votes),
+   each handler seeing the exact virtual time of its delivery;
+5. the world integrates one step with the latest commands and scores it.
+
+A seed fixes every random stream (world, agents, faults), so the same seed
+gives the same result bit for bit; only `wall_time_s` differs between runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agents.auv import AgentParams, AuvAgent
+from agents.methods import get_method
+from swarm.bus import WORLD_ID, Keys
+from swarm.codec import Codec
+from swarm.faults import FaultModel
+from swarm.hosts import AuvHost, WorldHost
+from swarm.membus import MemoryHub
+from swarm.scenario import LoadedScenario, Scenario
+from world.kinematics import VehicleLimits
+from world.metrics import MetricsConfig
+from world.simulation import TargetSetup, World, WorldSetup
+
+
+@dataclass
+class RunEvent:
+    t: float
+    kind: str  # "failure" | "leader" | "fault" | "collision" | "end"
+    text: str
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RunResult:
+    """What `swarm sim` prints; `to_json()` is the documented JSON object."""
+
+    scenario: str
+    method: str
+    seed: int
+    success: bool
+    outcome: str  # "encircled" | "target_escaped" | "timeout"
+    capture_time_s: float | None
+    travel_distance_m: float
+    turning_cost_rad: float
+    min_separation_m: float | None
+    collisions: int
+    collision_events: list[dict[str, Any]]
+    sim_time_s: float
+    wall_time_s: float
+    failed_auvs: list[int]
+    leaders: list[dict[str, Any]]
+    final_encirclement_error_m: float | None
+    messages: dict[str, int]
+    dropped: dict[str, int]
+    planner: dict[str, int]
+    events: list[RunEvent] = field(default_factory=list, repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d.pop("events")
+        return d
+
+
+def limits_of(s: Scenario) -> VehicleLimits:
+    v = s.vehicle
+    return VehicleLimits(v_max=v.v_max, w_max=v.w_max, a_max=v.a_max, alpha_max=v.alpha_max)
+
+
+def world_setup(loaded: LoadedScenario, seed: int) -> WorldSetup:
+    s = loaded.config
+    t = s.target
+    return WorldSetup(
+        chart=loaded.chart,
+        dt=s.world.dt_s,
+        auv_ids=tuple(a.id for a in s.auvs),
+        auv_init=tuple((a.x, a.y, a.heading, a.speed) for a in s.auvs),
+        limits=limits_of(s),
+        target=TargetSetup(t.x, t.y, t.heading, t.speed, t.max_speed, t.goal, t.behaviour),
+        obstacles=s.obstacles,
+        sonar=s.sensing.sonar,
+        criteria=s.success,
+        metrics=MetricsConfig(
+            auv_radius_m=s.vehicle.body_radius_m,
+            auv_collision_dist_m=s.planner.r_d_m,
+            target_radius_m=t.behaviour.auv_radius_m,
+        ),
+        target_fix_period_s=s.sensing.target_fix_period_s,
+        target_fix_noise_m=s.sensing.target_fix_noise_m,
+        nav_noise_m=s.sensing.nav_noise_m,
+        seed=seed,
+    )
+
+
+def agent_params(
+    s: Scenario, auv_id: int, method: str, seed: int, publish_plan: bool
+) -> AgentParams:
+    members = tuple(a.id for a in s.auvs)
+    return AgentParams(
+        auv_id=auv_id,
+        members=members,
+        method=get_method(method),
+        limits=limits_of(s),
+        body_radius=s.vehicle.body_radius_m,
+        target_radius=s.target.behaviour.auv_radius_m,
+        # The hull radius is a vehicle property; the planner plans with the same one.
+        planner=dataclasses.replace(s.planner, body_radius_m=s.vehicle.body_radius_m),
+        consensus=s.consensus,
+        hunting=s.hunting,
+        plan_period_s=s.agent.plan_period_s,
+        state_period_s=s.agent.state_period_s,
+        hunt_period_s=s.agent.hunt_period_s,
+        standoff_m=s.agent.standoff_m,
+        seed=int(np.random.SeedSequence([seed, auv_id]).generate_state(1)[0]),
+        publish_plan=publish_plan,
+    )
+
+
+class InProcessRun:
+    """One mission, stepped by `step()` or run to the end by `run()`."""
+
+    def __init__(
+        self,
+        loaded: LoadedScenario,
+        method: str | None = None,
+        seed: int | None = None,
+        until_s: float | None = None,
+        swarm_id: str = "sim",
+        publish_plans: bool = False,
+    ) -> None:
+        s = loaded.config
+        self.loaded = loaded
+        self.method = method or s.method
+        get_method(self.method)  # validate early
+        self.seed = s.seed if seed is None else seed
+        self.until_s = until_s if until_s is not None else s.world.duration_s
+        self.keys = Keys(swarm_id)
+        self.faults = FaultModel(
+            int(np.random.SeedSequence([self.seed, 0xFA]).generate_state(1)[0]), s.network
+        )
+        self.fault_schedule = loaded.faults
+        self.hub = MemoryHub(self.faults)
+        self.world = World(world_setup(loaded, self.seed))
+        self.world_host = WorldHost(self.world, self.hub.bus(WORLD_ID), Codec(swarm_id), self.keys)
+        self.hosts: dict[int, AuvHost] = {}
+        for a in s.auvs:
+            agent = AuvAgent(
+                agent_params(s, a.id, self.method, self.seed, publish_plans), loaded.chart
+            )
+            self.hosts[a.id] = AuvHost(
+                agent, self.hub.bus(a.id), Codec(swarm_id), self.keys, self._clock
+            )
+        self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xF1]))
+        self._failures = sorted(s.failures, key=lambda f: f.at_s)
+        self.failed: list[int] = []
+        self.events: list[RunEvent] = []
+        self.leaders: list[dict[str, Any]] = []
+        self._last_leader: tuple[int, int] | None = None
+        self._collisions_seen = 0
+        self.finished = False
+
+    def _clock(self) -> float:
+        return self.hub.now
+
+    # --- introspection for the harness (never used by agents) -----------------
+    def leader(self) -> tuple[int, int] | None:
+        """(leader id, term) as the live agents agree, or None."""
+        best: tuple[int, int] | None = None
+        for aid, h in self.hosts.items():
+            if aid in self.failed:
+                continue
+            r = h.agent.raft
+            if r.role == "leader" and (best is None or r.term > best[1]):
+                best = (aid, r.term)
+        return best
+
+    def live_ids(self) -> list[int]:
+        return [a for a in self.hosts if a not in self.failed]
+
+    # --- stepping ----------------------------------------------------------------
+    def step(self) -> bool:
+        """Advance one world tick; returns False when the mission is over."""
+        w = self.world
+        if self.finished:
+            return False
+        t = w.t
+        self._apply_failures(t)
+        self._apply_faults(t)
+        self.hub.run_until(t)
+        for aid, host in self.hosts.items():
+            if aid not in self.failed:
+                host.on_timer()
+        self.world_host.publish_observations()
+        self.hub.run_until(t)
+        w.step()
+        self._note_leader(w.t)
+        self._note_collisions()
+        if w.done or w.t >= self.until_s - 1e-9:
+            self.finished = True
+            return False
+        return True
+
+    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
+        t0 = time.perf_counter()
+        last_report = t0
+        while self.step():
+            if progress is not None and time.perf_counter() - last_report > 0.5:
+                last_report = time.perf_counter()
+                progress(self.world.t)
+        return self.result(time.perf_counter() - t0)
+
+    def _apply_failures(self, t: float) -> None:
+        while self._failures and self._failures[0].at_s <= t + 1e-9:
+            f = self._failures.pop(0)
+            live = self.live_ids()
+            victim: int | None
+            if f.who == "leader":
+                lead = self.leader()
+                victim = lead[0] if lead else None
+            elif f.who == "random":
+                pool = [a for a in live if (lead := self.leader()) is None or a != lead[0]]
+                victim = int(self.rng.choice(pool)) if pool else None
+            else:
+                victim = int(f.who)
+            if victim is None or victim not in live:
+                self.events.append(RunEvent(t, "failure", f"no AUV to fail for '{f.who}'"))
+                continue
+            self.failed.append(victim)
+            self.world.fail(victim, f.turn_rate)
+            self.faults.crash(victim)
+            self.events.append(
+                RunEvent(
+                    t, "failure", f"AUV{victim} failed ({f.who})", {"auv": victim, "who": f.who}
+                )
+            )
+
+    def _apply_faults(self, t: float) -> None:
+        for ev in self.fault_schedule.due(t):
+            self.fault_schedule.apply(self.faults, ev)
+            self.events.append(RunEvent(t, "fault", f"{ev.action} {ev.args}"))
+
+    def _note_leader(self, t: float) -> None:
+        lead = self.leader()
+        if lead is not None and lead != self._last_leader:
+            self._last_leader = lead
+            self.leaders.append({"t": round(t, 6), "leader": lead[0], "term": lead[1]})
+            self.events.append(
+                RunEvent(
+                    t,
+                    "leader",
+                    f"AUV{lead[0]} leads (term {lead[1]})",
+                    {"auv": lead[0], "term": lead[1]},
+                )
+            )
+
+    def _collision_ids(self, c: Any) -> list[int]:
+        """AUV ids of a collision event (obstacle events: [auv id, obstacle index])."""
+        if c.kind == "obstacle":
+            return [self.world.ids[c.ids[0]], int(c.ids[1])]
+        return [self.world.ids[i] for i in c.ids]
+
+    def _note_collisions(self) -> None:
+        cols = self.world.metrics.collisions
+        for c in cols[self._collisions_seen :]:
+            self.events.append(
+                RunEvent(c.t, "collision", f"{c.kind} collision {self._collision_ids(c)}")
+            )
+        self._collisions_seen = len(cols)
+
+    def result(self, wall: float) -> RunResult:
+        w = self.world
+        m = w.metrics.summary()
+        if w.tracker.formed:
+            outcome = "encircled"
+        elif w.target_reached:
+            outcome = "target_escaped"
+        else:
+            outcome = "timeout"
+        sent: dict[str, int] = {}
+        planner: dict[str, int] = {}
+        dropped: dict[str, int] = dict(self.world_host.dropped)
+        for h in self.hosts.values():
+            for k, v in h.sent.items():
+                sent[k] = sent.get(k, 0) + v
+            for k, v in h.agent.planner.counters.items():
+                planner[k] = planner.get(k, 0) + int(v)
+            for k, v in h.dropped.items():
+                dropped[k] = dropped.get(k, 0) + v
+        sent.update({f"hub_{k}": v for k, v in self.hub.stats.items()})
+        err = w.encirclement_error_m()
+        collision_events = [
+            {"t": round(c.t, 6), "kind": c.kind, "ids": self._collision_ids(c)}
+            for c in m.collisions
+        ]
+        return RunResult(
+            scenario=self.loaded.name,
+            method=self.method,
+            seed=self.seed,
+            success=bool(w.tracker.formed),
+            outcome=outcome,
+            capture_time_s=w.tracker.capture_time,
+            travel_distance_m=round(m.travel_distance_m, 3),
+            turning_cost_rad=round(m.turning_cost_rad, 3),
+            min_separation_m=None
+            if not np.isfinite(m.min_separation_m)
+            else round(m.min_separation_m, 3),
+            collisions=m.n_collisions,
+            collision_events=collision_events,
+            sim_time_s=round(w.t, 6),
+            wall_time_s=round(wall, 3),
+            failed_auvs=list(self.failed),
+            leaders=self.leaders,
+            final_encirclement_error_m=None if not np.isfinite(err) else round(err, 3),
+            messages=sent,
+            dropped=dropped,
+            planner=planner,
+            events=self.events,
+        )
+
+
+def run_scenario(
+    loaded: LoadedScenario,
+    method: str | None = None,
+    seed: int | None = None,
+    until_s: float | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Run one mission to its end; the library entry point behind `swarm sim`."""
+    return InProcessRun(loaded, method, seed, until_s).run(progress)

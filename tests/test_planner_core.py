@@ -1,0 +1,111 @@
+"""Core DWA behaviour: model fidelity, windows, reaching and stopping at a goal, fallback."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agents.planner import Planner, PlannerConfig, traditional_dwa_config
+from agents.planner.dwa import DwaCore
+from agents.planner.field import ClearanceLookup
+from agents.planner.window import sample_window, velocity_window, window_axes
+from world.gridmap import GridMap
+from world.kinematics import VehicleLimits, rollout, step
+
+LIMITS = VehicleLimits()
+
+
+def open_chart(n: int = 60) -> GridMap:
+    return GridMap(np.zeros((n, n), dtype=bool), 1.0)
+
+
+def drive(planner: Planner, state, goal, seconds: float, final_goal: bool = True, dt=0.1):
+    """Closed loop: plan every control period, integrate with the world's step."""
+    x, y, phi, v, w = state
+    per = int(round(planner.config.control_period_s / dt))
+    plans = []
+    track = []
+    for k in range(int(round(seconds / dt))):
+        if k % per == 0:
+            plan = planner.plan(k * dt, x, y, phi, v, w, goal, final_goal=final_goal)
+            plans.append(plan)
+        x, y, phi, v, w = (float(a) for a in step(x, y, phi, v, w, plan.v_cmd, plan.w_cmd,
+                                                  LIMITS, dt))
+        track.append((x, y, phi, v, w))
+    return np.array(track), plans
+
+
+def test_grid_rollout_matches_world_model():
+    cfg = PlannerConfig()
+    chart = open_chart()
+    core = DwaCore(cfg, LIMITS, ClearanceLookup(chart), chart.resolution)
+    state = (20.0, 30.0, 0.7, 1.2, -0.3)
+    window = velocity_window(state[3], state[4], LIMITS, cfg.horizon_s)
+    v_axis, w_axis = window_axes(window, cfg.v_samples, cfg.w_samples)
+    ev = core.evaluate(*state, v_axis, w_axis, (50.0, 50.0), 2.0, *_no_movers(), None)
+    v_s, w_s = sample_window(window, cfg.v_samples, cfg.w_samples)
+    xs, ys, phis, vs, _ = rollout(*state, v_s, w_s, LIMITS, cfg.dt, core.steps)
+    np.testing.assert_allclose(ev.rel_x.T + state[0], xs, atol=1e-9)
+    np.testing.assert_allclose(ev.rel_y.T + state[1], ys, atol=1e-9)
+    np.testing.assert_allclose(ev.end_phi, phis[:, -1], atol=1e-12)
+    np.testing.assert_allclose(ev.end_v, vs[:, -1], atol=1e-12)
+    assert ev.v_cmd.shape[0] >= 400
+
+
+def _no_movers():
+    from agents.planner.dwa import MovingSet
+
+    return MovingSet.empty(), MovingSet.empty()
+
+
+def test_improved_window_spans_prediction_period():
+    cfg = PlannerConfig()
+    improved = velocity_window(1.0, 0.0, LIMITS, cfg.horizon_s)
+    one_cycle = velocity_window(1.0, 0.0, LIMITS, cfg.control_period_s)
+    assert improved[0] == 0.0 and improved[1] == LIMITS.v_max
+    assert math.isclose(one_cycle[1] - one_cycle[0], 2 * LIMITS.a_max * cfg.control_period_s)
+    assert improved[3] - improved[2] > one_cycle[3] - one_cycle[2]
+
+
+def test_reaches_final_goal_and_stops():
+    planner = Planner(PlannerConfig(), LIMITS, open_chart(), seed=1)
+    goal = (50.0, 45.0)
+    track, plans = drive(planner, (8.0, 10.0, 0.0, 0.0, 0.0), goal, 60.0)
+    d = np.hypot(track[:, 0] - goal[0], track[:, 1] - goal[1])
+    assert d[-1] < 3.0
+    assert track[-1, 3] < 0.05  # stopped
+    assert plans[-1].info.mode == "arrived"
+    assert planner.counters["fallbacks"] == 0
+
+
+def test_keeps_static_clearance_past_a_wall():
+    occ = np.zeros((60, 60), dtype=bool)
+    occ[20:40, 30:32] = True  # a wall right across the direct line
+    chart = GridMap(occ, 1.0)
+    cfg = PlannerConfig()
+    planner = Planner(cfg, LIMITS, chart, seed=2)
+    track, _ = drive(planner, (10.0, 30.0, 0.0, 0.0, 0.0), (52.0, 30.0), 80.0)
+    clr = chart.clearance_at(track[:, 0], track[:, 1])
+    assert clr.min() >= cfg.body_radius_m + cfg.static_margin_m - 1e-9
+    assert math.hypot(track[-1, 0] - 52.0, track[-1, 1] - 30.0) < 3.0
+
+
+def test_traditional_preset_switches_everything_off():
+    base = PlannerConfig(w_rule=0.3)
+    trad = traditional_dwa_config(base)
+    assert not (trad.improved_window or trad.sampling_window or trad.sagrrt or trad.dagrrt
+                or trad.avoid_rule)
+    assert trad.w_rule == 0.3 and trad.v_samples == base.v_samples
+
+
+def test_fallback_when_nothing_is_admissible():
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, 22:] = True  # a wall 1.5 m ahead at full speed: no way to stop in time
+    chart = GridMap(occ, 1.0)
+    planner = Planner(PlannerConfig(), LIMITS, chart, seed=3)
+    plan = planner.plan(0.0, 19.5, 10.0, 0.0, 2.0, 0.0, (35.0, 10.0))
+    assert plan.info.mode == "fallback"
+    assert plan.v_cmd == 0.0 and abs(plan.w_cmd) == LIMITS.w_max
+    assert plan.w_cmd > 0  # more free water to the north (left) than the south edge
+    assert planner.counters["fallbacks"] == 1

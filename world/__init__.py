@@ -1,0 +1,1 @@
+"""The physics and the truth: map, vehicles, sonar, target, metrics. Pure, no I/O."""

@@ -1,0 +1,107 @@
+"""Vehicle kinematics of paper section 2.1, vectorised over vehicles and samples.
+
+The model (with the paper's typo fixed: the heading increment is w*dt):
+
+    phi' = phi + w' * dt
+    x'   = x + v' * cos(phi') * dt
+    y'   = y + v' * sin(phi') * dt
+
+where v' and w' are the commanded speed and turn rate after the acceleration
+limits (a, alpha) and the bounds 0 <= v <= v_max, |w| <= w_max. The world and
+the planner use the same functions, so what the planner predicts is exactly
+what the world will integrate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from world.geometry import wrap_angle
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class VehicleLimits:
+    """Kinematic bounds of one class of vehicle (SI units)."""
+
+    v_max: float = 2.0  # m/s (paper 2.1; 4 kn ~ 2.058 m/s)
+    w_max: float = float(np.pi / 3)  # rad/s (paper 2.1)
+    a_max: float = 0.5  # m/s^2 (not in the paper; NOTES.md default)
+    alpha_max: float = float(np.pi / 6)  # rad/s^2 (not in the paper; NOTES.md default)
+
+    def braking_distance(self, v: Array | float) -> Array | float:
+        """Distance needed to stop from speed v at full deceleration."""
+        return np.asarray(v) ** 2 / (2.0 * self.a_max)
+
+
+def limit_commands(
+    v: Array, w: Array, v_cmd: Array, w_cmd: Array, limits: VehicleLimits, dt: float
+) -> tuple[Array, Array]:
+    """Speeds actually reached after one step of dt towards the commanded ones."""
+    v_cmd = np.clip(v_cmd, 0.0, limits.v_max)
+    w_cmd = np.clip(w_cmd, -limits.w_max, limits.w_max)
+    dv = np.clip(v_cmd - v, -limits.a_max * dt, limits.a_max * dt)
+    dw = np.clip(w_cmd - w, -limits.alpha_max * dt, limits.alpha_max * dt)
+    return np.clip(v + dv, 0.0, limits.v_max), np.clip(w + dw, -limits.w_max, limits.w_max)
+
+
+def step(
+    x: Array,
+    y: Array,
+    phi: Array,
+    v: Array,
+    w: Array,
+    v_cmd: Array,
+    w_cmd: Array,
+    limits: VehicleLimits,
+    dt: float,
+) -> tuple[Array, Array, Array, Array, Array]:
+    """Advance every vehicle by one step of dt; returns new (x, y, phi, v, w)."""
+    v1, w1 = limit_commands(
+        np.asarray(v, float),
+        np.asarray(w, float),
+        np.asarray(v_cmd, float),
+        np.asarray(w_cmd, float),
+        limits,
+        dt,
+    )
+    phi1 = wrap_angle(np.asarray(phi, float) + w1 * dt)
+    x1 = np.asarray(x, float) + v1 * np.cos(phi1) * dt
+    y1 = np.asarray(y, float) + v1 * np.sin(phi1) * dt
+    return x1, y1, np.asarray(phi1, float), v1, w1
+
+
+def rollout(
+    x: float,
+    y: float,
+    phi: float,
+    v: float,
+    w: float,
+    v_cmd: Array,
+    w_cmd: Array,
+    limits: VehicleLimits,
+    dt: float,
+    steps: int,
+) -> tuple[Array, Array, Array, Array, Array]:
+    """Roll out S constant commands over `steps` steps at once, no Python loop.
+
+    Each sample k holds (v_cmd[k], w_cmd[k]) for the whole horizon; speed and
+    turn rate ramp towards it at the acceleration limits, exactly as `step`
+    would do step after step. Returns arrays of shape (S, steps) with the
+    state after each step (x, y, phi, v, w).
+    """
+    v_cmd = np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max)[:, None]
+    w_cmd = np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max)[:, None]
+    k = np.arange(1, steps + 1, dtype=float)[None, :]
+    dv = v_cmd - v
+    dw = w_cmd - w
+    vs = v + np.sign(dv) * np.minimum(np.abs(dv), limits.a_max * dt * k)
+    ws = w + np.sign(dw) * np.minimum(np.abs(dw), limits.alpha_max * dt * k)
+    phis_raw = phi + np.cumsum(ws * dt, axis=1)
+    xs = x + np.cumsum(vs * np.cos(phis_raw) * dt, axis=1)
+    ys = y + np.cumsum(vs * np.sin(phis_raw) * dt, axis=1)
+    return xs, ys, np.asarray(wrap_angle(phis_raw)), vs, ws

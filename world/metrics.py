@@ -1,0 +1,326 @@
+"""Mission scoring, independent of the hunting method.
+
+Two parts:
+- `MetricsAccumulator`: the paper's travel distance and turning cost
+  (Tables 2/4/6/8), plus minimum AUV-AUV separation and collision events,
+  updated once per world tick with the truth arrays.
+- Encirclement: an exact test of "the AUVs have encircled the target"
+  (`encircled`) and a tracker that declares the formation formed once the
+  test has held continuously for `hold_s` (`EncirclementTracker`). The paper
+  shows encirclement only in figures; the criteria are ours and named here.
+
+Conventions: positions of AUVs absent from the world are NaN and ignored
+everywhere. Travel distance and turning cost count every AUV with a finite
+position, alive or not (a failed AUV that drifts still travels); minimum
+separation is taken among live AUVs only; collisions count every present
+AUV (a failed AUV is still a body to hit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from world.geometry import TWO_PI
+from world.gridmap import GridMap
+from world.params import param
+
+Array = NDArray[np.float64]
+
+COLLISION_KINDS = ("map", "auv", "obstacle", "target")
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Body sizes the collision counts use."""
+
+    auv_radius_m: float = param(
+        1.0,
+        min=0.0,
+        unit="m",
+        help="AUV body radius for map/obstacle/target contact (our choice: ~2 m hull)",
+    )
+    auv_collision_dist_m: float = param(
+        3.0,
+        min=0.0,
+        unit="m",
+        help="R_d of paper 4.1: two AUVs closer than this have collided (value is our choice)",
+    )
+    target_radius_m: float = param(
+        1.0, min=0.0, unit="m", help="target body radius for AUV-target contact (our choice)"
+    )
+
+
+@dataclass(frozen=True)
+class CollisionEvent:
+    """Start of one contact: kind is map | auv | obstacle | target.
+
+    ids: (auv,) for map and target, (auv_i, auv_j) with i < j for auv,
+    (auv, obstacle_index) for obstacle.
+    """
+
+    KIND: ClassVar[str] = "collision_event"
+    t: float
+    kind: str
+    ids: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class MetricsSummary:
+    """The scores of one mission so far."""
+
+    KIND: ClassVar[str] = "metrics_summary"
+    travel_distance_m: float
+    turning_cost_rad: float
+    min_separation_m: float  # inf if never two live AUVs
+    min_separation_t: float  # time of the minimum (nan if none)
+    n_collisions: int
+    collisions: tuple[CollisionEvent, ...]
+    distance_per_auv: tuple[float, ...]
+    turning_per_auv: tuple[float, ...]
+
+
+class MetricsAccumulator:
+    """Accumulates the scores tick by tick; one instance per mission."""
+
+    def __init__(self, n_auvs: int, config: MetricsConfig | None = None) -> None:
+        self.n = int(n_auvs)
+        self.config = config or MetricsConfig()
+        self.distance_per_auv = np.zeros(self.n)
+        self.turning_per_auv = np.zeros(self.n)
+        self.min_separation = float("inf")
+        self.min_separation_t = float("nan")
+        self.collisions: list[CollisionEvent] = []
+        self.collided = np.zeros(self.n, dtype=bool)  # ever in any contact
+        self.n_updates = 0
+        self._prev: tuple[Array, Array, Array] | None = None
+        self._in_map = np.zeros(self.n, dtype=bool)
+        self._in_auv = np.zeros((self.n, self.n), dtype=bool)
+        self._in_obs = np.zeros((self.n, 0), dtype=bool)
+        self._in_target = np.zeros(self.n, dtype=bool)
+        self._iu = np.triu_indices(self.n, k=1)
+
+    @property
+    def travel_distance(self) -> float:
+        return float(self.distance_per_auv.sum())
+
+    @property
+    def turning_cost(self) -> float:
+        return float(self.turning_per_auv.sum())
+
+    def update(
+        self,
+        t: float,
+        x: ArrayLike,
+        y: ArrayLike,
+        phi: ArrayLike,
+        alive: ArrayLike,
+        chart: GridMap | None = None,
+        obstacles_xy_r: ArrayLike | None = None,
+        target_xy: tuple[float, float] | None = None,
+    ) -> list[CollisionEvent]:
+        """Take the state after a tick; returns the collision events that started now."""
+        x = np.asarray(x, float)
+        y = np.asarray(y, float)
+        phi = np.asarray(phi, float)
+        alive = np.asarray(alive, bool)
+        present = np.isfinite(x) & np.isfinite(y)
+        if self._prev is not None:
+            px, py, pphi = self._prev
+            step = np.hypot(x - px, y - py)
+            turn = np.abs(np.mod(phi - pphi + np.pi, TWO_PI) - np.pi)
+            self.distance_per_auv += np.where(np.isfinite(step), step, 0.0)
+            self.turning_per_auv += np.where(np.isfinite(turn), turn, 0.0)
+        self._prev = (x, y, phi)
+        self.n_updates += 1
+
+        cfg = self.config
+        d = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])  # nan where absent
+        live = present & alive
+        pair_d = d[self._iu]
+        live_pair = live[self._iu[0]] & live[self._iu[1]]
+        if live_pair.any():
+            k = int(np.argmin(np.where(live_pair, pair_d, np.inf)))
+            if pair_d[k] < self.min_separation:
+                self.min_separation = float(pair_d[k])
+                self.min_separation_t = float(t)
+
+        events: list[CollisionEvent] = []
+        # AUV-map
+        if chart is not None:
+            in_map = np.zeros(self.n, dtype=bool)
+            in_map[present] = chart.clearance_at(x[present], y[present]) < cfg.auv_radius_m
+            for i in np.flatnonzero(in_map & ~self._in_map):
+                events.append(CollisionEvent(float(t), "map", (int(i),)))
+            self._in_map = in_map
+        # AUV-AUV (upper triangle only, so each pair once)
+        in_auv = np.zeros((self.n, self.n), dtype=bool)
+        in_auv[self._iu] = pair_d < cfg.auv_collision_dist_m  # nan compares False
+        for i, j in zip(*np.nonzero(in_auv & ~self._in_auv), strict=True):
+            events.append(CollisionEvent(float(t), "auv", (int(i), int(j))))
+        self._in_auv = in_auv
+        # AUV-dynamic obstacle
+        if obstacles_xy_r is not None:
+            ob = np.asarray(obstacles_xy_r, float).reshape(-1, 3)
+            dob = np.hypot(x[:, None] - ob[None, :, 0], y[:, None] - ob[None, :, 1])
+            in_obs = dob < (ob[None, :, 2] + cfg.auv_radius_m)
+            prev = self._in_obs if self._in_obs.shape == in_obs.shape else np.zeros_like(in_obs)
+            for i, k in zip(*np.nonzero(in_obs & ~prev), strict=True):
+                events.append(CollisionEvent(float(t), "obstacle", (int(i), int(k))))
+            self._in_obs = in_obs
+        # AUV-target
+        if target_xy is not None:
+            dt_ = np.hypot(x - target_xy[0], y - target_xy[1])
+            in_target = dt_ < cfg.auv_radius_m + cfg.target_radius_m
+            for i in np.flatnonzero(in_target & ~self._in_target):
+                events.append(CollisionEvent(float(t), "target", (int(i),)))
+            self._in_target = in_target
+
+        for e in events:
+            self.collided[list(e.ids) if e.kind == "auv" else [e.ids[0]]] = True
+        self.collisions.extend(events)
+        return events
+
+    def summary(self) -> MetricsSummary:
+        return MetricsSummary(
+            travel_distance_m=self.travel_distance,
+            turning_cost_rad=self.turning_cost,
+            min_separation_m=self.min_separation,
+            min_separation_t=self.min_separation_t,
+            n_collisions=len(self.collisions),
+            collisions=tuple(self.collisions),
+            distance_per_auv=tuple(float(v) for v in self.distance_per_auv),
+            turning_per_auv=tuple(float(v) for v in self.turning_per_auv),
+        )
+
+
+# --- encirclement -------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class EncirclementCriteria:
+    """When the live AUVs count as having encircled the target (all our choices)."""
+
+    radius_m: float = param(
+        30.0, min=0.0, unit="m", help="encirclement radius r_h the AUVs should hold (paper 5.2.3)"
+    )
+    radius_tol_m: float = param(
+        12.0, min=0.0, unit="m", help="allowed |distance to target - radius_m| for every AUV"
+    )
+    max_gap_deg: float = param(
+        150.0,
+        min=0.0,
+        max=360.0,
+        unit="deg",
+        help="largest allowed angular gap between neighbouring AUVs around the target",
+    )
+    hold_s: float = param(
+        3.0, min=0.0, unit="s", help="the test must hold this long without a break"
+    )
+    min_auvs: int = param(3, min=1, help="fewest live AUVs that can form an encirclement")
+
+
+@dataclass(frozen=True, eq=False)
+class EncirclementCheck:
+    """Outcome of one encirclement test and why.
+
+    radial_errors are signed (distance - radius_m), one per live AUV, in input order.
+    """
+
+    ok: bool
+    max_gap_rad: float
+    radial_errors: Array
+    inside_hull: bool
+    n_auvs: int
+
+
+def angular_gaps(target_xy: tuple[float, float], auv_xy: ArrayLike) -> Array:
+    """Angles (rad) between angularly consecutive AUVs around the target; sums to 2*pi.
+
+    Fewer than two AUVs leave one gap of 2*pi (or none for zero AUVs).
+    """
+    p = np.asarray(auv_xy, float).reshape(-1, 2)
+    if p.shape[0] == 0:
+        return np.zeros(0)
+    a = np.sort(np.arctan2(p[:, 1] - target_xy[1], p[:, 0] - target_xy[0]))
+    return np.append(np.diff(a), TWO_PI - (a[-1] - a[0]))
+
+
+def encircled(
+    target_xy: tuple[float, float], auv_xy_live: ArrayLike, criteria: EncirclementCriteria
+) -> EncirclementCheck:
+    """The encirclement test on one snapshot of the live AUVs.
+
+    ok iff at least min_auvs AUVs, each within radius_tol_m of radius_m from
+    the target, no angular gap above max_gap_deg, and the target strictly
+    inside the AUVs' convex hull. The hull test uses the fact that a point
+    is strictly inside the hull of points around it exactly when their
+    largest angular gap seen from it is below pi (AUVs sitting on the target
+    are left out of that test); with max_gap_deg < 180 it is implied by the
+    gap bound, and matters only for looser bounds.
+    """
+    p = np.asarray(auv_xy_live, float).reshape(-1, 2)
+    n = int(p.shape[0])
+    dist = np.hypot(p[:, 0] - target_xy[0], p[:, 1] - target_xy[1])
+    radial = dist - criteria.radius_m
+    gaps = angular_gaps(target_xy, p)
+    max_gap = float(gaps.max()) if n else TWO_PI
+    around = p[dist > 0.0]
+    hull_gaps = angular_gaps(target_xy, around)
+    inside = bool(around.shape[0] >= 3 and hull_gaps.max() < np.pi - 1e-12)
+    ok = bool(
+        n >= criteria.min_auvs
+        and np.all(np.abs(radial) <= criteria.radius_tol_m)
+        and max_gap <= np.deg2rad(criteria.max_gap_deg) + 1e-12
+        and inside
+    )
+    return EncirclementCheck(ok, max_gap, radial, inside, n)
+
+
+def distance_to_encirclement(
+    target_xy: tuple[float, float], auv_xy_live: ArrayLike, criteria: EncirclementCriteria
+) -> float:
+    """How far the formation is from the ring: the largest |radial error| (m).
+
+    inf with fewer than min_auvs live AUVs. For status lines; it says nothing
+    about the angular gaps (see `encircled` for the full test).
+    """
+    p = np.asarray(auv_xy_live, float).reshape(-1, 2)
+    if p.shape[0] < criteria.min_auvs:
+        return float("inf")
+    dist = np.hypot(p[:, 0] - target_xy[0], p[:, 1] - target_xy[1])
+    return float(np.max(np.abs(dist - criteria.radius_m)))
+
+
+@dataclass
+class EncirclementTracker:
+    """Holds the encirclement state over time; latches once formed.
+
+    formed becomes True at the first tick where `encircled` has been ok
+    continuously for at least hold_s (ok at every update since ok_since);
+    capture_time is that tick's time, i.e. the end of the hold.
+    """
+
+    criteria: EncirclementCriteria = field(default_factory=EncirclementCriteria)
+    ok_since: float | None = None
+    formed: bool = False
+    capture_time: float | None = None
+    last: EncirclementCheck | None = None
+
+    def update(
+        self, t: float, target_xy: tuple[float, float], auv_xy_live: ArrayLike
+    ) -> EncirclementCheck:
+        check = encircled(target_xy, auv_xy_live, self.criteria)
+        self.last = check
+        if check.ok:
+            if self.ok_since is None:
+                self.ok_since = float(t)
+            if not self.formed and t - self.ok_since >= self.criteria.hold_s - 1e-9:
+                self.formed = True
+                self.capture_time = float(t)
+        else:
+            self.ok_since = None
+        return check

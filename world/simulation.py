@@ -1,0 +1,276 @@
+"""The world as one object: AUVs, target, dynamic obstacles, sensing and scoring.
+
+`World` owns the truth and simulated time. Each tick a host asks it for what
+every AUV senses (`sense`), hands it the latest command of each AUV
+(`set_command`), and calls `step`. It never does I/O; the hosts in swarm/
+turn its outputs into messages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from world.gridmap import GridMap
+from world.kinematics import VehicleLimits, step
+from world.metrics import (
+    EncirclementCheck,
+    EncirclementCriteria,
+    EncirclementTracker,
+    MetricsAccumulator,
+    MetricsConfig,
+    distance_to_encirclement,
+)
+from world.obstacles import DynamicObstacleSpec, ObstacleField
+from world.sonar import SonarConfig, observe
+from world.target import TargetConfig, TargetController
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TargetSetup:
+    x: float
+    y: float
+    heading: float
+    speed: float
+    max_speed: float
+    goal: tuple[float, float]
+    behaviour: TargetConfig = field(default_factory=TargetConfig)
+
+
+@dataclass(frozen=True, eq=False)
+class WorldSetup:
+    """Plain values a World is built from (the swarm layer fills it from a scenario)."""
+
+    chart: GridMap
+    dt: float
+    auv_ids: tuple[int, ...]
+    auv_init: tuple[tuple[float, float, float, float], ...]  # (x, y, heading, speed)
+    limits: VehicleLimits
+    target: TargetSetup
+    obstacles: tuple[DynamicObstacleSpec, ...] = ()
+    sonar: SonarConfig = field(default_factory=SonarConfig)
+    criteria: EncirclementCriteria = field(default_factory=EncirclementCriteria)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    target_fix_period_s: float = 1.0
+    target_fix_noise_m: float = 2.0
+    nav_noise_m: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Sensed:
+    """What one AUV senses this tick (converted into an Observation message by the host)."""
+
+    auv_id: int
+    x: float
+    y: float
+    phi: float
+    v: float
+    w: float
+    contacts: tuple[tuple[str, int, float, float, float, float, float], ...]
+    target_fix: tuple[float, float, float] | None
+    failed: bool
+
+
+class World:
+    """Ground truth and physics of one mission."""
+
+    def __init__(self, setup: WorldSetup) -> None:
+        self.setup = setup
+        self.chart = setup.chart
+        self.dt = setup.dt
+        self.rng = np.random.default_rng(np.random.SeedSequence([setup.seed, 0xA0]))
+        init = np.asarray(setup.auv_init, float).reshape(-1, 4)
+        self.ids = tuple(setup.auv_ids)
+        self.index = {aid: i for i, aid in enumerate(self.ids)}
+        n = len(self.ids)
+        self.x, self.y, self.phi = init[:, 0].copy(), init[:, 1].copy(), init[:, 2].copy()
+        self.v, self.w = init[:, 3].copy(), np.zeros(n)
+        self.v_cmd, self.w_cmd = np.zeros(n), np.zeros(n)
+        self.failed = np.zeros(n, dtype=bool)
+        self.fail_turn = np.zeros(n)
+        ts = setup.target
+        self.target_limits = VehicleLimits(
+            v_max=ts.max_speed,
+            w_max=setup.limits.w_max,
+            a_max=setup.limits.a_max,
+            alpha_max=setup.limits.alpha_max,
+        )
+        self.target_ctl = TargetController(ts.behaviour, self.target_limits)
+        self.tx, self.ty, self.tphi = np.array([ts.x]), np.array([ts.y]), np.array([ts.heading])
+        self.tv, self.tw = np.array([ts.speed]), np.zeros(1)
+        self.obstacles = ObstacleField.from_specs(
+            setup.obstacles,
+            bounds=(0.0, 0.0, self.chart.width, self.chart.height),
+            chart=self.chart,
+        )
+        self.metrics = MetricsAccumulator(n, setup.metrics)
+        self.tracker = EncirclementTracker(setup.criteria)
+        self.t = 0.0
+        self.tick = 0
+        self.target_reached = False
+        self._next_fix_t = 0.0
+        self.metrics.update(
+            self.t,
+            self.x,
+            self.y,
+            self.phi,
+            ~self.failed,
+            self.chart,
+            self._obstacles_xyr(),
+            self.target_xy,
+        )
+
+    # --- views ---------------------------------------------------------------------
+    @property
+    def target_xy(self) -> tuple[float, float]:
+        return float(self.tx[0]), float(self.ty[0])
+
+    @property
+    def target_heading(self) -> float:
+        return float(self.tphi[0])
+
+    @property
+    def alive(self) -> NDArray[np.bool_]:
+        return ~self.failed
+
+    @property
+    def done(self) -> bool:
+        return self.tracker.formed or self.target_reached
+
+    def live_xy(self) -> Array:
+        return np.stack([self.x[self.alive], self.y[self.alive]], axis=1)
+
+    def encirclement_error_m(self) -> float:
+        return distance_to_encirclement(self.target_xy, self.live_xy(), self.setup.criteria)
+
+    @property
+    def last_check(self) -> EncirclementCheck | None:
+        return self.tracker.last
+
+    def _obstacles_xyr(self) -> Array:
+        return self.obstacles.xy_r() if len(self.obstacles) else np.zeros((0, 3))
+
+    # --- control inputs ------------------------------------------------------------
+    def set_command(self, auv_id: int, v: float, w: float) -> None:
+        i = self.index.get(auv_id)
+        if i is None or self.failed[i]:
+            return
+        self.v_cmd[i], self.w_cmd[i] = v, w
+
+    def fail(self, auv_id: int, turn_rate: float) -> None:
+        """The vehicle fails: it no longer steers and drifts on a fixed turn rate."""
+        i = self.index[auv_id]
+        self.failed[i] = True
+        self.fail_turn[i] = turn_rate
+
+    # --- sensing ---------------------------------------------------------------
+    def sense(self) -> list[Sensed]:
+        """What every AUV senses now: own nav fix, sonar contacts, target fix if due."""
+        s = self.setup
+        n = len(self.ids)
+        ox = self.obstacles
+        nobs = len(ox)
+        px = np.concatenate([self.tx, ox.x]) if nobs else self.tx
+        py = np.concatenate([self.ty, ox.y]) if nobs else self.ty
+        seen = observe(self.x, self.y, self.phi, px, py, s.sonar, self.chart, self.rng)
+        fix = None
+        if s.target_fix_period_s > 0 and self.t >= self._next_fix_t - 1e-9:
+            self._next_fix_t = self.t + s.target_fix_period_s
+            noise = (
+                self.rng.normal(0.0, s.target_fix_noise_m, 2) if s.target_fix_noise_m else (0, 0)
+            )
+            fix = (self.t, float(self.tx[0] + noise[0]), float(self.ty[0] + noise[1]))
+        nav = self.rng.normal(0.0, s.nav_noise_m, (2, n)) if s.nav_noise_m > 0 else np.zeros((2, n))
+        tvx = float(self.tv[0] * np.cos(self.tphi[0]))
+        tvy = float(self.tv[0] * np.sin(self.tphi[0]))
+        out = []
+        for i, aid in enumerate(self.ids):
+            contacts = []
+            for j in np.flatnonzero(seen.visible[i]):
+                cx, cy = float(seen.x[i, j]), float(seen.y[i, j])
+                if j == 0:
+                    contacts.append(("target", 0, cx, cy, tvx, tvy, s.metrics.target_radius_m))
+                else:
+                    k = j - 1
+                    contacts.append(
+                        (
+                            "obstacle",
+                            int(k),
+                            cx,
+                            cy,
+                            float(ox.vx[k]),
+                            float(ox.vy[k]),
+                            float(ox.radius[k]),
+                        )
+                    )
+            out.append(
+                Sensed(
+                    aid,
+                    float(self.x[i] + nav[0, i]),
+                    float(self.y[i] + nav[1, i]),
+                    float(self.phi[i]),
+                    float(self.v[i]),
+                    float(self.w[i]),
+                    tuple(contacts),
+                    fix,
+                    bool(self.failed[i]),
+                )
+            )
+        return out
+
+    # --- physics ---------------------------------------------------------------------
+    def step(self) -> None:
+        """Advance the world by dt: target, obstacles, AUVs, then score."""
+        dt = self.dt
+        s = self.setup
+        if not self.target_reached:
+            tv, tw = self.target_ctl.command(
+                float(self.tx[0]),
+                float(self.ty[0]),
+                float(self.tphi[0]),
+                float(self.tv[0]),
+                float(self.tw[0]),
+                s.target.goal,
+                self.chart,
+                self._obstacles_xyr(),
+                self.rng,
+            )
+            self.tx, self.ty, self.tphi, self.tv, self.tw = step(
+                self.tx,
+                self.ty,
+                self.tphi,
+                self.tv,
+                self.tw,
+                np.array([tv]),
+                np.array([tw]),
+                self.target_limits,
+                dt,
+            )
+        if len(self.obstacles):
+            self.obstacles.step(dt, self.rng)
+        v_cmd = np.where(self.failed, self.v * (1.0 - 0.02 * dt), self.v_cmd)
+        w_cmd = np.where(self.failed, self.fail_turn, self.w_cmd)
+        self.x, self.y, self.phi, self.v, self.w = step(
+            self.x, self.y, self.phi, self.v, self.w, v_cmd, w_cmd, s.limits, dt
+        )
+        self.tick += 1
+        self.t = self.tick * dt
+        self.metrics.update(
+            self.t,
+            self.x,
+            self.y,
+            self.phi,
+            self.alive,
+            self.chart,
+            self._obstacles_xyr(),
+            self.target_xy,
+        )
+        if not self.tracker.formed:
+            self.tracker.update(self.t, self.target_xy, self.live_xy())
+        if not self.tracker.formed and self.target_ctl.reached(*self.target_xy, s.target.goal):
+            self.target_reached = True

@@ -1,0 +1,230 @@
+"""The moving target ("enemy AUV"): heads for its own goal and avoids obstacles.
+
+The paper only says the target is driven towards a goal point; how it
+avoids obstacles is ours. It uses a heading fan, cheap and predictable:
+
+1. Candidate headings spread over the full circle, measured from the goal
+   direction (optionally jittered by `heading_noise_std`).
+2. Each candidate is a straight look-ahead segment of `lookahead_m` (cut at
+   the goal). It is free when it keeps `clearance_m` from the static map and
+   `obstacle_margin_m` beyond every dynamic obstacle's circle (and, with
+   `avoid_auvs`, beyond the AUVs it is handed).
+3. The free candidate nearest the goal direction wins; a small hysteresis
+   term towards the previous choice breaks near-ties so the target does not
+   flip between the two sides of an obstacle. Because the weight is < 1 the
+   goal direction itself always wins when free.
+4. It commands its maximum speed whenever something is free, and stops and
+   turns towards the most open heading when nothing is.
+
+When the target is already closer to something than the margin (squeezed
+past a corner), a candidate is still free if it moves away: the required
+clearance ramps from just under the current clearance up to the full margin
+along the segment, so it can always back out, and parallel sliding closer
+and closer to a wall is refused.
+
+The turn-rate command respects the angular acceleration limit so the target
+does not overshoot its chosen heading: w = sign(e) * min(w_max, k*|e|,
+sqrt(2*alpha*|e|)). Integrate with world.kinematics.step and the target's own
+VehicleLimits (v_max = its maximum speed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from world.geometry import TWO_PI
+from world.gridmap import GridMap
+from world.kinematics import VehicleLimits
+from world.params import param
+
+Array = NDArray[np.float64]
+_NO_CIRCLES = np.zeros((0, 3))
+
+
+@dataclass(frozen=True)
+class TargetConfig:
+    """Behaviour of the moving target (all our choices: the paper gives none)."""
+
+    lookahead_m: float = param(
+        30.0, min=1.0, unit="m", help="length of each straight look-ahead segment (our choice)"
+    )
+    n_headings: int = param(
+        72, min=4, help="candidate headings over the full circle (our choice; 72 = every 5 deg)"
+    )
+    heading_noise_std: float = param(
+        0.0, min=0.0, unit="rad", help="std of Gaussian jitter on the goal direction per command"
+    )
+    clearance_m: float = param(
+        8.0, min=0.0, unit="m", help="clearance kept from static map cells (our choice)"
+    )
+    obstacle_margin_m: float = param(
+        5.0,
+        min=0.0,
+        unit="m",
+        help="gap kept beyond a dynamic obstacle's (or avoided AUV's) circle (our choice)",
+    )
+    goal_radius_m: float = param(
+        15.0, min=0.0, unit="m", help="target has reached its goal within this distance"
+    )
+    avoid_auvs: bool = param(
+        False, help="also steer clear of the hunting AUVs it is handed (default: ignores them)"
+    )
+    auv_radius_m: float = param(
+        1.0, min=0.0, unit="m", help="radius given to each AUV when avoid_auvs is on"
+    )
+    turn_gain: float = param(
+        2.0, min=0.0, unit="1/s", help="proportional gain from heading error to turn rate"
+    )
+    hysteresis: float = param(
+        0.5,
+        min=0.0,
+        max=0.99,
+        help="weight on deviation from the previous chosen heading; < 1 keeps goal priority",
+    )
+
+
+class TargetController:
+    """Steering of the target; keeps only its previous chosen heading (for hysteresis)."""
+
+    def __init__(self, config: TargetConfig, limits: VehicleLimits) -> None:
+        self.config = config
+        self.limits = limits
+        n = config.n_headings
+        k = np.arange(n)
+        # Offsets 0, +d, -d, +2d, -2d, ...: the order is the tie-break.
+        signed = np.where(k % 2 == 1, (k + 1) // 2, -(k // 2)).astype(float)
+        self._offsets = np.mod(signed * (TWO_PI / n) + np.pi, TWO_PI) - np.pi
+        self._prev: float | None = None
+
+    def reset(self) -> None:
+        self._prev = None
+
+    def reached(self, x: float, y: float, goal_xy: tuple[float, float]) -> bool:
+        return float(np.hypot(goal_xy[0] - x, goal_xy[1] - y)) <= self.config.goal_radius_m
+
+    def command(
+        self,
+        x: float,
+        y: float,
+        phi: float,
+        v: float,
+        w: float,
+        goal_xy: tuple[float, float],
+        chart: GridMap | None,
+        obstacles_xy_r: ArrayLike | None,
+        rng: np.random.Generator | None = None,
+        auvs_xy: ArrayLike | None = None,
+    ) -> tuple[float, float]:
+        """(v_cmd, w_cmd) for this tick; (0, 0) once within goal_radius_m of the goal.
+
+        `obstacles_xy_r` is an (n, 3) array of dynamic obstacle (x, y, radius);
+        `auvs_xy` (n, 2) is used only when `config.avoid_auvs` (pass what the
+        target can see). `rng` is needed only with heading noise. `v` and `w`
+        are accepted for the common controller signature; the choice does not
+        depend on them.
+        """
+        cfg = self.config
+        gx, gy = goal_xy
+        d_goal = float(np.hypot(gx - x, gy - y))
+        if d_goal <= cfg.goal_radius_m:
+            return 0.0, 0.0
+        desired = float(np.arctan2(gy - y, gx - x))
+        if cfg.heading_noise_std > 0.0:
+            if rng is None:
+                raise ValueError("heading_noise_std > 0 needs an rng")
+            desired += float(rng.normal(0.0, cfg.heading_noise_std))
+        cand = desired + self._offsets
+        cu, su = np.cos(cand), np.sin(cand)
+        length = max(min(cfg.lookahead_m, d_goal), 1.0)
+
+        free_len = np.full(cand.shape, np.inf)
+        if chart is not None:
+            free_len = np.minimum(free_len, self._static_free_len(x, y, cu, su, length, chart))
+        circles = self._circles(obstacles_xy_r, auvs_xy)
+        if circles.shape[0]:
+            free_len = np.minimum(free_len, _circle_free_len(x, y, cu, su, length, circles))
+        free = free_len >= length
+
+        if free.any():
+            cost = np.abs(self._offsets)
+            if self._prev is not None:
+                cost = cost + cfg.hysteresis * np.abs(
+                    np.mod(cand - self._prev + np.pi, TWO_PI) - np.pi
+                )
+            cost = np.where(free, cost, np.inf)
+            best = int(np.argmin(cost))
+            v_cmd = self.limits.v_max
+        else:
+            # Nothing is free: stop and face the most open direction (ties: nearest the goal).
+            best = int(np.argmax(free_len))
+            v_cmd = 0.0
+        chosen = float(cand[best])
+        self._prev = chosen
+        err = float(np.mod(chosen - phi + np.pi, TWO_PI) - np.pi)
+        mag = min(
+            self.limits.w_max,
+            cfg.turn_gain * abs(err),
+            float(np.sqrt(2.0 * self.limits.alpha_max * abs(err))),
+        )
+        return float(v_cmd), float(np.copysign(mag, err))
+
+    # --- free length of each candidate segment ----------------------------------
+    def _static_free_len(
+        self, x: float, y: float, cu: Array, su: Array, length: float, chart: GridMap
+    ) -> Array:
+        """Distance along each candidate until the map clearance falls short (inf if never)."""
+        step = chart.resolution
+        s = np.minimum(np.arange(1, int(np.ceil(length / step)) + 1, dtype=float) * step, length)
+        px = np.append((x + cu[:, None] * s).ravel(), x)  # last point: where the target is
+        py = np.append((y + su[:, None] * s).ravel(), y)
+        clr_all = chart.clearance_at(px, py)
+        c0 = clr_all[-1]
+        clr = clr_all[:-1].reshape(cu.shape[0], s.shape[0])
+        # Full margin when already clear; otherwise ramp up to it from just under the current
+        # clearance (lets the target back out within +-60 deg of straight away, never closer).
+        need = np.minimum(self.config.clearance_m, c0 - 0.5 * step + 0.5 * s)
+        bad = clr <= need
+        first = np.argmax(bad, axis=1)
+        return np.where(bad[np.arange(bad.shape[0]), first], s[first] - step, np.inf)
+
+    def _circles(self, obstacles_xy_r: ArrayLike | None, auvs_xy: ArrayLike | None) -> Array:
+        """(n, 3) circles to keep clear of, radius including the margin."""
+        cfg = self.config
+        ob = None
+        if obstacles_xy_r is not None:
+            ob = np.array(obstacles_xy_r, dtype=float).reshape(-1, 3)
+            ob[:, 2] += cfg.obstacle_margin_m
+        if cfg.avoid_auvs and auvs_xy is not None:
+            au = np.asarray(auvs_xy, float).reshape(-1, 2)
+            r = np.full((au.shape[0], 1), cfg.auv_radius_m + cfg.obstacle_margin_m)
+            au = np.hstack([au, r])
+            ob = au if ob is None else np.vstack([ob, au])
+        return _NO_CIRCLES if ob is None else ob
+
+
+def _circle_free_len(
+    x: float, y: float, cu: Array, su: Array, length: float, circles: Array
+) -> Array:
+    """Distance along each candidate until it enters a circle it is not already inside.
+
+    A segment is blocked by a circle when it comes closer to the centre than
+    both the circle's radius and the current distance (so moving away from a
+    circle the target is already inside is allowed).
+    """
+    rx = circles[:, 0] - x
+    ry = circles[:, 1] - y
+    rad = circles[:, 2]
+    d0 = np.hypot(rx, ry)
+    along = cu[:, None] * rx[None, :] + su[:, None] * ry[None, :]  # (H, K)
+    t = np.clip(along, 0.0, length)
+    dist = np.hypot(rx[None, :] - t * cu[:, None], ry[None, :] - t * su[:, None])
+    limit = np.minimum(rad, d0 - 0.5)[None, :]
+    blocked = dist < limit
+    # Where blocked, the entry point along the segment (closest approach minus half-chord).
+    half_chord = np.sqrt(np.maximum(limit**2 - (rx[None, :] * su[:, None]
+                                                - ry[None, :] * cu[:, None]) ** 2, 0.0))
+    entry = np.clip(along - half_chord, 0.0, np.nextafter(length, 0.0))
+    return np.where(blocked, entry, np.inf).min(axis=1)
