@@ -93,7 +93,8 @@ def _convert(tp: Any, value: Any, file: str, key: str, meta: dict[str, Any]) -> 
         if len(value) != len(args):
             raise ConfigError(file, key, f"expected {_describe(tp)}, got {len(value)} values")
         return tuple(
-            _convert(a, v, file, f"{key}[{i}]", meta) for i, (a, v) in enumerate(zip(args, value, strict=True))
+            _convert(a, v, file, f"{key}[{i}]", meta)
+            for i, (a, v) in enumerate(zip(args, value, strict=True))
         )
     if dataclasses.is_dataclass(tp):
         if type(value) is not dict:

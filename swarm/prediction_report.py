@@ -13,8 +13,10 @@ from agents.hunting.prediction_eval import (
     compare_predictors,
 )
 
-_LABELS = {"polynomial": "polynomial (held-out degree, guarded)",
-           "constant_velocity": "constant velocity"}
+_LABELS = {
+    "polynomial": "polynomial (held-out degree, guarded)",
+    "constant_velocity": "constant velocity",
+}
 
 
 def prediction_rmse_table(seed: int = 0, config: PredictionEvalConfig | None = None) -> dict:

@@ -31,8 +31,9 @@ def _segments_cross(p1, p2, q1, q2) -> bool:
 
 def test_clockwise_angle_convention() -> None:
     pts = np.array([[1.0, 0.0], [0.0, -1.0], [-1.0, 0.0], [0.0, 1.0]])
-    np.testing.assert_allclose(clockwise_angle(pts, (0.0, 0.0), 0.0),
-                               [0, np.pi / 2, np.pi, 3 * np.pi / 2])
+    np.testing.assert_allclose(
+        clockwise_angle(pts, (0.0, 0.0), 0.0), [0, np.pi / 2, np.pi, 3 * np.pi / 2]
+    )
 
 
 def test_polar_assignment_hand_made_case() -> None:
@@ -74,7 +75,8 @@ def test_polar_best_shift_rotates_and_fixed_phase_is_paper() -> None:
     st.integers(min_value=1, max_value=5).flatmap(
         lambda m: st.lists(
             st.lists(st.integers(min_value=0, max_value=9), min_size=m, max_size=m),
-            min_size=m, max_size=m,
+            min_size=m,
+            max_size=m,
         )
     )
 )
@@ -85,8 +87,9 @@ def test_bottleneck_matches_brute_force(rows: list[list[int]]) -> None:
     assert sorted(cols.tolist()) == list(range(m))
     perms = [np.array(p) for p in itertools.permutations(range(m))]
     best_max = min(assignment_cost(cost, p)[0] for p in perms)
-    best_sum = min(assignment_cost(cost, p)[1] for p in perms
-                   if assignment_cost(cost, p)[0] == best_max)
+    best_sum = min(
+        assignment_cost(cost, p)[1] for p in perms if assignment_cost(cost, p)[0] == best_max
+    )
     got_max, got_sum = assignment_cost(cost, cols)
     assert got_max == best_max
     assert got_sum == best_sum
@@ -101,8 +104,13 @@ def test_assign_dispatch() -> None:
     lim = VehicleLimits()
     base, heading = (0.0, 0.0), 0.0
     pts = potential_points(base, heading, 30.0, 3)
-    states = np.array([[200.0, 0.0, np.pi, 0.0, 0.0], [-200.0, 10.0, 0.0, 0.0, 0.0],
-                       [-200.0, -10.0, 0.0, 0.0, 0.0]])
+    states = np.array(
+        [
+            [200.0, 0.0, np.pi, 0.0, 0.0],
+            [-200.0, 10.0, 0.0, 0.0, 0.0],
+            [-200.0, -10.0, 0.0, 0.0, 0.0],
+        ]
+    )
     for method in ("polar", "optimal"):
         cols = assign(method, states, base, heading, pts, lim)
         assert cols[0] == 0  # the AUV ahead takes the point ahead

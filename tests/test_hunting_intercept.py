@@ -142,8 +142,15 @@ def test_encounter_is_earliest_reachable_and_base_is_slowest() -> None:
     rng = np.random.default_rng(0)
     ts = 5.0 + np.arange(0.0, 200.0, 1.0)
     track = np.column_stack((250.0 - 0.8 * (ts - 5), 250.0 + 0.6 * (ts - 5)))
-    states = np.column_stack((rng.uniform(0, 500, 5), rng.uniform(0, 500, 5),
-                              rng.uniform(-np.pi, np.pi, 5), np.zeros(5), np.zeros(5)))
+    states = np.column_stack(
+        (
+            rng.uniform(0, 500, 5),
+            rng.uniform(0, 500, 5),
+            rng.uniform(-np.pi, np.pi, 5),
+            np.zeros(5),
+            np.zeros(5),
+        )
+    )
     idx, times = encounter_points(states, ts, track, LIM, now=5.0)
     reach = reach_times(states, track[:, 0], track[:, 1], LIM)
     for i in range(5):

@@ -152,32 +152,33 @@ def test_hysteresis_keeps_the_previous_assignment(method: str) -> None:
 
 
 def test_hysteresis_prevents_flapping_under_jitter() -> None:
-    """Two AUVs equidistant from two slots, jittered each replan: assignments must not flap."""
+    """Two AUVs side by side north of a loitering target, jittered: no flapping with a margin."""
     ids = (1, 2)
     flips = {}
-    for hysteresis in (0.0, 0.2):
-        cfg = dataclasses.replace(HuntingConfig(), assignment="optimal", hysteresis=hysteresis)
-        hp = HuntPlanner(cfg, LIM, ids)
-        for t in range(31):
-            hp.observe_target(float(t), 100.0 + t, 0.0)  # east at 1 m/s
-        rng = np.random.default_rng(5)
-        task, changes = None, 0
-        for k in range(30):
-            now = 30.0 + k * cfg.period_s
-            hp.observe_target(now, 100.0 + now, 0.0)
-            # Both AUVs far north of the target's line: slots E and W of the base point
-            # are about equally far; tiny jitter decides which is "optimal".
-            j = rng.normal(0.0, 0.5, 2)
-            states = {1: (100.0 + now + 40 + j[0], 200.0, -1.57, 0.0, 0.0),
-                      2: (100.0 + now + 40 - j[1], 201.0, -1.57, 0.0, 0.0)}
-            new = hp.plan(now, states, ids, task)
-            assert new is not None
-            if task is not None and new.assignment != task.assignment:
-                changes += 1
-            task = new
-        flips[hysteresis] = changes
-    assert flips[0.0] >= 3  # the set-up really is ambiguous
-    assert flips[0.2] <= 1
+    for method in ("optimal", "polar"):
+        for hysteresis in (0.0, 0.2):
+            cfg = dataclasses.replace(HuntingConfig(), assignment=method, hysteresis=hysteresis)
+            hp = HuntPlanner(cfg, LIM, ids)
+            rng = np.random.default_rng(5)
+            task, changes = None, 0
+            for k in range(30):
+                now = k * cfg.period_s
+                hp.observe_target(now, 250.0, 250.0)
+                # Slots are E and W of the target; which AUV is further east is noise.
+                j = rng.normal(0.0, 0.5, 2)
+                states = {
+                    1: (250.0 + j[0], 400.0, -1.57, 0.0, 0.0),
+                    2: (250.0 + j[1], 400.0, -1.57, 0.0, 0.0),
+                }
+                new = hp.plan(now, states, ids, task)
+                assert new is not None
+                if task is not None and new.assignment != task.assignment:
+                    changes += 1
+                task = new
+            flips[method, hysteresis] = changes
+    for method in ("optimal", "polar"):
+        assert flips[method, 0.0] >= 5  # the set-up really is ambiguous
+        assert flips[method, 0.2] == 0
 
 
 def _task() -> TaskState:
@@ -210,7 +211,8 @@ def test_goal_for_moves_with_the_target_once_closing_in() -> None:
     g3 = goal_for(task, aid, (100.0, bx, by, vy, -vx), (0.0, 0.0), 100.0, cfg)
     assert math.dist(g3, (bx, by)) == pytest.approx(30.0)
     assert math.atan2(g3[1] - by, g3[0] - bx) == pytest.approx(
-        math.remainder(ang - math.pi / 2, 2 * math.pi))
+        math.remainder(ang - math.pi / 2, 2 * math.pi)
+    )
 
 
 def test_goal_for_close_auv_follows_slot_and_unplanned_auv_tracks() -> None:

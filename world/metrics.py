@@ -98,10 +98,10 @@ class MetricsAccumulator:
         self.n_updates = 0
         self._prev: tuple[Array, Array, Array] | None = None
         self._in_map = np.zeros(self.n, dtype=bool)
-        self._in_auv = np.zeros((self.n, self.n), dtype=bool)
         self._in_obs = np.zeros((self.n, 0), dtype=bool)
         self._in_target = np.zeros(self.n, dtype=bool)
         self._iu = np.triu_indices(self.n, k=1)
+        self._in_auv = np.zeros(self._iu[0].shape[0], dtype=bool)  # per pair i < j
 
     @property
     def travel_distance(self) -> float:
@@ -128,39 +128,49 @@ class MetricsAccumulator:
         phi = np.asarray(phi, float)
         alive = np.asarray(alive, bool)
         present = np.isfinite(x) & np.isfinite(y)
+        all_present = bool(present.all())
         if self._prev is not None:
             px, py, pphi = self._prev
             step = np.hypot(x - px, y - py)
             turn = np.abs(np.mod(phi - pphi + np.pi, TWO_PI) - np.pi)
-            self.distance_per_auv += np.where(np.isfinite(step), step, 0.0)
-            self.turning_per_auv += np.where(np.isfinite(turn), turn, 0.0)
+            if all_present and np.isfinite(step).all() and np.isfinite(turn).all():
+                self.distance_per_auv += step
+                self.turning_per_auv += turn
+            else:
+                self.distance_per_auv += np.nan_to_num(step, nan=0.0)
+                self.turning_per_auv += np.nan_to_num(turn, nan=0.0)
         self._prev = (x, y, phi)
         self.n_updates += 1
 
         cfg = self.config
-        d = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])  # nan where absent
+        i_, j_ = self._iu
+        pair_d = np.hypot(x[i_] - x[j_], y[i_] - y[j_])  # nan where either is absent
         live = present & alive
-        pair_d = d[self._iu]
-        live_pair = live[self._iu[0]] & live[self._iu[1]]
+        live_pair = live[i_] & live[j_]
         if live_pair.any():
-            k = int(np.argmin(np.where(live_pair, pair_d, np.inf)))
-            if pair_d[k] < self.min_separation:
-                self.min_separation = float(pair_d[k])
+            dmin = float(np.min(pair_d[live_pair]))
+            if dmin < self.min_separation:
+                self.min_separation = dmin
                 self.min_separation_t = float(t)
 
         events: list[CollisionEvent] = []
         # AUV-map
         if chart is not None:
-            in_map = np.zeros(self.n, dtype=bool)
-            in_map[present] = chart.clearance_at(x[present], y[present]) < cfg.auv_radius_m
-            for i in np.flatnonzero(in_map & ~self._in_map):
-                events.append(CollisionEvent(float(t), "map", (int(i),)))
+            if all_present:
+                in_map = chart.clearance_at(x, y) < cfg.auv_radius_m
+            else:
+                in_map = np.zeros(self.n, dtype=bool)
+                in_map[present] = chart.clearance_at(x[present], y[present]) < cfg.auv_radius_m
+            new = in_map & ~self._in_map
+            if new.any():
+                events += [CollisionEvent(float(t), "map", (int(i),)) for i in np.flatnonzero(new)]
             self._in_map = in_map
-        # AUV-AUV (upper triangle only, so each pair once)
-        in_auv = np.zeros((self.n, self.n), dtype=bool)
-        in_auv[self._iu] = pair_d < cfg.auv_collision_dist_m  # nan compares False
-        for i, j in zip(*np.nonzero(in_auv & ~self._in_auv), strict=True):
-            events.append(CollisionEvent(float(t), "auv", (int(i), int(j))))
+        # AUV-AUV: each pair once (i < j); nan distances compare False
+        in_auv = pair_d < cfg.auv_collision_dist_m
+        new = in_auv & ~self._in_auv
+        if new.any():
+            events += [CollisionEvent(float(t), "auv", (int(i_[k]), int(j_[k])))
+                       for k in np.flatnonzero(new)]  # fmt: skip
         self._in_auv = in_auv
         # AUV-dynamic obstacle
         if obstacles_xy_r is not None:
@@ -168,15 +178,19 @@ class MetricsAccumulator:
             dob = np.hypot(x[:, None] - ob[None, :, 0], y[:, None] - ob[None, :, 1])
             in_obs = dob < (ob[None, :, 2] + cfg.auv_radius_m)
             prev = self._in_obs if self._in_obs.shape == in_obs.shape else np.zeros_like(in_obs)
-            for i, k in zip(*np.nonzero(in_obs & ~prev), strict=True):
-                events.append(CollisionEvent(float(t), "obstacle", (int(i), int(k))))
+            new = in_obs & ~prev
+            if new.any():
+                events += [CollisionEvent(float(t), "obstacle", (int(i), int(k)))
+                           for i, k in zip(*np.nonzero(new), strict=True)]  # fmt: skip
             self._in_obs = in_obs
         # AUV-target
         if target_xy is not None:
-            dt_ = np.hypot(x - target_xy[0], y - target_xy[1])
-            in_target = dt_ < cfg.auv_radius_m + cfg.target_radius_m
-            for i in np.flatnonzero(in_target & ~self._in_target):
-                events.append(CollisionEvent(float(t), "target", (int(i),)))
+            d_t = np.hypot(x - target_xy[0], y - target_xy[1])
+            in_target = d_t < cfg.auv_radius_m + cfg.target_radius_m
+            new = in_target & ~self._in_target
+            if new.any():
+                events += [CollisionEvent(float(t), "target", (int(i),))
+                           for i in np.flatnonzero(new)]  # fmt: skip
             self._in_target = in_target
 
         for e in events:
@@ -268,9 +282,14 @@ def encircled(
     radial = dist - criteria.radius_m
     gaps = angular_gaps(target_xy, p)
     max_gap = float(gaps.max()) if n else TWO_PI
-    around = p[dist > 0.0]
-    hull_gaps = angular_gaps(target_xy, around)
-    inside = bool(around.shape[0] >= 3 and hull_gaps.max() < np.pi - 1e-12)
+    off = dist > 0.0
+    if off.all():
+        inside = bool(n >= 3 and max_gap < np.pi - 1e-12)
+    else:
+        around = p[off]
+        inside = bool(
+            around.shape[0] >= 3 and angular_gaps(target_xy, around).max() < np.pi - 1e-12
+        )
     ok = bool(
         n >= criteria.min_auvs
         and np.all(np.abs(radial) <= criteria.radius_tol_m)

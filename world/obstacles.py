@@ -71,14 +71,13 @@ class DynamicObstacleSpec:
 class ObstacleField:
     """All dynamic obstacles as arrays; mutable, stepped in place by the world.
 
-    `bounds` = (x_min, y_min, x_max, y_max) of the mission area; `chart`, if
-    given, makes obstacles bounce off static map cells too.
+    `pos` and `vel` are (2, n) arrays (rows x and y; `x`, `y`, `vx`, `vy` are
+    views of them). `bounds` = (x_min, y_min, x_max, y_max) of the mission
+    area; `chart`, if given, makes obstacles bounce off static map cells too.
     """
 
-    x: Array
-    y: Array
-    vx: Array
-    vy: Array
+    pos: Array
+    vel: Array
     diameter: Array
     max_speed: Array
     noise_std: Array
@@ -96,14 +95,13 @@ class ObstacleField:
             return np.asarray(vals, dtype=float).reshape(-1)
 
         heading = arr([s.heading for s in specs])
-        speed = np.minimum(arr([s.speed for s in specs]), arr([s.max_speed for s in specs]))
+        max_speed = arr([s.max_speed for s in specs])
+        speed = np.minimum(arr([s.speed for s in specs]), max_speed)
         return cls(
-            x=arr([s.x for s in specs]),
-            y=arr([s.y for s in specs]),
-            vx=speed * np.cos(heading),
-            vy=speed * np.sin(heading),
+            pos=np.array([arr([s.x for s in specs]), arr([s.y for s in specs])]),
+            vel=np.array([speed * np.cos(heading), speed * np.sin(heading)]),
             diameter=arr([s.diameter_m for s in specs]),
-            max_speed=arr([s.max_speed for s in specs]),
+            max_speed=max_speed,
             noise_std=arr([s.noise_accel_std for s in specs]),
             bounds=bounds,
             chart=chart,
@@ -111,7 +109,23 @@ class ObstacleField:
 
     # --- views ---------------------------------------------------------------
     def __len__(self) -> int:
-        return int(self.x.shape[0])
+        return int(self.pos.shape[1])
+
+    @property
+    def x(self) -> Array:
+        return self.pos[0]
+
+    @property
+    def y(self) -> Array:
+        return self.pos[1]
+
+    @property
+    def vx(self) -> Array:
+        return self.vel[0]
+
+    @property
+    def vy(self) -> Array:
+        return self.vel[1]
 
     @property
     def radius(self) -> Array:
@@ -119,29 +133,27 @@ class ObstacleField:
 
     @property
     def heading(self) -> Array:
-        return np.arctan2(self.vy, self.vx)
+        return np.arctan2(self.vel[1], self.vel[0])
 
     @property
     def speed(self) -> Array:
-        return np.hypot(self.vx, self.vy)
+        return np.hypot(self.vel[0], self.vel[1])
 
     def xy_r(self) -> Array:
         """(n, 3) array of (x, y, radius): the form the target and metrics take."""
-        return np.stack([self.x, self.y, self.radius], axis=1)
+        return np.array([self.pos[0], self.pos[1], 0.5 * self.diameter]).T
 
     def copy(self) -> ObstacleField:
         return ObstacleField(
-            self.x.copy(), self.y.copy(), self.vx.copy(), self.vy.copy(),
-            self.diameter.copy(), self.max_speed.copy(), self.noise_std.copy(),
-            self.bounds, self.chart,
+            self.pos.copy(), self.vel.copy(), self.diameter.copy(), self.max_speed.copy(),
+            self.noise_std.copy(), self.bounds, self.chart,
         )  # fmt: skip
 
     # --- motion ----------------------------------------------------------------
     def step(self, dt: float, rng: np.random.Generator) -> None:
         """Advance every obstacle by dt in place (one rng draw of shape (2, n) per step)."""
         n = len(self)
-        v0 = np.stack([self.vx, self.vy])
-        p0 = np.stack([self.x, self.y])
+        p0, v0 = self.pos, self.vel
         acc = rng.normal(size=(2, n)) * (self.noise_std * np.sqrt(_NOISE_PERIOD_S / dt))
         v1 = v0 + acc * dt
         spd = np.hypot(v1[0], v1[1])
@@ -150,10 +162,10 @@ class ObstacleField:
         # and still within the speed cap.
         p1 = p0 + 0.5 * (v0 + v1) * dt
 
-        r = self.radius
+        r = 0.5 * self.diameter
         x_min, y_min, x_max, y_max = self.bounds
-        lo = np.stack([x_min + r, y_min + r])
-        hi = np.maximum(np.stack([x_max - r, y_max - r]), lo)
+        lo = np.array([[x_min], [y_min]]) + r
+        hi = np.maximum(np.array([[x_max], [y_max]]) - r, lo)
         p1, v1 = _reflect(p1, v1, lo, hi)
 
         if self.chart is not None and n:
@@ -163,22 +175,24 @@ class ObstacleField:
                 np.concatenate([p0[1], p0[1], p1[1], p1[1]]),
             ).reshape(4, n)
             into = (c[1:] < r) & (c[1:] < c[0])  # (3, n): x move, y move, diagonal move
-            # Per axis: a move that brings the circle onto the map and closer to it is undone
-            # and that velocity component reversed. A diagonal move into a corner can pass
-            # both axis tests: then both are undone.
-            diag = into[2] & ~(into[0] | into[1])
-            undo = np.stack([into[0] | diag, into[1] | diag])
-            p1 = np.where(undo, p0, p1)
-            v1 = np.where(undo, -v1, v1)
+            if into.any():
+                # Per axis: a move that brings the circle onto the map and closer to it is
+                # undone and that velocity component reversed. A diagonal move into a corner
+                # can pass both axis tests: then both are undone.
+                diag = into[2] & ~(into[0] | into[1])
+                undo = np.array([into[0] | diag, into[1] | diag])
+                p1 = np.where(undo, p0, p1)
+                v1 = np.where(undo, -v1, v1)
 
-        self.x, self.y = p1[0], p1[1]
-        self.vx, self.vy = v1[0], v1[1]
+        self.pos, self.vel = p1, v1
 
 
 def _reflect(p: Array, v: Array, lo: Array, hi: Array) -> tuple[Array, Array]:
     """Mirror positions beyond [lo, hi] back inside and point their velocity inwards."""
     below = p < lo
     above = p > hi
+    if not (below.any() or above.any()):
+        return p, v
     p = np.clip(np.where(below, 2.0 * lo - p, np.where(above, 2.0 * hi - p, p)), lo, hi)
     v = np.where(below, np.abs(v), np.where(above, -np.abs(v), v))
     return p, v

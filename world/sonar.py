@@ -92,7 +92,13 @@ def visible(
     seen = (dist > 0.0) & (dist <= config.range_m + _RANGE_EPS) & (off <= half + _ANGLE_EPS)
     if config.occlusion and chart is not None and seen.any():
         i, j = np.nonzero(seen)
-        seen[i, j] = chart.segments_free(ox[i], oy[i], px[j], py[j])
+        # A segment whose ends both have more clearance than half its length (plus the
+        # grid's rounding) cannot touch an obstacle cell: only the others are ray-marched.
+        c = chart.clearance_at(np.concatenate([ox, px]), np.concatenate([oy, py]))
+        sure = np.minimum(c[i], c[ox.shape[0] + j]) > 0.5 * dist[i, j] + 1.5 * chart.resolution
+        if not sure.all():
+            k = ~sure
+            seen[i[k], j[k]] = chart.segments_free(ox[i[k]], oy[i[k]], px[j[k]], py[j[k]])
     return seen
 
 

@@ -137,30 +137,27 @@ class TargetController:
                 raise ValueError("heading_noise_std > 0 needs an rng")
             desired += float(rng.normal(0.0, cfg.heading_noise_std))
         cand = desired + self._offsets
-        cu, su = np.cos(cand), np.sin(cand)
         length = max(min(cfg.lookahead_m, d_goal), 1.0)
-
-        free_len = np.full(cand.shape, np.inf)
-        if chart is not None:
-            free_len = np.minimum(free_len, self._static_free_len(x, y, cu, su, length, chart))
         circles = self._circles(obstacles_xy_r, auvs_xy)
-        if circles.shape[0]:
-            free_len = np.minimum(free_len, _circle_free_len(x, y, cu, su, length, circles))
-        free = free_len >= length
-
-        if free.any():
-            cost = np.abs(self._offsets)
-            if self._prev is not None:
-                cost = cost + cfg.hysteresis * np.abs(
-                    np.mod(cand - self._prev + np.pi, TWO_PI) - np.pi
-                )
-            cost = np.where(free, cost, np.inf)
-            best = int(np.argmin(cost))
-            v_cmd = self.limits.v_max
+        # The goal direction wins whenever it is free (see module doc), so try it alone first:
+        # in open water that is the whole cost of a command.
+        if self._free_len(x, y, cand[:1], length, chart, circles)[0] >= length:
+            best, v_cmd = 0, self.limits.v_max
         else:
-            # Nothing is free: stop and face the most open direction (ties: nearest the goal).
-            best = int(np.argmax(free_len))
-            v_cmd = 0.0
+            free_len = self._free_len(x, y, cand, length, chart, circles)
+            free = free_len >= length
+            if free.any():
+                cost = np.abs(self._offsets)
+                if self._prev is not None:
+                    cost = cost + cfg.hysteresis * np.abs(
+                        np.mod(cand - self._prev + np.pi, TWO_PI) - np.pi
+                    )
+                best = int(np.argmin(np.where(free, cost, np.inf)))
+                v_cmd = self.limits.v_max
+            else:
+                # Nothing is free: stop and face the most open direction (ties: nearest goal).
+                best = int(np.argmax(free_len))
+                v_cmd = 0.0
         chosen = float(cand[best])
         self._prev = chosen
         err = float(np.mod(chosen - phi + np.pi, TWO_PI) - np.pi)
@@ -172,6 +169,26 @@ class TargetController:
         return float(v_cmd), float(np.copysign(mag, err))
 
     # --- free length of each candidate segment ----------------------------------
+    def _free_len(
+        self,
+        x: float,
+        y: float,
+        cand: Array,
+        length: float,
+        chart: GridMap | None,
+        circles: Array,
+    ) -> Array:
+        """How far each candidate heading stays free (inf: the whole segment)."""
+        out = np.full(cand.shape, np.inf)
+        if chart is None and not circles.shape[0]:
+            return out
+        cu, su = np.cos(cand), np.sin(cand)
+        if chart is not None:
+            out = np.minimum(out, self._static_free_len(x, y, cu, su, length, chart))
+        if circles.shape[0]:
+            out = np.minimum(out, _circle_free_len(x, y, cu, su, length, circles))
+        return out
+
     def _static_free_len(
         self, x: float, y: float, cu: Array, su: Array, length: float, chart: GridMap
     ) -> Array:

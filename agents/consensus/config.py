@@ -33,21 +33,32 @@ class ConsensusConfig:
         help="leader heartbeat period (etcd's default 100 ms; our choice, the paper gives none)",
     )
     election_timeout_min_s: float = param(
-        1.0, min=0.01, max=60.0, unit="s",
+        1.5, min=0.01, max=60.0, unit="s",
         help="lower end of the randomised election timeout; also the leader-lease length during"
         " which a follower refuses (pre)votes and the CheckQuorum window. 10 heartbeats like"
         " etcd, well above a 0.5 s acoustic one-way delay (our choice)",
     )
     election_timeout_max_s: float = param(
-        2.0, min=0.02, max=120.0, unit="s",
+        3.5, min=0.02, max=120.0, unit="s",
         help="upper end (exclusive) of the randomised election timeout; the 1 s spread over the"
         " minimum exceeds the worst one-way delay, which keeps split votes rare (our choice)",
     )
     peer_lost_delay_max_s: float = param(
-        0.2, min=0.0, max=60.0, unit="s",
+        2.0, min=0.0, max=60.0, unit="s",
         help="after the transport reports the leader's liveliness token gone, start an election"
         " after a random delay in [0, this): 0 means at once; a little spread stops all"
         " followers campaigning in the same instant (our choice)",
+    )
+    vote_retry_s: float = param(
+        0.25, min=0.001, max=60.0, unit="s",
+        help="a (pre-)candidate resends unanswered (pre)vote requests this often (Raft 5.1"
+        " retries RPCs without a response), so one lost message on a lossy link does not cost"
+        " a whole election timeout (our choice)",
+    )
+    vote_retries: int = param(
+        3, min=0, max=100,
+        help="resends per campaign; few, so that polls left open during a partition do not all"
+        " conclude at the instant it heals (our choice)",
     )
     prevote: bool = param(
         True,

@@ -170,6 +170,8 @@ class RaftNode:
             return []
         if now >= self._election_deadline:
             return self._campaign(now)
+        if now >= self._retry_at and (self._pre_candidate or self._role == CANDIDATE):
+            return self._retry_requests(now)
         return []
 
     def receive(self, msg: Message, now: float) -> list[Envelope]:
@@ -292,6 +294,8 @@ class RaftNode:
             return self._now
         if self._role == LEADER:
             return self._next_heartbeat
+        if self._pre_candidate or self._role == CANDIDATE:
+            return min(self._election_deadline, self._retry_at)
         return self._election_deadline
 
     @property
@@ -327,6 +331,8 @@ class RaftNode:
         self._acked: dict[int, int] = {}
         self._next_heartbeat = _NEVER
         self._election_deadline = math.inf
+        self._retry_at = math.inf
+        self._retries_left = 0
         self._timeout = self._cfg.election_timeout_min_s
         self._armed = False
 
@@ -368,6 +374,7 @@ class RaftNode:
         self._rejects = set()
         if len(self._votes) >= self._quorum:
             return self._become_candidate(now)
+        self._start_retries(now)
         req = PreVoteRequest(self._term + 1, self._id, self._task_term, self._task_version)
         return [Envelope(None, req)]
 
@@ -383,8 +390,31 @@ class RaftNode:
         self._arm_election(now)
         if len(self._votes) >= self._quorum:
             return self._become_leader(now)
+        self._start_retries(now)
         req = VoteRequest(self._term, self._id, self._task_term, self._task_version)
         return [Envelope(None, req)]
+
+    def _start_retries(self, now: float) -> None:
+        self._retries_left = self._cfg.vote_retries
+        self._retry_at = now + self._cfg.vote_retry_s if self._retries_left > 0 else math.inf
+
+    def _retry_requests(self, now: float) -> list[Envelope]:
+        """Raft 5.1: resend unanswered (pre)vote requests; answers are idempotent.
+
+        Retries are few and stop early: a poll kept alive until a partition
+        heals would conclude at the same instant on every node, and they would
+        all stand at once and split the vote.
+        """
+        self._retries_left -= 1
+        self._retry_at = now + self._cfg.vote_retry_s if self._retries_left > 0 else math.inf
+        if self._pre_candidate:
+            req: Message = PreVoteRequest(
+                self._term + 1, self._id, self._task_term, self._task_version
+            )
+        else:
+            req = VoteRequest(self._term, self._id, self._task_term, self._task_version)
+        answered = self._votes | self._rejects
+        return [Envelope(p, req) for p in self._peers if p not in answered]
 
     def _become_leader(self, now: float) -> list[Envelope]:
         self._role = LEADER

@@ -40,7 +40,10 @@ def clockwise_angle(xy: ArrayLike, base_xy: tuple[float, float], heading: float)
 
 
 def polar_assignment(
-    auv_xy: ArrayLike, base_xy: tuple[float, float], heading: float, m: int,
+    auv_xy: ArrayLike,
+    base_xy: tuple[float, float],
+    heading: float,
+    m: int,
     best_shift: bool = True,
 ) -> IntArray:
     """Point index (into T_1..T_m, i.e. 0..m-1) for each AUV by clockwise polar order.
@@ -110,7 +113,10 @@ def assign(
     limits: VehicleLimits,
     best_shift: bool = True,
 ) -> IntArray:
-    """Point index per AUV by `method` ('polar' or 'optimal'); auv_states rows are (x, y, phi, v, w)."""
+    """Point index per AUV by `method` ('polar' or 'optimal').
+
+    `auv_states` rows are (x, y, phi, v, w); 'optimal' costs are `reach_times`.
+    """
     s = np.atleast_2d(np.asarray(auv_states, float))
     pts = np.asarray(points, float).reshape(-1, 2)
     if method == "polar":

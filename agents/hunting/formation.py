@@ -27,7 +27,9 @@ class HuntingConfig:
     """Encirclement geometry, assignment and replanning of the hunt."""
 
     r_h: float = param(
-        30.0, min=0.0, unit="m",
+        30.0,
+        min=0.0,
+        unit="m",
         help="Encirclement radius r_h round the base point / target. Must agree with the "
         "success criterion's encirclement radius (30 m by default).",
     )
@@ -38,7 +40,9 @@ class HuntingConfig:
         2.5, min=0.0, unit="m", help="Radius r_d of the hunted target's body (paper 5.2.3)."
     )
     d_s: float = param(
-        5.0, min=0.0, unit="m",
+        5.0,
+        min=0.0,
+        unit="m",
         help="Safety distance d_s between AUVs; must exceed r_p and r_d (paper 5.2.3).",
     )
     beta1: float = param(
@@ -48,7 +52,8 @@ class HuntingConfig:
         2.0, min=0.0, help="Safety factor beta2 >= 1 on d_s along the radius (paper 5.2.3)."
     )
     assignment: str = param(
-        "polar", choices=("polar", "optimal"),
+        "polar",
+        choices=("polar", "optimal"),
         help="'polar': the paper's polar-angle order; 'optimal': minimise the latest arrival "
         "(bottleneck assignment, our addition).",
     )
@@ -58,39 +63,53 @@ class HuntingConfig:
         "least angular travel (False: the paper's fixed phase, first AUV -> T_1; our choice).",
     )
     deviation_m: float = param(
-        10.0, min=0.0, unit="m",
+        10.0,
+        min=0.0,
+        unit="m",
         help="Replan when the target is this far from its predicted track (our choice).",
     )
     period_s: float = param(
         10.0, min=0.1, unit="s", help="Replan at least this often (our choice)."
     )
     min_replan_interval_s: float = param(
-        1.0, min=0.0, unit="s",
+        1.0,
+        min=0.0,
+        unit="s",
         help="Deviation replans no more often than this, so noise cannot replan every tick "
         "(initial and membership replans are immediate; our choice).",
     )
     hysteresis: float = param(
-        0.1, min=0.0, max=1.0,
+        0.1,
+        min=0.0,
+        max=1.0,
         help="Keep the previous assignment unless the new one lowers the latest arrival time "
         "by more than this fraction (our choice).",
     )
     close_in_m: float = param(
-        30.0, min=0.0, unit="m",
+        30.0,
+        min=0.0,
+        unit="m",
         help="Once the target is within this distance of the base point, the potential "
         "points move with the target (our choice).",
     )
     close_in_auv_m: float = param(
-        60.0, min=0.0, unit="m",
+        60.0,
+        min=0.0,
+        unit="m",
         help="An AUV within this distance of the target keeps its slot round the moving "
         "target instead of the planned point (our choice).",
     )
     min_heading_speed: float = param(
-        0.05, min=0.0, unit="m/s",
+        0.05,
+        min=0.0,
+        unit="m/s",
         help="Below this estimated target speed its heading is taken from the plan, not "
         "from its velocity (our choice).",
     )
     track_dt: float = param(
-        1.0, min=0.05, unit="s",
+        1.0,
+        min=0.05,
+        unit="s",
         help="Spacing tau of the predicted target points P_i (the paper's motion cycle).",
     )
     horizon_s: float = param(
@@ -100,7 +119,9 @@ class HuntingConfig:
         40, min=2, help="Predicted (t, x, y) samples kept in the replicated task state."
     )
     target_max_speed: float = param(
-        0.0, min=0.0, unit="m/s",
+        0.0,
+        min=0.0,
+        unit="m/s",
         help="Known max speed of the target bounding its extrapolation; 0 = unknown, use "
         "prediction.max_speed_factor (our choice).",
     )
@@ -108,7 +129,11 @@ class HuntingConfig:
 
 
 def capacity(r_p: float, r_d: float, d_s: float, beta1: float, beta2: float) -> int:
-    """Most AUVs the minimal safe circle holds: floor(2 pi (r_p + r_d + b2 d_s) / (2 r_p + b1 d_s))."""
+    """Most AUVs the smallest safe circle holds (paper 5.2.3).
+
+    m = floor(2 pi (r_p + r_d + beta2 d_s) / (2 r_p + beta1 d_s)): the minimal
+    radius r_p + r_d + beta2 d_s divided into arcs of 2 r_p + beta1 d_s.
+    """
     return int(math.floor(2.0 * math.pi * (r_p + r_d + beta2 * d_s) / (2.0 * r_p + beta1 * d_s)))
 
 

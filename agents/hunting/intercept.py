@@ -86,8 +86,9 @@ def turning_time(dphi: ArrayLike, w_a: ArrayLike, alpha: float, w_m: float) -> A
     return np.where(overshoot, t_over, np.where(theta >= phi_m, t_full, t_mid))
 
 
-def reach_times(auv_states: ArrayLike, px: ArrayLike, py: ArrayLike, limits: VehicleLimits
-                ) -> Array:
+def reach_times(
+    auv_states: ArrayLike, px: ArrayLike, py: ArrayLike, limits: VehicleLimits
+) -> Array:
     """Estimated time (s) for each AUV to reach each point: max(t_d, t_phi), shape (N, M).
 
     `auv_states` is (N, 5): x, y, phi, v, w per AUV; px, py are (M,).

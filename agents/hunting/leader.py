@@ -72,8 +72,9 @@ class HuntPlanner:
         return np.array(self._t), np.array(self._x), np.array(self._y)
 
     # -- replanning -----------------------------------------------------------
-    def replan_reason(self, now: float, live: tuple[int, ...], current: TaskState | None
-                      ) -> str | None:
+    def replan_reason(
+        self, now: float, live: tuple[int, ...], current: TaskState | None
+    ) -> str | None:
         """Why a new plan is due now, or None."""
         if current is None:
             return "initial"
@@ -119,15 +120,15 @@ class HuntPlanner:
         track_ts = now + np.arange(0.0, cfg.horizon_s + 0.5 * cfg.track_dt, cfg.track_dt)
         px, py = model.predict(track_ts)
         states = np.array([auv_states[i] for i in live], dtype=float).reshape(-1, 5)
-        idx, times = encounter_points(states, track_ts, np.column_stack((px, py)), self.limits,
-                                      now)
+        idx, times = encounter_points(states, track_ts, np.column_stack((px, py)), self.limits, now)
         k = base_point_index(idx, times)
         base = (float(px[k]), float(py[k]))
         heading = model.heading_at(float(track_ts[k]))
         m = len(live)
         points = potential_points(base, heading, cfg.r_h, m)
-        cols = assign(cfg.assignment, states, base, heading, points, self.limits,
-                      cfg.polar_best_shift)
+        cols = assign(
+            cfg.assignment, states, base, heading, points, self.limits, cfg.polar_best_shift
+        )
         if current is not None and reason in ("deviation", "periodic"):
             cols = self._with_hysteresis(current, live, states, base, heading, points, cols)
         keep = np.unique(np.round(np.linspace(0, track_ts.size - 1, cfg.track_points)).astype(int))
@@ -145,8 +146,14 @@ class HuntPlanner:
             reason=reason,
         )
 
-    def _score(self, states: np.ndarray, base: tuple[float, float], heading: float,
-               points: np.ndarray, cols: np.ndarray) -> float:
+    def _score(
+        self,
+        states: np.ndarray,
+        base: tuple[float, float],
+        heading: float,
+        points: np.ndarray,
+        cols: np.ndarray,
+    ) -> float:
         """What the configured method minimises, lower is better.
 
         'optimal': the latest arrival time; 'polar': the total angular travel
@@ -159,9 +166,16 @@ class HuntPlanner:
         th_p = clockwise_angle(points[cols], base, heading)
         return float(np.abs(np.angle(np.exp(1j * (th_a - th_p)))).sum())
 
-    def _with_hysteresis(self, current: TaskState, live: tuple[int, ...], states: np.ndarray,
-                         base: tuple[float, float], heading: float, points: np.ndarray,
-                         cols: np.ndarray) -> np.ndarray:
+    def _with_hysteresis(
+        self,
+        current: TaskState,
+        live: tuple[int, ...],
+        states: np.ndarray,
+        base: tuple[float, float],
+        heading: float,
+        points: np.ndarray,
+        cols: np.ndarray,
+    ) -> np.ndarray:
         """The previous assignment unless `cols` beats it by the hysteresis margin."""
         prev = dict(current.assignment)
         if len(current.points) != len(points) or any(i not in prev for i in live):
@@ -195,8 +209,9 @@ def goal_for(
     live when planned) heads for the target itself, or the base point if the
     target is unknown (our choice).
     """
-    slot = next((j for aid, j in task.assignment if aid == auv_id and 0 <= j < len(task.points)),
-                None)
+    slot = next(
+        (j for aid, j in task.assignment if aid == auv_id and 0 <= j < len(task.points)), None
+    )
     target: tuple[float, float] | None = None
     heading = task.target_heading
     if target_estimate is not None:

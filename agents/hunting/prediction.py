@@ -5,9 +5,10 @@ data, as the paper does. Instead of the paper's gradient descent we solve the
 least-squares problem directly (`numpy.linalg.lstsq`: the same minimiser,
 no learning rate, no convergence worry), and instead of "raise the degree
 until the error stops falling" on the training data (which always falls) we
-pick the degree by *held-out extrapolation* error: fit on the older part of
-the window, score on the most recent part. Prediction is extrapolation, so
-that is the error that matters.
+pick the degree -- and the window length -- by *held-out extrapolation*
+error: fit on older samples, score on the most recent ones (rolling origin,
+a few splits pooled). Prediction is extrapolation, so that is the error that
+matters; a shorter window lets the fit follow a target that changed course.
 
 Guard against wild extrapolation (our choice; the paper has none). A fitted
 polynomial is trusted beyond the last sample only
@@ -41,14 +42,19 @@ class PredictionConfig:
     """Parameters of the target-track fit (paper 5.2.1 leaves all of them open)."""
 
     window_s: float = param(
-        60.0, min=1.0, unit="s",
-        help="Only observations from the last window_s seconds are fitted (our choice).",
+        60.0,
+        min=1.0,
+        unit="s",
+        help="Longest fit window; the held-out splits need history_s (a little more) of "
+        "observations (our choice).",
     )
     min_degree: int = param(
         1, min=0, max=8, help="Lowest polynomial degree tried (1 = straight line; our choice)."
     )
     max_degree: int = param(
-        3, min=0, max=8,
+        3,
+        min=0,
+        max=8,
         help="Highest polynomial degree tried; the paper raises the degree until the error "
         "stops falling, we cap it (our choice).",
     )
@@ -58,41 +64,54 @@ class PredictionConfig:
         "like the degree: a short window follows a target that changed course (our choice).",
     )
     holdout_fraction: float = param(
-        0.25, min=0.05, max=1.0,
+        0.25,
+        min=0.05,
+        max=1.0,
         help="Held-out span H = holdout_fraction * window_s: candidates are scored on how "
         "well they extrapolate H seconds past a cut (our choice).",
     )
     holdout_folds: int = param(
-        3, min=1, max=10,
+        3,
+        min=1,
+        max=10,
         help="Number of rolling held-out splits pooled when choosing window and degree "
         "(our choice).",
     )
     fold_step_fraction: float = param(
-        0.5, min=0.05, max=2.0,
+        0.5,
+        min=0.05,
+        max=2.0,
         help="Spacing of the held-out splits as a fraction of the held-out span (our choice).",
     )
     degree_tolerance: float = param(
-        0.1, min=0.0, max=1.0,
+        0.1,
+        min=0.0,
+        max=1.0,
         help="A higher degree is chosen only if it lowers the held-out RMSE by more than "
         "this fraction of the best lower degree's (prefer simple models; our choice).",
     )
     min_samples: int = param(
-        6, min=2,
+        6,
+        min=2,
         help="Fewer samples in the window than this: fall back to a constant-velocity fit "
         "(our choice).",
     )
     max_speed_factor: float = param(
-        1.5, min=1.0,
+        1.5,
+        min=1.0,
         help="Plausible target max speed = this times the fastest speed the fit shows on the "
         "observed span, unless the caller gives the max speed (our choice).",
     )
     trust_factor: float = param(
-        0.25, min=0.0,
+        0.25,
+        min=0.0,
         help="The polynomial is trusted beyond the last sample for at most this times the "
         "fitted span, then continues at constant velocity (our choice).",
     )
     cv_window_s: float = param(
-        10.0, min=0.5, unit="s",
+        10.0,
+        min=0.5,
+        unit="s",
         help="The constant-velocity predictor fits its velocity on the last cv_window_s "
         "seconds (our choice).",
     )
@@ -227,8 +246,9 @@ def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[flo
     """
     hold_s = cfg.holdout_fraction * cfg.window_s
     lo = min(cfg.min_degree, cfg.max_degree)
-    windows = sorted({min(max(f, 0.05), 1.0) * cfg.window_s for f in cfg.window_fractions},
-                     reverse=True)
+    windows = sorted(
+        {min(max(f, 0.05), 1.0) * cfg.window_s for f in cfg.window_fractions}, reverse=True
+    )
     ends = t[-1] - cfg.fold_step_fraction * hold_s * np.arange(cfg.holdout_folds)
     best, best_err = (windows[0], lo), np.inf
     for deg in range(lo, cfg.max_degree + 1):
@@ -242,8 +262,16 @@ def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[flo
                     n = 0
                     break
                 tt, tx, ty = t[train], x[train], y[train]
-                model = _build_model(tt, tx, ty, deg, deg, None, cfg.max_speed_factor,
-                                     cfg.trust_factor * float(tt[-1] - tt[0]))
+                model = _build_model(
+                    tt,
+                    tx,
+                    ty,
+                    deg,
+                    deg,
+                    None,
+                    cfg.max_speed_factor,
+                    cfg.trust_factor * float(tt[-1] - tt[0]),
+                )
                 px, py = model.predict(t[test])
                 sq += float(np.sum((px - x[test]) ** 2 + (py - y[test]) ** 2))
                 n += int(np.count_nonzero(test))
@@ -256,8 +284,14 @@ def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[flo
 
 
 def _build_model(
-    t: Array, x: Array, y: Array, deg_x: int, deg_y: int, v_cap: float | None,
-    max_speed_factor: float, trust_s: float,
+    t: Array,
+    x: Array,
+    y: Array,
+    deg_x: int,
+    deg_y: int,
+    v_cap: float | None,
+    max_speed_factor: float,
+    trust_s: float,
 ) -> TrackModel:
     t_mu, t_sd = _scale(t)
     x_mu, x_sd = _scale(x)
@@ -267,8 +301,18 @@ def _build_model(
     cy = _lstsq_poly(u, (y - y_mu) / y_sd, deg_y) if t.size > 1 else np.zeros(1)
     chord = float(np.arctan2(y[-1] - y[0], x[-1] - x[0])) if t.size > 1 else 0.0
     model = TrackModel(
-        t_mu=t_mu, t_sd=t_sd, x_mu=x_mu, x_sd=x_sd, y_mu=y_mu, y_sd=y_sd, cx=cx, cy=cy,
-        t_lo=float(t[0]), t_last=float(t[-1]), t_hi=float(t[-1]), v_cap=np.inf,
+        t_mu=t_mu,
+        t_sd=t_sd,
+        x_mu=x_mu,
+        x_sd=x_sd,
+        y_mu=y_mu,
+        y_sd=y_sd,
+        cx=cx,
+        cy=cy,
+        t_lo=float(t[0]),
+        t_last=float(t[-1]),
+        t_hi=float(t[-1]),
+        v_cap=np.inf,
         fallback_heading=chord,
     )
     if max(deg_x, deg_y) <= 1:
@@ -282,8 +326,19 @@ def _build_model(
     over = np.nonzero(np.hypot(ax, ay) > cap)[0]
     t_hi = float(ahead[-1]) if over.size == 0 else float(ahead[max(over[0] - 1, 0)])
     return TrackModel(
-        t_mu=t_mu, t_sd=t_sd, x_mu=x_mu, x_sd=x_sd, y_mu=y_mu, y_sd=y_sd, cx=cx, cy=cy,
-        t_lo=float(t[0]), t_last=float(t[-1]), t_hi=t_hi, v_cap=cap, fallback_heading=chord,
+        t_mu=t_mu,
+        t_sd=t_sd,
+        x_mu=x_mu,
+        x_sd=x_sd,
+        y_mu=y_mu,
+        y_sd=y_sd,
+        cx=cx,
+        cy=cy,
+        t_lo=float(t[0]),
+        t_last=float(t[-1]),
+        t_hi=t_hi,
+        v_cap=cap,
+        fallback_heading=chord,
     )
 
 
@@ -315,7 +370,7 @@ class PolynomialPredictor:
     def fit(
         self, ts: ArrayLike, xs: ArrayLike, ys: ArrayLike, max_speed: float | None = None
     ) -> TrackModel:
-        """Fit the last `window_s` seconds of observations.
+        """Fit the recent observations (window and degree by `select_fit`).
 
         `max_speed` (m/s), if known, bounds the extrapolated speed; otherwise
         it is `max_speed_factor` times the fit's fastest speed on the data.

@@ -52,8 +52,9 @@ class PredictionEvalConfig:
     prediction: PredictionConfig = field(default_factory=PredictionConfig)
 
 
-def synthetic_path(kind: str, t: Array, cfg: PredictionEvalConfig, rng: np.random.Generator
-                   ) -> tuple[Array, Array]:
+def synthetic_path(
+    kind: str, t: Array, cfg: PredictionEvalConfig, rng: np.random.Generator
+) -> tuple[Array, Array]:
     """True positions at times t (uniform grid) of a path of the given kind.
 
     The heading is integrated from a piecewise-constant turn rate (cumulative
@@ -105,14 +106,17 @@ def compare_predictors(
                 seen = (t <= t0 + 1e-9) & (t >= t0 - history - 1e-9)
                 tq = t0 + horizons
                 xt, yt = np.interp(tq, t, x), np.interp(tq, t, y)
-                for name, model in (("polynomial", poly.fit(t[seen], xn[seen], yn[seen])),
-                                    ("constant_velocity", cv.fit(t[seen], xn[seen], yn[seen]))):
+                for name, model in (
+                    ("polynomial", poly.fit(t[seen], xn[seen], yn[seen])),
+                    ("constant_velocity", cv.fit(t[seen], xn[seen], yn[seen])),
+                ):
                     px, py = model.predict(tq)
                     sq[name] += (px - xt) ** 2 + (py - yt) ** 2
                 count += 1
         out[kind] = {
-            name: {float(h): float(np.sqrt(e / count)) for h, e in zip(horizons, sq[name],
-                                                                         strict=True)}
+            name: {
+                float(h): float(np.sqrt(e / count)) for h, e in zip(horizons, sq[name], strict=True)
+            }
             for name in PREDICTORS
         }
     return out

@@ -81,6 +81,7 @@ class Planner:
         self._edges: Array = np.zeros((0, 4))
         self._searches = 0  # RRT stream index, for seeding
         self._was_stalled = False
+        self._arrived = False
 
     @property
     def counters(self) -> dict[str, int]:
@@ -218,12 +219,15 @@ class Planner:
         goal = (float(goal[0]), float(goal[1]))
         dist = math.hypot(goal[0] - x, goal[1] - y)
         if final_goal and dist <= cfg.goal_tolerance_m:
-            self._counters["arrivals"] += 1
+            if not self._arrived:
+                self._counters["arrivals"] += 1
+            self._arrived = True
             self._static_guide.clear()
             self._dyn_guide.clear()
             return Plan(0.0, 0.0, PlanInfo(mode="arrived", local_goal=goal,
                                            counters=self.counters))
 
+        self._arrived = False
         stalled = self._stall.update(now, dist, goal)
         if stalled and not self._was_stalled:
             self._counters["stalls"] += 1
