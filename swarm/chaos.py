@@ -15,6 +15,9 @@ Invariants, checked after every event:
 - election safety: at most one leader per term, over the whole run;
 - register safety: no two nodes ever hold different task states under the
   same (task_term, task_version) stamp;
+- durability: a new leader's stamp before it re-publishes is at least the
+  highest stamp any leader had seen acknowledged by a majority (the
+  single-register form of Raft's leader completeness);
 - liveness after heal: a leader acknowledged by a majority within
   `heal_bound_s` of the heal (see `heal_bound`).
 
@@ -204,6 +207,7 @@ def simulate(
     leader_of: dict[int, int] = {}
     candidate_terms: set[int] = set()
     registry: dict[tuple[int, int], object] = {(0, 0): None}
+    committed = [(0, 0)]  # highest stamp a leader saw acknowledged by a majority
     now = 0.0
     # Failover bookkeeping: (crash time, crashed leader's term) while waiting.
     pending: list[tuple[float, int]] = []
@@ -227,8 +231,14 @@ def simulate(
             prev = leader_of.get(term)
             if prev is None:
                 leader_of[term] = i
+                if stamp[i] < committed[0]:
+                    violation(f"node {i} leads term {term} from stamp {stamp[i]}, older than the"
+                              f" majority-acknowledged {committed[0]}")
             elif prev != i:
                 violation(f"two leaders in term {term}: nodes {prev} and {i}")
+            acked_version = n.acked_version
+            if acked_version and (term, acked_version) > committed[0]:
+                committed[0] = (term, acked_version)
             if (pending or (now >= heal["t"] and not heal["done"])) and n.has_quorum:
                 acknowledged(i, term)
         elif role == CANDIDATE:

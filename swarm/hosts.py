@@ -13,7 +13,9 @@ from collections import Counter
 from collections.abc import Callable
 
 from agents.auv import AuvAgent, Outbound
+from agents.consensus import Heartbeat
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
+from agents.task import TaskState
 from swarm.bus import WORLD_ID, Bus, Keys
 from swarm.codec import Codec
 from world.simulation import Sensed, World
@@ -47,11 +49,14 @@ class WorldHost:
         self.seq = 0
         self.states: dict[int, AuvState] = {}
         self.plans: dict[int, PlanView] = {}
+        self.task: TaskState | None = None  # the newest replicated plan seen on heartbeats
+        self.task_stamp: tuple[int, int] = (-1, -1)  # its (term, version)
         self.commands_received: Counter[int] = Counter()
         self.drops: Counter[str] = Counter()
         bus.subscribe(keys.cmd("*"), self._on_cmd)
         bus.subscribe(keys.state("*"), self._on_state)
         bus.subscribe(keys.plan("*"), self._on_plan)
+        bus.subscribe(keys.raft("all", "*"), self._on_broadcast)
 
     def publish_observations(self) -> None:
         w = self.world
@@ -89,6 +94,16 @@ class WorldHost:
         got = self._decode(key, payload, PlanView)
         if got is not None:
             self.plans[got[0]] = got[1]  # type: ignore[assignment]
+
+    def _on_broadcast(self, key: str, payload: bytes) -> None:
+        """Heartbeats carry the leader's task state; the world keeps it for viewers."""
+        r = self.codec.decode(payload)
+        if r is None or not isinstance(r.msg, Heartbeat) or r.msg.task is None:
+            return
+        stamp = (r.msg.task_term, r.msg.task_version)
+        if stamp > self.task_stamp:
+            self.task_stamp = stamp
+            self.task = r.msg.task
 
     @property
     def dropped(self) -> dict[str, int]:
@@ -132,7 +147,9 @@ class AuvHost:
             if r.sender != self.id:
                 self.drops["mismatched"] += 1
             return
-        if isinstance(r.msg, (Observation, Command, PlanView)):
+        if isinstance(r.msg, (Observation, Command, PlanView)) or (
+            getattr(r.msg, "sender", r.sender) != r.sender
+        ):
             self.drops["mismatched"] += 1
             return
         self.send(self.agent.on_message(r.sender, r.msg, self.clock()))

@@ -312,7 +312,9 @@ class InProcessRun:
             seed=self.seed,
             success=bool(w.tracker.formed),
             outcome=outcome,
-            capture_time_s=w.tracker.capture_time,
+            capture_time_s=None
+            if w.tracker.capture_time is None
+            else round(w.tracker.capture_time, 6),
             travel_distance_m=round(m.travel_distance_m, 3),
             turning_cost_rad=round(m.turning_cost_rad, 3),
             min_separation_m=None

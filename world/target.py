@@ -138,13 +138,19 @@ class TargetController:
             desired += float(rng.normal(0.0, cfg.heading_noise_std))
         cand = desired + self._offsets
         length = max(min(cfg.lookahead_m, d_goal), 1.0)
-        circles = self._circles(obstacles_xy_r, auvs_xy)
+        circles = self._circles(obstacles_xy_r, auvs_xy, x, y, length)
+        c0 = _clearance_here(chart, x, y)
+        # Far from every map cell no look-ahead segment can come near one: skip the map.
+        near_map = chart is not None and c0 <= length + cfg.clearance_m + 1.5 * chart.resolution
         # The goal direction wins whenever it is free (see module doc), so try it alone first:
         # in open water that is the whole cost of a command.
-        if self._free_len(x, y, cand[:1], length, chart, circles)[0] >= length:
+        if (not near_map and not circles.shape[0]) or self._free_len(
+            x, y, cand[:1], length, chart if near_map else None, c0, circles
+        )[0] >= length:
             best, v_cmd = 0, self.limits.v_max
         else:
-            free_len = self._free_len(x, y, cand, length, chart, circles)
+            free_len = self._free_len(x, y, cand, length, chart if near_map else None, c0,
+                                      circles)  # fmt: skip
             free = free_len >= length
             if free.any():
                 cost = np.abs(self._offsets)
@@ -176,30 +182,30 @@ class TargetController:
         cand: Array,
         length: float,
         chart: GridMap | None,
+        c0: float,
         circles: Array,
     ) -> Array:
-        """How far each candidate heading stays free (inf: the whole segment)."""
+        """How far each candidate heading stays free (inf: the whole segment).
+
+        `chart` None skips the map; `c0` is the map clearance where the target is.
+        """
         out = np.full(cand.shape, np.inf)
         if chart is None and not circles.shape[0]:
             return out
         cu, su = np.cos(cand), np.sin(cand)
         if chart is not None:
-            out = np.minimum(out, self._static_free_len(x, y, cu, su, length, chart))
+            out = np.minimum(out, self._static_free_len(x, y, cu, su, length, chart, c0))
         if circles.shape[0]:
             out = np.minimum(out, _circle_free_len(x, y, cu, su, length, circles))
         return out
 
     def _static_free_len(
-        self, x: float, y: float, cu: Array, su: Array, length: float, chart: GridMap
+        self, x: float, y: float, cu: Array, su: Array, length: float, chart: GridMap, c0: float
     ) -> Array:
         """Distance along each candidate until the map clearance falls short (inf if never)."""
         step = chart.resolution
         s = np.minimum(np.arange(1, int(np.ceil(length / step)) + 1, dtype=float) * step, length)
-        px = np.append((x + cu[:, None] * s).ravel(), x)  # last point: where the target is
-        py = np.append((y + su[:, None] * s).ravel(), y)
-        clr_all = chart.clearance_at(px, py)
-        c0 = clr_all[-1]
-        clr = clr_all[:-1].reshape(cu.shape[0], s.shape[0])
+        clr = chart.clearance_at(x + cu[:, None] * s, y + su[:, None] * s)
         # Full margin when already clear; otherwise ramp up to it from just under the current
         # clearance (lets the target back out within +-60 deg of straight away, never closer).
         need = np.minimum(self.config.clearance_m, c0 - 0.5 * step + 0.5 * s)
@@ -207,8 +213,15 @@ class TargetController:
         first = np.argmax(bad, axis=1)
         return np.where(bad[np.arange(bad.shape[0]), first], s[first] - step, np.inf)
 
-    def _circles(self, obstacles_xy_r: ArrayLike | None, auvs_xy: ArrayLike | None) -> Array:
-        """(n, 3) circles to keep clear of, radius including the margin."""
+    def _circles(
+        self,
+        obstacles_xy_r: ArrayLike | None,
+        auvs_xy: ArrayLike | None,
+        x: float,
+        y: float,
+        length: float,
+    ) -> Array:
+        """(n, 3) circles to keep clear of, radius including the margin; only those in reach."""
         cfg = self.config
         ob = None
         if obstacles_xy_r is not None:
@@ -219,7 +232,20 @@ class TargetController:
             r = np.full((au.shape[0], 1), cfg.auv_radius_m + cfg.obstacle_margin_m)
             au = np.hstack([au, r])
             ob = au if ob is None else np.vstack([ob, au])
-        return _NO_CIRCLES if ob is None else ob
+        if ob is None or not ob.shape[0]:
+            return _NO_CIRCLES
+        reach = np.hypot(ob[:, 0] - x, ob[:, 1] - y) - ob[:, 2] < length + 1.0
+        return ob[reach] if not reach.all() else ob
+
+
+def _clearance_here(chart: GridMap | None, x: float, y: float) -> float:
+    """Map clearance at one point (0 outside the map), without array overhead."""
+    if chart is None:
+        return float("inf")
+    ix = int(np.floor(x / chart.resolution))
+    iy = int(np.floor(y / chart.resolution))
+    ny, nx = chart.occupied.shape
+    return float(chart.clearance[iy, ix]) if 0 <= ix < nx and 0 <= iy < ny else 0.0
 
 
 def _circle_free_len(
