@@ -27,8 +27,7 @@ MAP_DIR = Path(__file__).resolve().parents[1] / "configs" / "maps"
 
 @pytest.fixture(scope="module")
 def charts() -> dict[str, GridMap]:
-    return {name: GridMap.from_text((MAP_DIR / f"{name}.txt").read_text(), name)
-            for name in MAPS}  # fmt: skip
+    return {name: GridMap.from_text((MAP_DIR / f"{name}.txt").read_text(), name) for name in MAPS}
 
 
 def test_committed_files_are_the_generated_maps() -> None:
@@ -72,8 +71,7 @@ def test_obstacle_sizes_in_scattered_map(charts: dict[str, GridMap]) -> None:
 
 def test_concave_map_traps_face_auvs() -> None:
     chart = MAPS["concave"]()
-    traps = [s for s in concave_shapes()
-             if isinstance(s, UShape)]  # fmt: skip
+    traps = [s for s in concave_shapes() if isinstance(s, UShape)]
     assert len(traps) == 3
     for u in traps:
         c, s = np.cos(u.mouth_heading), np.sin(u.mouth_heading)
@@ -96,8 +94,15 @@ def test_concave_map_traps_face_auvs() -> None:
 
 
 def test_shapes_rasterise_as_expected() -> None:
-    m = build_map([Circle(50, 50, 10), Rect(20, 80, 5, 2, angle=np.pi / 2),
-                   Polygon(((70, 10), (90, 10), (80, 30)))], 100, 100)  # fmt: skip
+    m = build_map(
+        [
+            Circle(50, 50, 10),
+            Rect(20, 80, 5, 2, angle=np.pi / 2),
+            Polygon(((70, 10), (90, 10), (80, 30))),
+        ],
+        100,
+        100,
+    )
     assert m.is_occupied(50, 50) and m.is_occupied(59, 50) and not m.is_occupied(61, 50)
     assert m.is_occupied(20, 84) and not m.is_occupied(24, 80)  # rotated: long along y
     assert m.is_occupied(80, 15) and not m.is_occupied(72, 28)

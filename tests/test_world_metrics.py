@@ -93,8 +93,15 @@ def test_collisions_counted_once_per_contact() -> None:
     for k in range(6):
         ob = obstacle.copy()
         ob[0, 1] = obs_y[k][0]
-        events += acc.update(k * 0.1, [x0[k], x1[k], x2[k]], [50.0, 20.0, y2[k]], [0.0] * 3,
-                             [True] * 3, chart=chart, obstacles_xy_r=ob)  # fmt: skip
+        events += acc.update(
+            k * 0.1,
+            [x0[k], x1[k], x2[k]],
+            [50.0, 20.0, y2[k]],
+            [0.0] * 3,
+            [True] * 3,
+            chart=chart,
+            obstacles_xy_r=ob,
+        )
     kinds = [(e.kind, e.ids) for e in events]
     assert kinds.count(("map", (0,))) == 2
     assert kinds.count(("auv", (1, 2))) == 2
@@ -107,10 +114,24 @@ def test_collisions_counted_once_per_contact() -> None:
 
 def test_target_contact_and_nan_absent_auvs() -> None:
     acc = MetricsAccumulator(2)
-    acc.update(0.0, [0.0, np.nan], [0.0, np.nan], [0.0, np.nan], [True, False],
-               chart=OPEN, target_xy=(1.5, 0.0))  # fmt: skip
-    acc.update(0.1, [1.0, np.nan], [0.0, np.nan], [0.0, np.nan], [True, False],
-               chart=OPEN, target_xy=(1.5, 0.0))  # fmt: skip
+    acc.update(
+        0.0,
+        [0.0, np.nan],
+        [0.0, np.nan],
+        [0.0, np.nan],
+        [True, False],
+        chart=OPEN,
+        target_xy=(1.5, 0.0),
+    )
+    acc.update(
+        0.1,
+        [1.0, np.nan],
+        [0.0, np.nan],
+        [0.0, np.nan],
+        [True, False],
+        chart=OPEN,
+        target_xy=(1.5, 0.0),
+    )
     assert [(e.kind, e.ids) for e in acc.collisions] == [("target", (0,))]
     assert np.isclose(acc.travel_distance, 1.0)
     s = acc.summary()

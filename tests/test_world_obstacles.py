@@ -26,8 +26,9 @@ def test_table7_defaults() -> None:
 
 
 def test_constant_velocity_without_noise() -> None:
-    spec = DynamicObstacleSpec(x=100, y=100, heading=0.5, speed=1.0, max_speed=1.0,
-                               noise_accel_std=0.0)  # fmt: skip
+    spec = DynamicObstacleSpec(
+        x=100, y=100, heading=0.5, speed=1.0, max_speed=1.0, noise_accel_std=0.0
+    )
     f = ObstacleField.from_specs([spec])
     _run(f, 20.0, 0.1, 0)
     assert np.isclose(f.x[0], 100 + 20 * np.cos(0.5))
@@ -35,8 +36,12 @@ def test_constant_velocity_without_noise() -> None:
 
 
 def test_speed_cap_and_border_with_strong_noise() -> None:
-    specs = [DynamicObstacleSpec(x=20 + 45 * i, y=480 - 40 * i, heading=i, speed=2.0,
-                                 max_speed=2.0, noise_accel_std=1.0) for i in range(10)]  # fmt: skip
+    specs = [
+        DynamicObstacleSpec(
+            x=20 + 45 * i, y=480 - 40 * i, heading=i, speed=2.0, max_speed=2.0, noise_accel_std=1.0
+        )
+        for i in range(10)
+    ]
     f = ObstacleField.from_specs(specs)
     for snap in _run(f, 300.0, 0.1, 7):
         assert np.all(snap[:, 0] >= 5.0) and np.all(snap[:, 0] <= 495.0)
@@ -45,8 +50,9 @@ def test_speed_cap_and_border_with_strong_noise() -> None:
 
 
 def test_border_reflection_reverses_velocity() -> None:
-    spec = DynamicObstacleSpec(x=490, y=250, heading=0.0, speed=1.0, max_speed=1.0,
-                               noise_accel_std=0.0)  # fmt: skip
+    spec = DynamicObstacleSpec(
+        x=490, y=250, heading=0.0, speed=1.0, max_speed=1.0, noise_accel_std=0.0
+    )
     f = ObstacleField.from_specs([spec])
     _run(f, 10.0, 0.1, 0)
     assert f.vx[0] < 0 and np.isclose(f.vy[0], 0.0)
@@ -57,8 +63,9 @@ def test_bounces_off_map_obstacles() -> None:
     occ = np.zeros((200, 200), dtype=bool)
     occ[:, 120:130] = True  # wall at x in [120, 130)
     chart = GridMap(occ, 1.0)
-    spec = DynamicObstacleSpec(x=100, y=100, heading=0.2, speed=1.0, max_speed=1.0,
-                               noise_accel_std=0.0)  # fmt: skip
+    spec = DynamicObstacleSpec(
+        x=100, y=100, heading=0.2, speed=1.0, max_speed=1.0, noise_accel_std=0.0
+    )
     f = ObstacleField.from_specs([spec], bounds=(0, 0, 200, 200), chart=chart)
     for snap in _run(f, 60.0, 0.1, 0):
         assert chart.clearance_at(snap[0, 0], snap[0, 1]) >= 5.0 - 1.0
@@ -70,8 +77,11 @@ def test_velocity_diffusion_does_not_depend_on_dt() -> None:
     n, sigma, seconds = 4000, 0.05, 20.0
     stds = []
     for dt in (0.1, 0.5):
-        specs = [DynamicObstacleSpec(x=250, y=250, heading=0.0, speed=0.0, max_speed=100.0,
-                                     noise_accel_std=sigma)] * n  # fmt: skip
+        specs = [
+            DynamicObstacleSpec(
+                x=250, y=250, heading=0.0, speed=0.0, max_speed=100.0, noise_accel_std=sigma
+            )
+        ] * n
         f = ObstacleField.from_specs(specs, bounds=(-1e9, -1e9, 1e9, 1e9))
         _run(f, seconds, dt, 11)
         stds.append(float(np.std(f.vx)))

@@ -70,10 +70,12 @@ def test_occlusion_by_wall() -> None:
 
 def test_observe_noise_and_nan() -> None:
     cfg = SonarConfig(occlusion=False, position_noise_m=2.0)
-    c1 = observe([0.0], [0.0], [0.0], [50.0, -50.0], [0.0, 0.0], cfg, None,
-                 np.random.default_rng(3))  # fmt: skip
-    c2 = observe([0.0], [0.0], [0.0], [50.0, -50.0], [0.0, 0.0], cfg, None,
-                 np.random.default_rng(3))  # fmt: skip
+    c1 = observe(
+        [0.0], [0.0], [0.0], [50.0, -50.0], [0.0, 0.0], cfg, None, np.random.default_rng(3)
+    )
+    c2 = observe(
+        [0.0], [0.0], [0.0], [50.0, -50.0], [0.0, 0.0], cfg, None, np.random.default_rng(3)
+    )
     assert c1.visible.tolist() == [[True, False]]
     assert np.isnan(c1.x[0, 1]) and np.isnan(c1.y[0, 1])
     assert c1.x[0, 0] != 50.0 and abs(c1.x[0, 0] - 50.0) < 10.0
@@ -94,3 +96,36 @@ def test_scan_ranges() -> None:
     assert abs(rng_[0, 2] - 50.0) <= 0.5
     assert np.all(rng_ <= 100.0)
     assert beam_angles([0.3], SonarConfig(), 1).tolist() == [[0.3]]
+
+
+def test_occlusion_agrees_with_line_of_sight_on_a_real_map() -> None:
+    """The pre-filter in `visible` never changes a clear-cut answer.
+
+    Ray marching samples every half cell, so a segment that grazes a cell corner may go
+    either way; segments well clear of rock must be seen, segments crossing >= 2 m of
+    rock must not.
+    """
+    from world.mapgen import scattered_map
+
+    chart = scattered_map()
+    rng = np.random.default_rng(2)
+    ox, oy = rng.uniform(0, 500, 40), rng.uniform(0, 500, 40)
+    phi = rng.uniform(-np.pi, np.pi, 40)
+    px, py = rng.uniform(0, 500, 50), rng.uniform(0, 500, 50)
+    on = SonarConfig(occlusion=True, fov_deg=360.0, range_m=300.0)
+    got = visible(ox, oy, phi, px, py, on, chart)
+    geom = visible(ox, oy, phi, px, py, SonarConfig(occlusion=False, fov_deg=360.0, range_m=300.0))
+    i, j = np.nonzero(geom)
+    clear = chart.segments_free(ox[i], oy[i], px[j], py[j], margin=2.0)
+    t = np.linspace(0.0, 1.0, 3001)  # 0.1 m or finer along every segment
+    sx = ox[i, None] + (px[j] - ox[i])[:, None] * t
+    sy = oy[i, None] + (py[j] - oy[i])[:, None] * t
+    rock_m = chart.is_occupied(sx, sy).sum(axis=1) * (
+        np.hypot(px[j] - ox[i], py[j] - oy[i]) / (t.size - 1)
+    )
+    blocked = rock_m >= 2.0
+    assert got[i[clear], j[clear]].all()
+    assert not got[i[blocked], j[blocked]].any()
+    assert clear.sum() > 100 and blocked.sum() > 100
+    assert (clear | blocked).mean() > 0.85  # few are in the grazing band
+    assert not (got & ~geom).any()

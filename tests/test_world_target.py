@@ -22,8 +22,18 @@ def _drive(ctrl, start, goal, chart, circles=None, seed=0, seconds=600.0, auvs=N
     path = [(x[0], y[0])]
     t, dt = 0.0, 0.1
     while t < seconds and not ctrl.reached(float(x[0]), float(y[0]), goal):
-        vc, wc = ctrl.command(float(x[0]), float(y[0]), float(phi[0]), float(v[0]), float(w[0]),
-                              goal, chart, circles, rng, auvs_xy=auvs)  # fmt: skip
+        vc, wc = ctrl.command(
+            float(x[0]),
+            float(y[0]),
+            float(phi[0]),
+            float(v[0]),
+            float(w[0]),
+            goal,
+            chart,
+            circles,
+            rng,
+            auvs_xy=auvs,
+        )
         x, y, phi, v, w = step(x, y, phi, v, w, np.array([vc]), np.array([wc]), LIM, dt)
         path.append((x[0], y[0]))
         t += dt
@@ -89,20 +99,31 @@ def test_avoids_dynamic_obstacle_circles() -> None:
 
 def test_auvs_ignored_unless_avoid_auvs() -> None:
     auvs = np.array([[150.0, 150.0]])
-    _, path = _drive(TargetController(TargetConfig(), LIM), (50.0, 150.0, 0.0),
-                     (250.0, 150.0), OPEN, auvs=auvs)  # fmt: skip
+    _, path = _drive(
+        TargetController(TargetConfig(), LIM), (50.0, 150.0, 0.0), (250.0, 150.0), OPEN, auvs=auvs
+    )
     assert np.hypot(path[:, 0] - 150.0, path[:, 1] - 150.0).min() < 1.0
     cfg = TargetConfig(avoid_auvs=True)
-    _, path = _drive(TargetController(cfg, LIM), (50.0, 150.0, 0.0), (250.0, 150.0),
-                     OPEN, auvs=auvs)  # fmt: skip
+    _, path = _drive(
+        TargetController(cfg, LIM), (50.0, 150.0, 0.0), (250.0, 150.0), OPEN, auvs=auvs
+    )
     d = np.hypot(path[:, 0] - 150.0, path[:, 1] - 150.0)
     assert d.min() >= cfg.auv_radius_m + cfg.obstacle_margin_m - 1.0
 
 
 def test_deterministic_for_a_seed_with_heading_noise() -> None:
     cfg = TargetConfig(heading_noise_std=0.3)
-    runs = [_drive(TargetController(cfg, LIM), (50.0, 150.0, 0.0), (250.0, 150.0), OPEN,
-                   seed=s, seconds=60.0)[1] for s in (4, 4, 5)]  # fmt: skip
+    runs = [
+        _drive(
+            TargetController(cfg, LIM),
+            (50.0, 150.0, 0.0),
+            (250.0, 150.0),
+            OPEN,
+            seed=s,
+            seconds=60.0,
+        )[1]
+        for s in (4, 4, 5)
+    ]
     assert np.array_equal(runs[0], runs[1])
     assert not np.array_equal(runs[0], runs[2])
 

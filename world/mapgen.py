@@ -175,9 +175,11 @@ def _bbox(shape: Shape) -> tuple[float, float, float, float]:
         return min(xs), min(ys), max(xs), max(ys)
     boxes = [_bbox(p) for p in shape.parts()]
     return (
-        min(b[0] for b in boxes), min(b[1] for b in boxes),
-        max(b[2] for b in boxes), max(b[3] for b in boxes),
-    )  # fmt: skip
+        min(b[0] for b in boxes),
+        min(b[1] for b in boxes),
+        max(b[2] for b in boxes),
+        max(b[3] for b in boxes),
+    )
 
 
 def build_map(
@@ -242,8 +244,12 @@ SCENARIO_POINTS: dict[str, ScenarioPoints] = {
     ),
 }
 
-MAP_OF_SCENARIO = {"table1": "scattered", "table3": "scattered", "table5": "scattered",
-                   "table7": "concave"}  # fmt: skip
+MAP_OF_SCENARIO = {
+    "table1": "scattered",
+    "table3": "scattered",
+    "table5": "scattered",
+    "table7": "concave",
+}
 
 
 def scattered_shapes() -> tuple[Shape, ...]:
@@ -355,8 +361,12 @@ if __name__ == "__main__":
         for map_name, builder in MAPS.items():
             chart = builder()
             fig, ax = plt.subplots(figsize=(8, 8))
-            ax.imshow(chart.occupied, origin="lower", cmap="Greys",
-                      extent=(0, chart.width, 0, chart.height))  # fmt: skip
+            ax.imshow(
+                chart.occupied,
+                origin="lower",
+                cmap="Greys",
+                extent=(0, chart.width, 0, chart.height),
+            )
             colours = iter(["tab:blue", "tab:orange", "tab:green"])
             for scen, pts in SCENARIO_POINTS.items():
                 if MAP_OF_SCENARIO[scen] != map_name or scen == "table3":

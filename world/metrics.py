@@ -169,8 +169,10 @@ class MetricsAccumulator:
         in_auv = pair_d < cfg.auv_collision_dist_m
         new = in_auv & ~self._in_auv
         if new.any():
-            events += [CollisionEvent(float(t), "auv", (int(i_[k]), int(j_[k])))
-                       for k in np.flatnonzero(new)]  # fmt: skip
+            events += [
+                CollisionEvent(float(t), "auv", (int(i_[k]), int(j_[k])))
+                for k in np.flatnonzero(new)
+            ]
         self._in_auv = in_auv
         # AUV-dynamic obstacle
         if obstacles_xy_r is not None:
@@ -180,8 +182,10 @@ class MetricsAccumulator:
             prev = self._in_obs if self._in_obs.shape == in_obs.shape else np.zeros_like(in_obs)
             new = in_obs & ~prev
             if new.any():
-                events += [CollisionEvent(float(t), "obstacle", (int(i), int(k)))
-                           for i, k in zip(*np.nonzero(new), strict=True)]  # fmt: skip
+                events += [
+                    CollisionEvent(float(t), "obstacle", (int(i), int(k)))
+                    for i, k in zip(*np.nonzero(new), strict=True)
+                ]
             self._in_obs = in_obs
         # AUV-target
         if target_xy is not None:
@@ -189,8 +193,9 @@ class MetricsAccumulator:
             in_target = d_t < cfg.auv_radius_m + cfg.target_radius_m
             new = in_target & ~self._in_target
             if new.any():
-                events += [CollisionEvent(float(t), "target", (int(i),))
-                           for i in np.flatnonzero(new)]  # fmt: skip
+                events += [
+                    CollisionEvent(float(t), "target", (int(i),)) for i in np.flatnonzero(new)
+                ]
             self._in_target = in_target
 
         for e in events:

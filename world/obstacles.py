@@ -145,9 +145,14 @@ class ObstacleField:
 
     def copy(self) -> ObstacleField:
         return ObstacleField(
-            self.pos.copy(), self.vel.copy(), self.diameter.copy(), self.max_speed.copy(),
-            self.noise_std.copy(), self.bounds, self.chart,
-        )  # fmt: skip
+            self.pos.copy(),
+            self.vel.copy(),
+            self.diameter.copy(),
+            self.max_speed.copy(),
+            self.noise_std.copy(),
+            self.bounds,
+            self.chart,
+        )
 
     # --- motion ----------------------------------------------------------------
     def step(self, dt: float, rng: np.random.Generator) -> None:

@@ -149,8 +149,7 @@ class TargetController:
         )[0] >= length:
             best, v_cmd = 0, self.limits.v_max
         else:
-            free_len = self._free_len(x, y, cand, length, chart if near_map else None, c0,
-                                      circles)  # fmt: skip
+            free_len = self._free_len(x, y, cand, length, chart if near_map else None, c0, circles)
             free = free_len >= length
             if free.any():
                 cost = np.abs(self._offsets)
@@ -267,7 +266,8 @@ def _circle_free_len(
     limit = np.minimum(rad, d0 - 0.5)[None, :]
     blocked = dist < limit
     # Where blocked, the entry point along the segment (closest approach minus half-chord).
-    half_chord = np.sqrt(np.maximum(limit**2 - (rx[None, :] * su[:, None]
-                                                - ry[None, :] * cu[:, None]) ** 2, 0.0))
+    half_chord = np.sqrt(
+        np.maximum(limit**2 - (rx[None, :] * su[:, None] - ry[None, :] * cu[:, None]) ** 2, 0.0)
+    )
     entry = np.clip(along - half_chord, 0.0, np.nextafter(length, 0.0))
     return np.where(blocked, entry, np.inf).min(axis=1)

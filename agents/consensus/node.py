@@ -35,6 +35,10 @@ Rules implemented (Raft paper section 5, thesis 4.2.3 and 9.6, etcd):
 - PreVote: a node first polls for term + 1 without bumping its own term; only a
   majority of grants lets it campaign. A pre-candidate still reports role
   'follower' (its term and vote are untouched), with `pre_candidate` True.
+  Our additions, both only affecting liveness (pre-votes decide nothing):
+  a pre-candidate abandons its poll when a strictly more up-to-date node
+  polls too, and unanswered (pre)vote requests are resent a few times
+  (vote_retries, every vote_retry_s) instead of waiting for the next timeout.
 - CheckQuorum: a leader that has not been acknowledged by a majority within
   election_timeout_min_s steps down to follower.
 
@@ -462,6 +466,12 @@ class RaftNode:
     def _on_prevote_request(self, m: PreVoteRequest, now: float) -> list[Envelope]:
         if self._in_lease(now):
             return []
+        if self._pre_candidate and (m.task_term, m.task_version) > (
+            self._task_term, self._task_version
+        ):
+            # Our addition: stand aside for a strictly more up-to-date poller. It
+            # can win every vote we could and more; competing only splits the vote.
+            self._pre_candidate = False
         grant = m.term > self._term and self._up_to_date(m.task_term, m.task_version)
         return [Envelope(m.sender, PreVoteResponse(self._term, self._id, grant, m.term))]
 

@@ -102,21 +102,33 @@ class DangerZone:
         return np.minimum(forward, np.hypot(rx, ry) - self.core)
 
     def boundary_gap(self, px: float, py: float) -> float:
-        return float(self.gap(px, py, 0.0))
+        """`gap` for one point now, in plain floats (called every cycle)."""
+        speed = math.hypot(self.vx, self.vy)
+        ux, uy = self.vx / speed, self.vy / speed
+        rx, ry = px - self.x, py - self.y
+        s = rx * ux + ry * uy
+        core = math.hypot(rx, ry) - self.core
+        if s < 0.0:
+            return core
+        lat = ry * ux - rx * uy
+        spine = math.hypot(s - min(s, self.ahead), lat)
+        return min(spine - self.d_s, core)
 
     def in_danger(self, px: Array | float, py: Array | float,
                   t: Array | float = 0.0) -> NDArray[np.bool_]:
         return self.gap(px, py, t) < 0.0
 
-    def in_risk(self, px: float, py: float, t: float = 0.0) -> bool:
-        return bool(self.gap(px, py, t) < self.risk_band)
+    def in_risk(self, px: float, py: float) -> bool:
+        """Inside the risk region now."""
+        return self.boundary_gap(px, py) < self.risk_band
 
 
-def danger_zone(obstacle: ObstacleTrack, limits: VehicleLimits, cfg: PlannerConfig) -> DangerZone:
+def danger_zone(obstacle: ObstacleTrack, limits: VehicleLimits, cfg: PlannerConfig,
+                t_omega: float | None = None) -> DangerZone:
     """Regions of one obstacle; d_s from the paper's formula, capped by d_s_max_m."""
     v_o = math.hypot(obstacle.vx, obstacle.vy)
     d_o = 2.0 * obstacle.radius
-    t_w = steering_time(limits, cfg.maneuver_angles)
+    t_w = steering_time(limits, cfg.maneuver_angles) if t_omega is None else t_omega
     d_s = min(safe_distance(v_o, d_o, limits, t_w, cfg.d_p_m), cfg.d_s_max_m)
     core = obstacle.radius + cfg.body_radius_m + cfg.dynamic_margin_m
     return DangerZone(obstacle.x, obstacle.y, obstacle.vx, obstacle.vy, core,

@@ -9,8 +9,7 @@ and the positions of all S = n_v * n_w samples follow from the model's own
 position update, x_k = x + sum_{j<=k} v_j cos(phi_j) dt, as one outer product
 and one triangular matrix product over (H, S). This is the same model to
 rounding (a test compares it with a full `rollout`), at a fraction of the cost
-of evaluating cos/sin on every (sample, step). The chosen trajectory reported
-in PlanInfo is rolled out with `world.kinematics.rollout` itself.
+of evaluating cos/sin on every (sample, step).
 
 Arrays are time-major (H, S) so reductions over steps are row-wise, and work
 buffers are reused across cycles (fresh ~100 kB arrays cost page faults).
@@ -54,6 +53,15 @@ class MovingSet:
     def size(self) -> int:
         return int(self.x.shape[0])
 
+    def concat(self, other: MovingSet) -> MovingSet:
+        if not other.size:
+            return self
+        if not self.size:
+            return other
+        return MovingSet(*(np.concatenate([a, b]) for a, b in (
+            (self.x, other.x), (self.y, other.y), (self.vx, other.vx), (self.vy, other.vy),
+            (self.keep_out, other.keep_out))))
+
     @classmethod
     def empty(cls) -> MovingSet:
         z = np.zeros(0)
@@ -79,6 +87,8 @@ class Evaluation:
     admissible: NDArray[np.bool_]  # (S,)
     total: Array  # (S,) -inf where inadmissible
     best: int
+    v_profiles: Array  # (n_v, H) speed after each step, per speed set-point
+    w_profiles: Array  # (n_w, H) turn rate after each step, per turn-rate set-point
 
 
 class DwaCore:
@@ -100,10 +110,13 @@ class DwaCore:
         n_probe = max(1, int(np.ceil(d_max / probe_step)))
         self.probe = probe_step * np.arange(1, n_probe + 1, dtype=float)  # (J,)
         self.probe_step = probe_step
+        self._cell_diag = float(np.sqrt(2.0) * resolution)
         self._prod = np.empty((h, self.nv, self.nw))
         self._rx = np.empty((h, s))
         self._ry = np.empty((h, s))
-        self._mover_bufs: dict[int, tuple[Array, Array]] = {}
+        self._rx32 = np.empty((h, s), np.float32)
+        self._ry32 = np.empty((h, s), np.float32)
+        self._mover_bufs: dict[int, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
 
     # --- rollout of the whole grid ----------------------------------------------------------
     def profiles(self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array,
@@ -126,36 +139,54 @@ class DwaCore:
         np.matmul(self._cum, self._prod.reshape(h, self.samples), out=self._ry)
 
     # --- admissibility pieces ---------------------------------------------------------
-    def _min_gap(self, x: float, y: float, movers: MovingSet) -> Array:
-        """Smallest centre distance minus keep-out over steps, per mover, min over movers (S,)."""
+    def _min_gaps(self, x: float, y: float, movers: MovingSet) -> Array:
+        """Per mover, smallest centre distance minus keep-out over the horizon, (N, S).
+
+        float32: offsets are metres to tens of metres, so the error is ~1e-5 m,
+        and the (N, H, S) passes are the largest arrays of the cycle.
+        """
         n = movers.size
         bufs = self._mover_bufs.get(n)
         if bufs is None:
-            bufs = (np.empty((n, self.steps, self.samples)), np.empty((n, self.steps, self.samples)))
+            shape = (n, self.steps, self.samples)
+            bufs = (np.empty(shape, np.float32), np.empty(shape, np.float32))
             self._mover_bufs[n] = bufs
         d, e = bufs
-        px = (movers.x - x)[:, None] + movers.vx[:, None] * self.t[None, :]  # (N, H)
-        py = (movers.y - y)[:, None] + movers.vy[:, None] * self.t[None, :]
-        np.subtract(self._rx[None], px[:, :, None], out=d)
+        px = ((movers.x - x)[:, None] + movers.vx[:, None] * self.t[None, :]).astype(np.float32)
+        py = ((movers.y - y)[:, None] + movers.vy[:, None] * self.t[None, :]).astype(np.float32)
+        np.copyto(self._rx32, self._rx, casting="same_kind")
+        np.copyto(self._ry32, self._ry, casting="same_kind")
+        np.subtract(self._rx32[None], px[:, :, None], out=d)
         np.multiply(d, d, out=d)
-        np.subtract(self._ry[None], py[:, :, None], out=e)
+        np.subtract(self._ry32[None], py[:, :, None], out=e)
         np.multiply(e, e, out=e)
         d += e
-        closest = np.sqrt(d.min(axis=1))  # (N, S)
+        closest = np.sqrt(d.min(axis=1), dtype=np.float64)  # (N, S)
         closest -= movers.keep_out[:, None]
-        return closest.min(axis=0)
+        return closest
 
-    def _can_brake(self, ex: Array, ey: Array, ephi: Array, ev: Array) -> NDArray[np.bool_]:
-        """True where the straight stop from the end pose stays clear of static obstacles."""
+    def _can_brake(self, ex: Array, ey: Array, ephi: Array, ev: Array,
+                   end_clear: Array) -> NDArray[np.bool_]:
+        """True where the straight stop from the end pose stays clear of static obstacles.
+
+        Where the clearance at the end point exceeds the braking distance (plus the
+        minimum and a cell diagonal for the grid's cell-wise field), every point the
+        stop can reach is clear already; only the other samples are probed.
+        """
         need = self.limits.braking_distance(ev)  # (S,)
+        ok = end_clear >= need + self.static_min + self._cell_diag
+        todo = np.nonzero(~ok)[0]
+        if todo.size == 0:
+            return ok
         probe = self.probe[:, None]  # (J, 1)
-        px = np.cos(ephi)[None, :] * probe
-        py = np.sin(ephi)[None, :] * probe
-        px += ex
-        py += ey
-        blocked = self.lookup.at_offset(0.0, 0.0, px, py) < self.static_min  # (J, S)
-        relevant = probe <= (need[None, :] + self.probe_step)
-        return ~(blocked & relevant).any(axis=0)
+        px = np.cos(ephi[todo])[None, :] * probe
+        py = np.sin(ephi[todo])[None, :] * probe
+        px += ex[todo]
+        py += ey[todo]
+        blocked = self.lookup(px, py) < self.static_min  # (J, T)
+        relevant = probe <= (need[todo][None, :] + self.probe_step)
+        ok[todo] = ~(blocked & relevant).any(axis=0)
+        return ok
 
     # --- the cycle ------------------------------------------------------------------------
     def evaluate(
@@ -175,7 +206,7 @@ class DwaCore:
     ) -> Evaluation:
         """Score the grid v_axis x w_axis (sample k = i * n_w + j) from state (x, y, phi, v, w)."""
         cfg = self.cfg
-        vs, phis, _ = self.profiles(x, y, phi, v, w, v_axis, w_axis)
+        vs, phis, ws = self.profiles(x, y, phi, v, w, v_axis, w_axis)
         self._positions(vs, phis)
         v_cmd = np.repeat(v_axis, self.nw)
         w_cmd = np.tile(w_axis, self.nv)
@@ -184,20 +215,25 @@ class DwaCore:
         ephi = np.tile(phis[:, -1], self.nv)
         ev = np.repeat(vs[:, -1], self.nw)
 
-        static_clear = self.lookup.at_offset(x, y, self._rx, self._ry).min(axis=0)
+        clr = self.lookup.at_offset(x, y, self._rx, self._ry)
+        static_clear = clr.min(axis=0)
         ok = static_clear >= self.static_min
-        ok &= self._can_brake(ex, ey, ephi, ev)
+        ok &= self._can_brake(ex, ey, ephi, ev, clr[-1])
         dyn_gap = nbr_gap = None
-        if obstacles.size:
-            dyn_gap = self._min_gap(x, y, obstacles)
-            ok &= dyn_gap >= cfg.dynamic_margin_m
-        if neighbours.size:
-            nbr_gap = self._min_gap(x, y, neighbours)
-            ok &= nbr_gap > 0.0
+        n_obs = obstacles.size
+        if n_obs or neighbours.size:
+            gaps = self._min_gaps(x, y, obstacles.concat(neighbours))
+            if n_obs:
+                dyn_gap = gaps[:n_obs].min(axis=0)
+                ok &= dyn_gap >= cfg.dynamic_margin_m
+            if neighbours.size:
+                nbr_gap = gaps[n_obs:].min(axis=0)
+                ok &= nbr_gap > 0.0
 
         total = np.full(self.samples, -np.inf)
         if not ok.any():
-            return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, -1)
+            return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, -1, vs,
+                              ws)
 
         score = cfg.w_heading * scoring.normalise(
             scoring.heading_score(ex, ey, ephi, goal[0], goal[1]), ok)
@@ -216,11 +252,12 @@ class DwaCore:
                 scoring.rule_score(ephi, avoid_direction), ok)
         total[ok] = score[ok]
         best = int(np.argmax(total))
-        return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, best)
+        return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, best, vs,
+                          ws)
 
-    def trajectory(self, x: float, y: float, phi: float, v: float, w: float, v_cmd: float,
-                   w_cmd: float) -> tuple[Array, Array, Array, Array, Array]:
-        """The exact rollout (world model) of one set-point: (x, y, phi, v, w), each (H,)."""
-        out = rollout(x, y, phi, v, w, np.array([v_cmd]), np.array([w_cmd]), self.limits,
-                      self.cfg.dt, self.steps)
-        return tuple(a[0] for a in out)  # type: ignore[return-value]
+    def chosen(self, ev: Evaluation, x: float, y: float) -> tuple[Array, Array, Array]:
+        """The best sample's positions (H, 2), speeds (H,) and turn rates (H,) (copies)."""
+        b = ev.best
+        i, j = divmod(b, self.nw)
+        xy = np.stack([ev.rel_x[:, b] + x, ev.rel_y[:, b] + y], axis=1)
+        return xy, ev.v_profiles[i].copy(), ev.w_profiles[j].copy()

@@ -33,7 +33,7 @@ from agents.planner.avoid_rule import avoidance_direction
 from agents.planner.config import PlannerConfig
 from agents.planner.dwa import DwaCore, Evaluation, MovingSet
 from agents.planner.field import ClearanceLookup
-from agents.planner.sampling_window import trap_flag
+from agents.planner.sampling_window import SamplingWindow
 from agents.planner.stall import StallDetector
 from agents.planner.types import NeighbourTrack, ObstacleTrack, Plan, PlanInfo
 from agents.planner.window import velocity_window, window_axes
@@ -68,6 +68,9 @@ class Planner:
         self.seed = int(seed)
         self._lookup = ClearanceLookup(chart)
         self._core = DwaCore(config, limits, self._lookup, chart.resolution)
+        self._window = SamplingWindow(self._lookup, chart.resolution, config.theta_r,
+                                      config.rho_m, config.n_rays)
+        self._t_omega = dag.steering_time(limits, config.maneuver_angles)
         self._stall = StallDetector(config.stall_window_s, config.stall_progress_m,
                                     config.stall_goal_jump_m)
         self._counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
@@ -175,7 +178,7 @@ class Planner:
                                  ) -> float | None:
         """Keep or (re)plan DAGRRT guidance; returns d_s of the most urgent mover."""
         cfg = self.config
-        zones = [dag.danger_zone(o, self.limits, cfg) for o in obstacles
+        zones = [dag.danger_zone(o, self.limits, cfg, self._t_omega) for o in obstacles
                  if math.hypot(o.vx, o.vy) >= cfg.dagrrt_min_speed]
         if not zones:
             self._dyn_guide.clear()
@@ -235,7 +238,7 @@ class Planner:
 
         trap = False
         if cfg.sampling_window:
-            trap, _, _ = trap_flag(self.chart, x, y, phi, cfg.theta_r, cfg.rho_m, cfg.n_rays)
+            trap, _, _ = self._window(x, y, phi)
         want_search = trap or (stalled and cfg.sagrrt_on_stall)
         goal_visible = True
         if self._static_guide or (cfg.sagrrt and want_search):
@@ -287,13 +290,13 @@ class Planner:
             return Plan(v_cmd, w_cmd, info)
         b = ev.best
         v_cmd, w_cmd = float(ev.v_cmd[b]), float(ev.w_cmd[b])
-        tx, ty, _, tv, tw = self._core.trajectory(x, y, phi, v, w, v_cmd, w_cmd)
+        chosen_xy, chosen_v, chosen_w = self._core.chosen(ev, x, y)
         info = PlanInfo(
             candidates_xy=candidates,
             admissible_mask=ev.admissible,
-            chosen_xy=np.stack([tx, ty], axis=1),
-            chosen_v=tv,
-            chosen_w=tw,
+            chosen_xy=chosen_xy,
+            chosen_v=chosen_v,
+            chosen_w=chosen_w,
             window=window,
             trap=trap,
             stalled=stalled,

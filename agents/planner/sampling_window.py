@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from agents.planner.field import ClearanceLookup
 from world.gridmap import GridMap
 
 Array = NDArray[np.float64]
@@ -29,3 +30,32 @@ def trap_flag(
     angles = ray_angles(phi, theta_r, n_rays)
     ranges = chart.raycast(x, y, angles, rho)
     return bool(np.all(ranges < rho)), angles, ranges
+
+
+class SamplingWindow:
+    """`trap_flag` for one chart and config, on the planner's clearance lookup.
+
+    Same rays and half-cell sampling as `GridMap.raycast` (a ray hits where the
+    clearance is 0: obstacle cells and outside the map), with the point offsets
+    precomputed; when the AUV's own clearance exceeds rho no ray can hit.
+    """
+
+    def __init__(self, lookup: ClearanceLookup, resolution: float, theta_r: float, rho: float,
+                 n_rays: int) -> None:
+        self._lookup = lookup
+        self._offsets = np.linspace(-theta_r, theta_r, n_rays)
+        step = 0.5 * resolution
+        self._s = np.minimum(np.arange(1, int(np.ceil(rho / step)) + 1, dtype=float) * step, rho)
+        self._rho = rho
+        self._far = rho + np.sqrt(2.0) * resolution
+
+    def __call__(self, x: float, y: float, phi: float) -> tuple[bool, Array, Array]:
+        angles = phi + self._offsets
+        if float(self._lookup(x, y)) > self._far:
+            return False, angles, np.full(angles.shape, self._rho)
+        px = x + np.cos(angles)[:, None] * self._s
+        py = y + np.sin(angles)[:, None] * self._s
+        hit = self._lookup(px, py) <= 0.0
+        any_hit = hit.any(axis=1)
+        ranges = np.where(any_hit, self._s[np.argmax(hit, axis=1)], self._rho)
+        return bool(any_hit.all()), angles, ranges

@@ -1,0 +1,63 @@
+"""The in-memory bus: ordering on the virtual clock, key expressions, and faults per link."""
+
+from __future__ import annotations
+
+from swarm.bus import Keys, key_matches
+from swarm.faults import FaultModel, LinkFaults
+from swarm.membus import MemoryHub
+
+
+def test_key_expressions():
+    assert key_matches("auv/s/auv/*/state", "auv/s/auv/3/state")
+    assert not key_matches("auv/s/auv/*/state", "auv/s/auv/3/cmd")
+    assert key_matches("auv/s/**", "auv/s/raft/1/2")
+    assert key_matches("auv/**/state", "auv/s/auv/1/state")
+    assert not key_matches("auv/t/**", "auv/s/raft/1/2")
+
+
+def test_delivery_order_follows_latency_then_publication():
+    faults = FaultModel(1, LinkFaults(latency_s=0.5))
+    hub = MemoryHub(faults)
+    got = []
+    b1, b2 = hub.bus(1), hub.bus(2)
+    b2.subscribe("k/**", lambda k, p: got.append((hub.now, p)))
+    b1.publish("k/a", b"1")
+    hub.now = 0.2
+    b1.publish("k/b", b"2")
+    hub.run_until(0.6)
+    assert got == [(0.5, b"1")]
+    hub.run_until(1.0)
+    assert got[1] == (0.7, b"2")
+
+
+def test_world_links_are_exempt_from_network_faults_but_auv_links_are_not():
+    faults = FaultModel(1, LinkFaults(loss=1.0))
+    hub = MemoryHub(faults)
+    got = {1: [], 2: []}
+    hub.bus(1).subscribe("x", lambda k, p: got[1].append(p))
+    hub.bus(2).subscribe("x", lambda k, p: got[2].append(p))
+    hub.bus(0).publish("x", b"w")  # world -> both
+    hub.bus(1).publish("x", b"a")  # AUV1 -> AUV2: lost
+    hub.run_until(1.0)
+    assert got == {1: [b"w"], 2: [b"w"]}
+
+
+def test_crashed_node_neither_sends_nor_receives():
+    faults = FaultModel(1, LinkFaults())
+    hub = MemoryHub(faults)
+    got = []
+    hub.bus(2).subscribe("x", lambda k, p: got.append(p))
+    faults.crash(1)
+    hub.bus(1).publish("x", b"a")
+    faults.crash(2)
+    hub.bus(3).publish("x", b"b")
+    hub.run_until(1.0)
+    assert got == []
+
+
+def test_keys_reject_bad_swarm_ids():
+    import pytest
+
+    with pytest.raises(ValueError):
+        Keys("a/b")
+    assert Keys("demo").state(3) == "auv/demo/auv/3/state"

@@ -1,0 +1,93 @@
+"""The in-process runner: end to end on every scenario, deterministic per seed, message-passing only."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from swarm.cli import main
+from swarm.runner import InProcessRun, run_scenario
+from swarm.scenario import load_scenario
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+REQUIRED = {"scenario", "method", "seed", "success", "capture_time_s", "travel_distance_m",
+            "turning_cost_rad", "min_separation_m", "collisions", "sim_time_s", "wall_time_s"}
+
+
+def strip_wall(d: dict) -> dict:
+    return {k: v for k, v in d.items() if k != "wall_time_s"}
+
+
+@pytest.mark.parametrize("name", ["table1", "table3", "table5", "table7"])
+def test_tracking_hunt_runs_to_an_end_on_every_scenario(name):
+    loaded = load_scenario(CONFIGS / f"{name}.toml")
+    r = run_scenario(loaded, method="tracking").to_json()
+    assert REQUIRED <= set(r)
+    assert r["outcome"] in ("encircled", "target_escaped", "timeout")
+    assert r["sim_time_s"] > 10.0
+    assert r["travel_distance_m"] > 100.0  # the AUVs moved on their commands
+    if r["success"]:
+        assert r["capture_time_s"] == pytest.approx(r["sim_time_s"])
+    else:
+        assert r["capture_time_s"] is None
+    json.dumps(r)  # JSON-serialisable
+
+
+def test_same_seed_same_result_bit_for_bit_and_other_seed_differs():
+    loaded = load_scenario(CONFIGS / "table5.toml")
+    a = run_scenario(loaded, method="proposed", seed=7, until_s=60).to_json()
+    b = run_scenario(loaded, method="proposed", seed=7, until_s=60).to_json()
+    c = run_scenario(loaded, method="proposed", seed=8, until_s=60).to_json()
+    assert json.dumps(strip_wall(a)) == json.dumps(strip_wall(b))
+    assert strip_wall(a) != strip_wall(c)
+
+
+def test_agents_only_know_what_messages_tell_them():
+    """With every inter-AUV message lost, no leader can ever be elected and no plan replicated."""
+    loaded = load_scenario(CONFIGS / "table1.toml", overrides={"network": {"loss": 1.0}})
+    run = InProcessRun(loaded, method="proposed", until_s=30)
+    while run.step():
+        pass
+    assert run.leader() is None
+    for host in run.hosts.values():
+        assert host.agent.raft.task is None
+        assert host.agent.neighbours == {}  # never heard another AUV
+    assert run.hub.stats["dropped_fault"] > 0
+    # ...but the world still talked to them: every AUV got observations and sent commands.
+    assert all(n > 0 for n in run.world_host.commands_received.values())
+    assert len(run.world_host.commands_received) == 5
+
+
+def test_scheduled_failures_stop_a_vehicle_and_its_messages():
+    loaded = load_scenario(CONFIGS / "table5.toml")
+    run = InProcessRun(loaded, method="proposed", until_s=40)
+    while run.step():
+        pass
+    assert len(run.failed) == 2
+    first = run.failed[0]
+    kinds = [e.kind for e in run.events]
+    assert "failure" in kinds
+    sent_before = run.hosts[first].sent.copy()
+    for _ in range(20):
+        run.finished = False
+        run.until_s = 1e9
+        run.step()
+    assert run.hosts[first].sent == sent_before  # a failed AUV answers nothing
+
+
+def test_cli_sim_json_prints_exactly_one_object(capsys):
+    assert main(["sim", str(CONFIGS / "table1.toml"), "--method", "tracking", "--until", "15",
+                 "--json"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1
+    d = json.loads(out[0])
+    assert REQUIRED <= set(d) and d["sim_time_s"] == pytest.approx(15.0)
+    assert d["method"] == "tracking" and d["scenario"] == "table1"
+
+
+def test_cli_sim_table_output(capsys):
+    assert main(["sim", str(CONFIGS / "table1.toml"), "--until", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "travel distance" in out and "turning cost" in out and "success" in out
