@@ -22,6 +22,7 @@ from agents.methods import Method
 from agents.planner.config import PlannerConfig, traditional_dwa_config
 from agents.planner.planner import Planner
 from agents.planner.types import NeighbourTrack, ObstacleTrack
+from agents.target_track import TargetEstimate, TargetTrack
 from agents.task import TaskState
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
@@ -49,6 +50,9 @@ class AgentParams:
     standoff_m: float = 30.0
     seed: int = 0
     publish_plan: bool = False  # send PlanView messages for a viewer
+    fix_sigma_m: float = 2.0  # std of the external target fix (the sensor's spec)
+    contact_sigma_m: float = 0.5  # std of a sonar contact position
+    track_window_s: float = 10.0  # sliding window of the target's CV fit
 
 
 @dataclass(frozen=True)
@@ -58,19 +62,6 @@ class Outbound:
     channel: str
     msg: Any
     to: int | None = None  # raft only: None = broadcast to all members
-
-
-@dataclass
-class TargetEstimate:
-    t: float
-    x: float
-    y: float
-    vx: float = 0.0
-    vy: float = 0.0
-
-    def at(self, now: float) -> tuple[float, float]:
-        dt = max(0.0, now - self.t)
-        return self.x + self.vx * dt, self.y + self.vy * dt
 
 
 @dataclass
@@ -107,8 +98,9 @@ class AuvAgent:
         self.hunt = HuntPlanner(params.hunting, params.limits, params.members)
         self.obs: Observation | None = None
         self.neighbours: dict[int, _Neighbour] = {}
+        self.track = TargetTrack(params.track_window_s)
         self.target: TargetEstimate | None = None
-        self._last_fix: tuple[float, float, float] | None = None
+        self._contact: tuple[float, float, float, float, float] | None = None
         self._last_plan_t = -math.inf
         self._last_state_t = -math.inf
         self._last_hunt_t = -math.inf
@@ -135,8 +127,10 @@ class AuvAgent:
         if isinstance(msg, AuvState):
             if sender in self.p.members:
                 self.neighbours[sender] = _Neighbour(msg, now)
-                if msg.target is not None:
-                    self._fuse_target(*msg.target)
+                if msg.target is not None:  # a neighbour's own sonar contact of the target
+                    t, x, y, _, _ = msg.target
+                    self._measure(t, x, y, self.p.contact_sigma_m)
+                    self.target = self.track.estimate()
             return []
         if self.raft_active(now):
             out = self.raft.receive(msg, now)
@@ -209,30 +203,15 @@ class AuvAgent:
     def _perceive(self, obs: Observation) -> None:
         for c in obs.contacts:
             if c.kind == "target":
-                self._set_target(TargetEstimate(obs.t, c.x, c.y, c.vx, c.vy))
+                self._contact = (obs.t, c.x, c.y, c.vx, c.vy)
+                self._measure(obs.t, c.x, c.y, self.p.contact_sigma_m)
         if obs.target_fix is not None:
-            t, x, y = obs.target_fix
-            self._fuse_target(t, x, y, None, None)
+            self._measure(*obs.target_fix, self.p.fix_sigma_m)
+        self.target = self.track.estimate()
 
-    def _fuse_target(
-        self, t: float, x: float, y: float, vx: float | None, vy: float | None
-    ) -> None:
-        """Keep the freshest target estimate; derive velocity from successive fixes."""
-        if self.target is not None and t <= self.target.t:
-            return
-        if vx is None or vy is None:
-            vx, vy = 0.0, 0.0
-            prev = self.target
-            if prev is not None and t - prev.t > 1e-6:
-                gain = min(1.0, (t - prev.t) / 2.0)  # smooth noisy fixes over ~2 s
-                vx = (1 - gain) * prev.vx + gain * (x - prev.x) / (t - prev.t)
-                vy = (1 - gain) * prev.vy + gain * (y - prev.y) / (t - prev.t)
-        self._set_target(TargetEstimate(t, x, y, vx, vy))
-
-    def _set_target(self, est: TargetEstimate) -> None:
-        if self.target is None or est.t >= self.target.t:
-            self.target = est
-            self.hunt.observe_target(est.t, est.x, est.y)
+    def _measure(self, t: float, x: float, y: float, sigma: float) -> None:
+        self.track.add(t, x, y, sigma)
+        self.hunt.observe_target(t, x, y)
 
     # --- planning -------------------------------------------------------------
     def _plan(self, obs: Observation, now: float) -> list[Outbound]:
@@ -296,9 +275,9 @@ class AuvAgent:
         if self.p.method.strategy == "cpppea":
             task = self.raft.task
             if task is not None and task.point_for(self.id) is not None:
-                est = (tgt.t, tgt.x, tgt.y, tgt.vx, tgt.vy) if tgt else None
+                est = tgt.as_tuple() if tgt else None
                 g = goal_for(task, self.id, est, (obs.x, obs.y), now, self.p.hunting)
-                return (float(g[0]), float(g[1])), True
+                return (float(g.x), float(g.y)), True
         if tgt is None:
             return None, False
         # Tracking hunting: steer at the target's current position, holding a standoff range.
@@ -319,7 +298,7 @@ class AuvAgent:
     def _state_msg(self, now: float) -> AuvState:
         o = self.obs
         assert o is not None
-        tgt = self.target
+        tgt = self._contact if self._contact and now - self._contact[0] <= 2.0 else None
         return AuvState(
             t=now,
             x=o.x,
@@ -329,7 +308,7 @@ class AuvAgent:
             role=self.raft.role,
             term=self.raft.term,
             leader=self.raft.leader_id if self.raft.leader_id is not None else -1,
-            target=(tgt.t, tgt.x, tgt.y, tgt.vx, tgt.vy) if tgt else None,
+            target=tgt,
             goal=self.goal,
         )
 

@@ -5,7 +5,9 @@ The DWA cycle is timed inside a closed loop on a scenario map (500 m x 500 m,
 scattered rocks built here) with one dynamic obstacle and four other AUVs in
 range, at the default sampling (20 x 21 = 420 set-points, 3 s horizon at
 0.1 s = 30 steps). Cycles in which the planner ran an RRT search are timed
-separately, so `dwa_cycle_ms` is the steady-state cycle. SAGRRT is timed on
+separately, so `dwa_cycle_ms` is the steady-state cycle (wall clock);
+`dwa_cycle_cpu_ms` is the same cycles' thread CPU time, which is what the wall
+clock would read on an idle core when other processes share the machine. SAGRRT is timed on
 start/goal pairs without line of sight, DAGRRT on crossing encounters; each
 search is bounded by iterations, so the p95 is also a bound in practice.
 
@@ -57,8 +59,15 @@ def _stats(ms: list[float]) -> dict[str, float]:
     return {"median": round(float(np.median(a)), 4), "p95": round(float(np.percentile(a, 95)), 4)}
 
 
+_FREE: dict[tuple[GridMap, float], np.ndarray] = {}
+
+
 def _free_point(chart: GridMap, rng: np.random.Generator, clearance: float) -> tuple[float, float]:
-    free = np.argwhere(chart.clearance >= clearance)
+    """A random cell centre with at least `clearance` of free water round it."""
+    key = (chart, clearance)
+    if key not in _FREE:
+        _FREE[key] = np.argwhere(chart.clearance >= clearance)
+    free = _FREE[key]
     iy, ix = free[rng.integers(len(free))]
     return float(ix) + 0.5, float(iy) + 0.5
 
@@ -68,6 +77,7 @@ def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats
     """Closed-loop cycles with four escorts and one crossing obstacle, restarted as needed."""
     rng = np.random.default_rng(seed)
     steady: list[float] = []
+    steady_cpu: list[float] = []
     every: list[float] = []
     searches = 0
     per = int(round(cfg.control_period_s / DT))
@@ -81,8 +91,9 @@ def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats
         offsets = [(r * math.cos(a), r * math.sin(a))
                    for r, a in zip(rng.uniform(12, 25, 4), rng.uniform(-math.pi, math.pi, 4),
                                    strict=True)]
-        ob = np.array([x + 40 * math.cos(heading) - 20 * math.sin(heading),
-                       y + 40 * math.sin(heading) + 20 * math.cos(heading),
+        # a 1 kn obstacle crossing ahead from the left, close enough to matter
+        ob = np.array([x + 30 * math.cos(heading) - 15 * math.sin(heading),
+                       y + 30 * math.sin(heading) + 15 * math.cos(heading),
                        0.5 * math.sin(heading), -0.5 * math.cos(heading)])
         planner = Planner(cfg, limits, chart, seed=seed)
         for cycle in range(60):
@@ -93,14 +104,17 @@ def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats
                     for i, (ox, oy) in enumerate(offsets)]
             obs = [ObstacleTrack(float(ob[0]), float(ob[1]), float(ob[2]), float(ob[3]), 2.0)]
             before = planner.counters
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             plan = planner.plan(now, x, y, phi, v, w, goal, obs, nbrs)
             ms = (time.perf_counter() - t0) * 1e3
+            cpu = (time.thread_time() - c0) * 1e3
             after = planner.counters
             every.append(ms)
             if (after["sagrrt_runs"] == before["sagrrt_runs"]
                     and after["dagrrt_runs"] == before["dagrrt_runs"]):
                 steady.append(ms)
+                steady_cpu.append(cpu)
             else:
                 searches += 1
             if plan.info.mode == "arrived":
@@ -109,7 +123,38 @@ def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats
                 x, y, phi, v, w = (float(a) for a in step(x, y, phi, v, w, plan.v_cmd,
                                                           plan.w_cmd, limits, DT))
             ob[:2] += ob[2:] * cfg.control_period_s
-    return {"steady": steady, "all": every, "search_cycles": searches}
+    return {"steady": steady, "steady_cpu": steady_cpu, "all": every, "search_cycles": searches}
+
+
+def _time_dwa_cluttered(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits,
+                        repeats: int, seed: int) -> list[float]:
+    """The full path every time: near rocks (no open-water shortcut), every mover close."""
+    rng = np.random.default_rng(seed + 3)
+    planner = Planner(cfg, limits, chart, seed=seed)
+    band = np.argwhere((chart.clearance >= 4.0) & (chart.clearance <= 8.0))
+    ms: list[float] = []
+    i = 0
+    while len(ms) < repeats:
+        iy, ix = band[rng.integers(len(band))]
+        x, y = float(ix) + 0.5, float(iy) + 0.5
+        phi = float(rng.uniform(-math.pi, math.pi))
+        nbrs = [NeighbourTrack(k + 1, x + r * math.cos(a), y + r * math.sin(a),
+                               float(rng.uniform(-math.pi, math.pi)), 1.5)
+                for k, (r, a) in enumerate(zip(rng.uniform(8, 15, 4),
+                                               rng.uniform(-math.pi, math.pi, 4), strict=True))]
+        obs = [ObstacleTrack(x + 12 * math.cos(phi + 0.5), y + 12 * math.sin(phi + 0.5),
+                             -0.5 * math.cos(phi), -0.5 * math.sin(phi), 2.0)]
+        goal = (x + 100 * math.cos(phi), y + 100 * math.sin(phi))
+        before = planner.counters
+        t0 = time.perf_counter()
+        planner.plan(i * cfg.control_period_s, x, y, phi, 1.5, 0.0, goal, obs, nbrs)
+        dt = (time.perf_counter() - t0) * 1e3
+        after = planner.counters
+        i += 1
+        if (after["sagrrt_runs"], after["dagrrt_runs"]) == (before["sagrrt_runs"],
+                                                           before["dagrrt_runs"]):
+            ms.append(dt)
+    return ms
 
 
 def _time_sagrrt(chart: GridMap, cfg: PlannerConfig, repeats: int, seed: int) -> dict[str, Any]:
@@ -163,6 +208,7 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
     limits = VehicleLimits()
     probe = Planner(cfg, limits, chart, seed=seed)
     dwa = _time_dwa(chart, cfg, limits, repeats, seed)
+    full = _time_dwa_cluttered(chart, cfg, limits, repeats, seed)
     n_search = max(1, min(repeats, 100))
     sa = _time_sagrrt(chart, cfg, n_search, seed)
     da = _time_dagrrt(chart, cfg, limits, n_search, seed)
@@ -170,6 +216,8 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
         "samples": cfg.v_samples * cfg.w_samples,
         "horizon_steps": probe.steps,
         "dwa_cycle_ms": _stats(dwa["steady"]),
+        "dwa_cycle_cpu_ms": _stats(dwa["steady_cpu"]),
+        "dwa_cycle_cluttered_ms": _stats(full),
         "plan_all_cycles_ms": _stats(dwa["all"]),
         "cycles": len(dwa["all"]),
         "search_cycles": dwa["search_cycles"],
@@ -188,6 +236,7 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
 def format_planner_bench(result: dict[str, Any]) -> str:
     """Human-readable summary of `run_planner_bench`."""
     d, a = result["dwa_cycle_ms"], result["plan_all_cycles_ms"]
+    c, f = result["dwa_cycle_cpu_ms"], result["dwa_cycle_cluttered_ms"]
     s, g = result["sagrrt_ms"], result["dagrrt_ms"]
     return "\n".join([
         f"planner bench on {result['map']}: {result['samples']} samples x "
@@ -195,6 +244,10 @@ def format_planner_bench(result: dict[str, Any]) -> str:
         f"{result['dynamic_obstacles']} dynamic obstacle in range",
         f"  DWA cycle       median {d['median']:.3f} ms   p95 {d['p95']:.3f} ms"
         f"   ({result['cycles'] - result['search_cycles']} cycles)",
+        f"  DWA cycle (CPU) median {c['median']:.3f} ms   p95 {c['p95']:.3f} ms"
+        "   (this thread's CPU time: what wall time would be on an idle core)",
+        f"  DWA near rocks  median {f['median']:.3f} ms   p95 {f['p95']:.3f} ms"
+        "   (no open-water shortcut, all movers within 15 m)",
         f"  all cycles      median {a['median']:.3f} ms   p95 {a['p95']:.3f} ms"
         f"   ({result['search_cycles']} with an RRT search)",
         f"  SAGRRT search   median {s['median']:.3f} ms   p95 {s['p95']:.3f} ms"

@@ -45,7 +45,7 @@ import numpy as np
 from agents.consensus import LEADER, ConsensusConfig, RaftNode
 from agents.consensus.node import CANDIDATE
 from agents.task import TaskState
-from swarm.faults import FaultEvent, FaultModel, FaultSchedule, LinkFaults
+from swarm.faults import FaultEvent, FaultModel, FaultSchedule
 from world.params import param
 
 EXAMPLES_KEPT = 5
@@ -61,10 +61,14 @@ class ChaosConfig:
     fault_phase_min_s: float = param(10.0, min=1.0, unit="s", help="shortest fault phase")
     fault_phase_max_s: float = param(20.0, min=1.0, unit="s", help="longest fault phase")
     settle_s: float = param(
-        2.0, min=0.0, unit="s",
+        2.0,
+        min=0.0,
+        unit="s",
         help="after the post-heal leader is acknowledged, keep checking invariants this long",
     )
-    propose_period_s: float = param(1.0, min=0.05, unit="s", help="leaders propose a task this often")
+    propose_period_s: float = param(
+        1.0, min=0.05, unit="s", help="leaders propose a task this often"
+    )
     max_latency_s: float = param(0.5, min=0.0, unit="s", help="link latency is drawn in [0, this)")
     max_jitter_s: float = param(0.1, min=0.0, unit="s", help="link jitter is drawn in [0, this)")
     max_loss: float = param(0.5, min=0.0, max=1.0, help="link loss is drawn in [0, this)")
@@ -79,8 +83,12 @@ class ChaosConfig:
     leader_crash_p: float = param(
         0.6, min=0.0, max=1.0, help="share of crashes aimed at whoever leads then (failover)"
     )
-    max_downtime_s: float = param(8.0, min=0.1, unit="s", help="a crashed node restarts after"
-                                  " up to this long (or at the heal)")
+    max_downtime_s: float = param(
+        8.0,
+        min=0.1,
+        unit="s",
+        help="a crashed node restarts after up to this long (or at the heal)",
+    )
     max_partitions: int = param(2, min=0, help="partitions per schedule, drawn in [0, this]")
     max_partition_s: float = param(8.0, min=0.1, unit="s", help="a partition lasts up to this")
     bridge_p: float = param(
@@ -161,7 +169,9 @@ def random_schedule(rng: np.random.Generator, c: ChaosConfig) -> ChaosSchedule:
         args = {"src": src, "dst": dst, **_random_link(rng, c)}
         events.append(FaultEvent(float(rng.uniform(0, tf)), "link", args))
     for _ in range(int(rng.integers(0, c.max_crashes + 1))):
-        target: int | str = "leader" if rng.random() < c.leader_crash_p else int(rng.choice(members))
+        target: int | str = (
+            "leader" if rng.random() < c.leader_crash_p else int(rng.choice(members))
+        )
         args = {"node": target, "downtime_s": float(rng.uniform(0.2, c.max_downtime_s))}
         events.append(FaultEvent(float(rng.uniform(0.5, tf)), "crash", args))
     for _ in range(int(rng.integers(0, c.max_partitions + 1))):
@@ -169,8 +179,9 @@ def random_schedule(rng: np.random.Generator, c: ChaosConfig) -> ChaosSchedule:
         if rng.random() < c.bridge_p:
             order = order[:-1]
         n_groups = 3 if len(order) >= 3 and rng.random() < 0.2 else 2
-        cuts = sorted(int(x) for x in rng.choice(np.arange(1, len(order)), n_groups - 1,
-                                                  replace=False))
+        cuts = sorted(
+            int(x) for x in rng.choice(np.arange(1, len(order)), n_groups - 1, replace=False)
+        )
         groups = [order[a:b] for a, b in zip([0, *cuts], [*cuts, len(order)], strict=True)]
         t0 = float(rng.uniform(0, tf))
         events.append(FaultEvent(t0, "partition", {"groups": groups}))
@@ -232,8 +243,10 @@ def simulate(
             if prev is None:
                 leader_of[term] = i
                 if stamp[i] < committed[0]:
-                    violation(f"node {i} leads term {term} from stamp {stamp[i]}, older than the"
-                              f" majority-acknowledged {committed[0]}")
+                    violation(
+                        f"node {i} leads term {term} from stamp {stamp[i]}, older than the"
+                        f" majority-acknowledged {committed[0]}"
+                    )
             elif prev != i:
                 violation(f"two leaders in term {term}: nodes {prev} and {i}")
             acked_version = n.acked_version
@@ -349,8 +362,9 @@ def simulate(
         elif kind == _HEAL:
             model.heal()
             model.clear_links()
-            model.set_default(dataclasses.replace(model.default, loss=0.0, duplicate=0.0,
-                                                  reorder=0.0))
+            model.set_default(
+                dataclasses.replace(model.default, loss=0.0, duplicate=0.0, reorder=0.0)
+            )
             heal["t"] = now
             for i in ids:
                 restart(i)
@@ -454,7 +468,8 @@ def format_chaos_report(result: dict) -> str:
         f"{result['violations']} invariant violations",
         f"  failover (leader crash -> new leader acked by a majority, {f['count']} crashes): "
         f"p50 {ms(f['p50'])}, p95 {ms(f['p95'])}, max {ms(f['max'])}",
-        f"  elections: {result['elections']}, split-vote rate {100 * result['split_vote_rate']:.1f} %",
+        f"  elections: {result['elections']}, "
+        f"split-vote rate {100 * result['split_vote_rate']:.1f} %",
     ]
     if h:
         lines.append(

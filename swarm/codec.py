@@ -210,7 +210,9 @@ def default_message_types() -> list[type]:
     """Every message kind the project sends."""
     from agents import messages as m
 
-    kinds: list[type] = [m.Observation, m.Command, m.AuvState, m.PlanView]
+    from swarm.live_messages import MESSAGE_TYPES as live_types
+
+    kinds: list[type] = [m.Observation, m.Command, m.AuvState, m.PlanView, *live_types]
     try:
         from agents.consensus import messages as cm
     except ImportError:  # consensus layer not present in this build

@@ -46,19 +46,25 @@ class LinkFaults:
 
     latency_s: float = param(0.0, min=0.0, max=60.0, unit="s", help="one-way base delay")
     jitter_s: float = param(
-        0.0, min=0.0, max=60.0, unit="s",
+        0.0,
+        min=0.0,
+        max=60.0,
+        unit="s",
         help="delay varies uniformly by +-jitter_s around latency_s (clipped at 0)",
     )
     loss: float = param(0.0, min=0.0, max=1.0, help="probability a message is dropped")
-    duplicate: float = param(
-        0.0, min=0.0, max=1.0, help="probability a message is delivered twice"
-    )
+    duplicate: float = param(0.0, min=0.0, max=1.0, help="probability a message is delivered twice")
     reorder: float = param(
-        0.0, min=0.0, max=1.0,
+        0.0,
+        min=0.0,
+        max=1.0,
         help="probability a copy is held back by an extra random delay (reordering)",
     )
     reorder_delay_s: float = param(
-        0.2, min=0.0, max=60.0, unit="s",
+        0.2,
+        min=0.0,
+        max=60.0,
+        unit="s",
         help="the extra delay of a reordered copy is uniform in [0, reorder_delay_s)",
     )
 

@@ -32,6 +32,7 @@ from swarm.faults import FaultModel
 from swarm.hosts import AuvHost, WorldHost
 from swarm.membus import MemoryHub
 from swarm.scenario import LoadedScenario, Scenario
+from swarm.trace import Trace
 from world.kinematics import VehicleLimits
 from world.metrics import MetricsConfig
 from world.simulation import TargetSetup, World, WorldSetup
@@ -127,6 +128,8 @@ def agent_params(
         standoff_m=s.agent.standoff_m,
         seed=int(np.random.SeedSequence([seed, auv_id]).generate_state(1)[0]),
         publish_plan=publish_plan,
+        fix_sigma_m=max(s.sensing.target_fix_noise_m, 0.1),
+        contact_sigma_m=max(s.sensing.sonar.position_noise_m, 0.1),
     )
 
 
@@ -141,6 +144,7 @@ class InProcessRun:
         until_s: float | None = None,
         swarm_id: str = "sim",
         publish_plans: bool = False,
+        trace_every: int | None = None,
     ) -> None:
         s = loaded.config
         self.loaded = loaded
@@ -172,6 +176,9 @@ class InProcessRun:
         self._last_leader: tuple[int, int] | None = None
         self._collisions_seen = 0
         self.finished = False
+        self.trace = Trace(self.world.ids, trace_every) if trace_every else None
+        if self.trace is not None:
+            self.trace.sample(self.world, force=True)
 
     def _clock(self) -> float:
         return self.hub.now
@@ -207,6 +214,8 @@ class InProcessRun:
         self.world_host.publish_observations()
         self.hub.run_until(t)
         w.step()
+        if self.trace is not None:
+            self.trace.sample(w, force=w.done)
         self._note_leader(w.t)
         self._note_collisions()
         if w.done or w.t >= self.until_s - 1e-9:

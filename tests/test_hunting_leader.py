@@ -186,43 +186,48 @@ def _task() -> TaskState:
     return hp.plan(30.0, STATES, IDS, None)
 
 
-def test_goal_for_heads_to_the_assigned_point_when_far() -> None:
+def test_goal_for_waits_at_the_assigned_point_before_the_target_arrives() -> None:
     task = _task()
     est = (30.0, *_target(30.0), SPEED * math.cos(HEADING), SPEED * math.sin(HEADING))
     for aid, j in task.assignment:
-        assert goal_for(task, aid, est, STATES[aid][:2], 30.0, HuntingConfig()) == task.points[j]
-        assert goal_for(task, aid, None, STATES[aid][:2], 30.0, HuntingConfig()) == task.points[j]
+        g = goal_for(task, aid, est, STATES[aid][:2], 30.0, HuntingConfig())
+        assert g.xy == task.points[j] and not g.moving
+        assert goal_for(task, aid, None, STATES[aid][:2], 30.0, HuntingConfig()).xy == task.points[j]
 
 
-def test_goal_for_moves_with_the_target_once_closing_in() -> None:
+def test_goal_for_moves_the_ring_with_the_target_once_it_arrives() -> None:
     task = _task()
     cfg = HuntingConfig()
     vx, vy = SPEED * math.cos(HEADING), SPEED * math.sin(HEADING)
     bx, by = task.base_point
     aid, slot = task.assignment[2]
+    px, py = task.points[slot]
+    lead = cfg.goal_lead_s
+    # The target at the base point: the slot keeps its offset, led along the target's velocity.
     g1 = goal_for(task, aid, (100.0, bx, by, vx, vy), (0.0, 0.0), 100.0, cfg)
-    # Slot angle relative to the target's heading, radius r_h round the target.
-    ang = math.atan2(vy, vx) + 2 * math.pi * slot / len(task.points)
-    assert g1 == pytest.approx((bx + 30.0 * math.cos(ang), by + 30.0 * math.sin(ang)))
-    # The same estimate 10 s older is extrapolated: the goal moved with the target.
+    assert g1.xy == pytest.approx((px + vx * lead, py + vy * lead))
+    assert (g1.vx, g1.vy) == (vx, vy)
+    assert math.dist((g1.x - vx * lead, g1.y - vy * lead), (bx, by)) == pytest.approx(30.0)
+    # 10 s later (extrapolated estimate) the ring has moved with the target.
     g2 = goal_for(task, aid, (90.0, bx, by, vx, vy), (0.0, 0.0), 100.0, cfg)
-    assert (g2[0] - g1[0], g2[1] - g1[1]) == pytest.approx((10 * vx, 10 * vy))
-    # A turn of the target turns the formation with it.
-    g3 = goal_for(task, aid, (100.0, bx, by, vy, -vx), (0.0, 0.0), 100.0, cfg)
-    assert math.dist(g3, (bx, by)) == pytest.approx(30.0)
-    assert math.atan2(g3[1] - by, g3[0] - bx) == pytest.approx(
-        math.remainder(ang - math.pi / 2, 2 * math.pi)
-    )
+    assert (g2.x - g1.x, g2.y - g1.y) == pytest.approx((10 * vx, 10 * vy))
+    # Past the base point along the planned heading it stays engaged (latches), even far away.
+    ux, uy = math.cos(task.target_heading), math.sin(task.target_heading)
+    far = (bx + 200 * ux, by + 200 * uy)
+    g3 = goal_for(task, aid, (100.0, *far, vx, vy), (0.0, 0.0), 100.0, cfg)
+    assert g3.moving and math.dist((g3.x - vx * lead, g3.y - vy * lead), far) == pytest.approx(30)
 
 
-def test_goal_for_close_auv_follows_slot_and_unplanned_auv_tracks() -> None:
+def test_goal_for_close_auv_rule_is_optional_and_unplanned_auv_tracks() -> None:
     task = _task()
-    cfg = HuntingConfig()
     tx, ty = _target(30.0)
-    est = (30.0, tx, ty, 0.0, 0.0)  # far from the base point, speed ~0: plan heading
+    est = (30.0, tx, ty, 0.0, 0.0)  # far before the base point
     aid, slot = task.assignment[0]
-    g = goal_for(task, aid, est, (tx + 20.0, ty), 30.0, cfg)  # this AUV is near the target
-    ang = task.target_heading + 2 * math.pi * slot / len(task.points)
-    assert g == pytest.approx((tx + 30.0 * math.cos(ang), ty + 30.0 * math.sin(ang)))
-    assert goal_for(task, 99, est, (0.0, 0.0), 30.0, cfg) == (tx, ty)
-    assert goal_for(task, 99, None, (0.0, 0.0), 30.0, cfg) == task.base_point
+    off = goal_for(task, aid, est, (tx + 20.0, ty), 30.0, HuntingConfig())
+    assert off.xy == task.points[slot]  # default: no chasing before the ring is ready
+    on_cfg = dataclasses.replace(HuntingConfig(), close_in_auv_m=60.0)
+    on = goal_for(task, aid, est, (tx + 20.0, ty), 30.0, on_cfg)
+    bx, by = task.base_point
+    assert on.xy == pytest.approx((tx + task.points[slot][0] - bx, ty + task.points[slot][1] - by))
+    assert goal_for(task, 99, est, (0.0, 0.0), 30.0, HuntingConfig()).xy == (tx, ty)
+    assert goal_for(task, 99, None, (0.0, 0.0), 30.0, HuntingConfig()).xy == task.base_point

@@ -46,8 +46,8 @@ def test_grid_rollout_matches_world_model():
     ev = core.evaluate(*state, v_axis, w_axis, (50.0, 50.0), 2.0, *_no_movers(), None)
     v_s, w_s = sample_window(window, cfg.v_samples, cfg.w_samples)
     xs, ys, phis, vs, _ = rollout(*state, v_s, w_s, LIMITS, cfg.dt, core.steps)
-    np.testing.assert_allclose(ev.rel_x.T + state[0], xs, atol=1e-9)
-    np.testing.assert_allclose(ev.rel_y.T + state[1], ys, atol=1e-9)
+    np.testing.assert_allclose(ev.rel_x.T + state[0], xs, atol=1e-5)  # float32 offsets
+    np.testing.assert_allclose(ev.rel_y.T + state[1], ys, atol=1e-5)
     np.testing.assert_allclose(ev.end_phi, phis[:, -1], atol=1e-12)
     np.testing.assert_allclose(ev.end_v, vs[:, -1], atol=1e-12)
     assert ev.v_cmd.shape[0] >= 400

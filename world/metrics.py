@@ -96,7 +96,7 @@ class MetricsAccumulator:
         self.collisions: list[CollisionEvent] = []
         self.collided = np.zeros(self.n, dtype=bool)  # ever in any contact
         self.n_updates = 0
-        self._prev: tuple[Array, Array, Array] | None = None
+        self._prev: tuple[Array, Array, Array, bool] | None = None
         self._in_map = np.zeros(self.n, dtype=bool)
         self._in_obs = np.zeros((self.n, 0), dtype=bool)
         self._in_target = np.zeros(self.n, dtype=bool)
@@ -127,31 +127,30 @@ class MetricsAccumulator:
         y = np.asarray(y, float)
         phi = np.asarray(phi, float)
         alive = np.asarray(alive, bool)
-        present = np.isfinite(x) & np.isfinite(y)
+        present = np.isfinite(x + y + phi)
         all_present = bool(present.all())
         if self._prev is not None:
-            px, py, pphi = self._prev
+            px, py, pphi, prev_all = self._prev
             step = np.hypot(x - px, y - py)
             turn = np.abs(np.mod(phi - pphi + np.pi, TWO_PI) - np.pi)
-            if all_present and np.isfinite(step).all() and np.isfinite(turn).all():
+            if all_present and prev_all:
                 self.distance_per_auv += step
                 self.turning_per_auv += turn
             else:
                 self.distance_per_auv += np.nan_to_num(step, nan=0.0)
                 self.turning_per_auv += np.nan_to_num(turn, nan=0.0)
-        self._prev = (x, y, phi)
+        self._prev = (x, y, phi, all_present)
         self.n_updates += 1
 
         cfg = self.config
-        i_, j_ = self._iu
-        pair_d = np.hypot(x[i_] - x[j_], y[i_] - y[j_])  # nan where either is absent
+        iu = self._iu
+        pair_d = np.hypot(x[:, None] - x, y[:, None] - y)[iu]  # nan where either is absent
         live = present & alive
-        live_pair = live[i_] & live[j_]
-        if live_pair.any():
-            dmin = float(np.min(pair_d[live_pair]))
-            if dmin < self.min_separation:
-                self.min_separation = dmin
-                self.min_separation_t = float(t)
+        live_pair = (live[:, None] & live)[iu]
+        dmin = float(np.where(live_pair, pair_d, np.inf).min(initial=np.inf))
+        if dmin < self.min_separation:
+            self.min_separation = dmin
+            self.min_separation_t = float(t)
 
         events: list[CollisionEvent] = []
         # AUV-map
@@ -170,12 +169,12 @@ class MetricsAccumulator:
         new = in_auv & ~self._in_auv
         if new.any():
             events += [
-                CollisionEvent(float(t), "auv", (int(i_[k]), int(j_[k])))
+                CollisionEvent(float(t), "auv", (int(iu[0][k]), int(iu[1][k])))
                 for k in np.flatnonzero(new)
             ]
         self._in_auv = in_auv
         # AUV-dynamic obstacle
-        if obstacles_xy_r is not None:
+        if obstacles_xy_r is not None and len(obstacles_xy_r):
             ob = np.asarray(obstacles_xy_r, float).reshape(-1, 3)
             dob = np.hypot(x[:, None] - ob[None, :, 0], y[:, None] - ob[None, :, 1])
             in_obs = dob < (ob[None, :, 2] + cfg.auv_radius_m)
@@ -283,10 +282,14 @@ def encircled(
     """
     p = np.asarray(auv_xy_live, float).reshape(-1, 2)
     n = int(p.shape[0])
-    dist = np.hypot(p[:, 0] - target_xy[0], p[:, 1] - target_xy[1])
+    if n == 0:
+        return EncirclementCheck(False, TWO_PI, np.zeros(0), False, 0)
+    dx = p[:, 0] - target_xy[0]
+    dy = p[:, 1] - target_xy[1]
+    dist = np.hypot(dx, dy)
     radial = dist - criteria.radius_m
-    gaps = angular_gaps(target_xy, p)
-    max_gap = float(gaps.max()) if n else TWO_PI
+    a = np.sort(np.arctan2(dy, dx))
+    max_gap = max(float((a[1:] - a[:-1]).max(initial=0.0)), float(a[0] + TWO_PI - a[-1]))
     off = dist > 0.0
     if off.all():
         inside = bool(n >= 3 and max_gap < np.pi - 1e-12)
@@ -297,9 +300,9 @@ def encircled(
         )
     ok = bool(
         n >= criteria.min_auvs
-        and np.all(np.abs(radial) <= criteria.radius_tol_m)
-        and max_gap <= np.deg2rad(criteria.max_gap_deg) + 1e-12
         and inside
+        and max_gap <= np.deg2rad(criteria.max_gap_deg) + 1e-12
+        and (np.abs(radial) <= criteria.radius_tol_m).all()
     )
     return EncirclementCheck(ok, max_gap, radial, inside, n)
 

@@ -162,7 +162,7 @@ class ObstacleField:
         acc = rng.normal(size=(2, n)) * (self.noise_std * np.sqrt(_NOISE_PERIOD_S / dt))
         v1 = v0 + acc * dt
         spd = np.hypot(v1[0], v1[1])
-        v1 *= np.where(spd > self.max_speed, self.max_speed / np.maximum(spd, 1e-300), 1.0)
+        v1 *= np.minimum(1.0, self.max_speed / np.maximum(spd, 1e-300))
         # Position from the mean velocity over the step: exact for constant acceleration,
         # and still within the speed cap.
         p1 = p0 + 0.5 * (v0 + v1) * dt

@@ -79,15 +79,15 @@ def visible(
     chart, the straight segment between them must be free of obstacle cells;
     only pairs that pass the range and angle test are ray-marched.
     """
-    ox = np.atleast_1d(np.asarray(obs_x, float))
-    oy = np.atleast_1d(np.asarray(obs_y, float))
-    oph = np.atleast_1d(np.asarray(obs_phi, float))
-    px = np.atleast_1d(np.asarray(pts_x, float))
-    py = np.atleast_1d(np.asarray(pts_y, float))
-    dx = px[None, :] - ox[:, None]
-    dy = py[None, :] - oy[:, None]
+    ox = np.asarray(obs_x, float).reshape(-1)
+    oy = np.asarray(obs_y, float).reshape(-1)
+    oph = np.asarray(obs_phi, float).reshape(-1, 1)
+    px = np.asarray(pts_x, float).reshape(-1)
+    py = np.asarray(pts_y, float).reshape(-1)
+    dx = px - ox[:, None]
+    dy = py - oy[:, None]
     dist = np.hypot(dx, dy)
-    off = np.abs(np.mod(np.arctan2(dy, dx) - oph[:, None] + np.pi, TWO_PI) - np.pi)
+    off = np.abs(np.mod(np.arctan2(dy, dx) - oph + np.pi, TWO_PI) - np.pi)
     half = 0.5 * np.deg2rad(config.fov_deg)
     seen = (dist > 0.0) & (dist <= config.range_m + _RANGE_EPS) & (off <= half + _ANGLE_EPS)
     if config.occlusion and chart is not None and seen.any():
@@ -119,19 +119,15 @@ def observe(
     only when `config.position_noise_m > 0`.
     """
     seen = visible(obs_x, obs_y, obs_phi, pts_x, pts_y, config, chart)
-    px = np.atleast_1d(np.asarray(pts_x, float))
-    py = np.atleast_1d(np.asarray(pts_y, float))
-    mx = np.broadcast_to(px[None, :], seen.shape).astype(float)
-    my = np.broadcast_to(py[None, :], seen.shape).astype(float)
+    px = np.asarray(pts_x, float).reshape(1, -1)
+    py = np.asarray(pts_y, float).reshape(1, -1)
     if config.position_noise_m > 0.0:
         if rng is None:
             raise ValueError("position_noise_m > 0 needs an rng")
         noise = rng.normal(0.0, config.position_noise_m, size=(2, *seen.shape))
-        mx += noise[0]
-        my += noise[1]
-    mx[~seen] = np.nan
-    my[~seen] = np.nan
-    return SonarContacts(seen, mx, my)
+        px = px + noise[0]
+        py = py + noise[1]
+    return SonarContacts(seen, np.where(seen, px, np.nan), np.where(seen, py, np.nan))
 
 
 def beam_angles(obs_phi: ArrayLike, config: SonarConfig, n_beams: int) -> Array:

@@ -30,6 +30,7 @@ VehicleLimits (v_max = its maximum speed).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,7 +104,7 @@ class TargetController:
         self._prev = None
 
     def reached(self, x: float, y: float, goal_xy: tuple[float, float]) -> bool:
-        return float(np.hypot(goal_xy[0] - x, goal_xy[1] - y)) <= self.config.goal_radius_m
+        return math.hypot(goal_xy[0] - x, goal_xy[1] - y) <= self.config.goal_radius_m
 
     def command(
         self,
@@ -128,10 +129,10 @@ class TargetController:
         """
         cfg = self.config
         gx, gy = goal_xy
-        d_goal = float(np.hypot(gx - x, gy - y))
+        d_goal = math.hypot(gx - x, gy - y)
         if d_goal <= cfg.goal_radius_m:
             return 0.0, 0.0
-        desired = float(np.arctan2(gy - y, gx - x))
+        desired = math.atan2(gy - y, gx - x)
         if cfg.heading_noise_std > 0.0:
             if rng is None:
                 raise ValueError("heading_noise_std > 0 needs an rng")
@@ -165,13 +166,13 @@ class TargetController:
                 v_cmd = 0.0
         chosen = float(cand[best])
         self._prev = chosen
-        err = float(np.mod(chosen - phi + np.pi, TWO_PI) - np.pi)
+        err = (chosen - phi + math.pi) % TWO_PI - math.pi
         mag = min(
             self.limits.w_max,
             cfg.turn_gain * abs(err),
-            float(np.sqrt(2.0 * self.limits.alpha_max * abs(err))),
+            math.sqrt(2.0 * self.limits.alpha_max * abs(err)),
         )
-        return float(v_cmd), float(np.copysign(mag, err))
+        return float(v_cmd), math.copysign(mag, err)
 
     # --- free length of each candidate segment ----------------------------------
     def _free_len(
@@ -241,8 +242,8 @@ def _clearance_here(chart: GridMap | None, x: float, y: float) -> float:
     """Map clearance at one point (0 outside the map), without array overhead."""
     if chart is None:
         return float("inf")
-    ix = int(np.floor(x / chart.resolution))
-    iy = int(np.floor(y / chart.resolution))
+    ix = math.floor(x / chart.resolution)
+    iy = math.floor(y / chart.resolution)
     ny, nx = chart.occupied.shape
     return float(chart.clearance[iy, ix]) if 0 <= ix < nx and 0 <= iy < ny else 0.0
 

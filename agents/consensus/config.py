@@ -2,14 +2,25 @@
 
 Raft needs broadcastTime << electionTimeout << MTBF (Raft paper, section 5.6).
 Our links are acoustic-like: the chaos harness injects up to 500 ms one-way
-latency plus jitter, so one request/response round trip can take over a
-second. The Raft paper's 150-300 ms would fire elections on every slow
-heartbeat; we follow etcd (100 ms heartbeat, election after 10 heartbeats)
-and randomise over [1.0, 2.0) s. The 1 s spread is what keeps split votes
-rare: with PreVote two nodes only collide if their timers fire within about
-one one-way delay of each other. Failover (~1-3 s) is short against a hunt of
-hundreds of seconds, and a liveliness hint (`RaftNode.peer_lost`) cuts it
-further when the transport notices a crash.
+latency plus 100 ms jitter, so a request/response round trip can take 1.2 s.
+The Raft paper's 150-300 ms would fire elections on every slow heartbeat.
+We keep etcd's 100 ms heartbeat but not its 1000 ms election timeout:
+
+- election_timeout_min_s = 1.5 s. It is also the leader lease and the
+  CheckQuorum window, and a new leader must hear its first acks within it, so
+  it must exceed the worst round trip (1.2 s) with margin. With 1.0 s, leaders
+  on 0.5 s links stepped down before their first acks arrived.
+- election_timeout_max_s = 3.5 s. Split votes happen when several nodes stand
+  within about one one-way delay of each other; a 2 s spread is over three
+  times the worst delay. Measured with `swarm chaos` on loss-free links with
+  up to 0.6 s delay: 36 % of elections split with [1, 2) s against 6 % here.
+- peer_lost_delay_max_s = 2.0 s. A liveliness hint (the transport saw the
+  leader's process vanish) replaces the minimum timeout, whose job is to be
+  sure the leader is gone, but keeps the same random spread, or every
+  follower would stand at the same instant.
+
+Failover (typically 2-4 s with the hint on such links) is short against a hunt
+of hundreds of seconds.
 """
 
 from __future__ import annotations
@@ -29,34 +40,51 @@ class ConsensusConfig:
         " leads), for baselines without the consistency algorithm",
     )
     heartbeat_s: float = param(
-        0.1, min=0.005, max=10.0, unit="s",
+        0.1,
+        min=0.005,
+        max=10.0,
+        unit="s",
         help="leader heartbeat period (etcd's default 100 ms; our choice, the paper gives none)",
     )
     election_timeout_min_s: float = param(
-        1.5, min=0.01, max=60.0, unit="s",
-        help="lower end of the randomised election timeout; also the leader-lease length during"
-        " which a follower refuses (pre)votes and the CheckQuorum window. 10 heartbeats like"
-        " etcd, well above a 0.5 s acoustic one-way delay (our choice)",
+        1.5,
+        min=0.01,
+        max=60.0,
+        unit="s",
+        help="lower end of the randomised election timeout; also the leader lease (a follower"
+        " refuses (pre)votes this long after a heartbeat) and the CheckQuorum window, so it"
+        " must exceed the worst round trip: 1.2 s on 0.5 s acoustic links (our choice)",
     )
     election_timeout_max_s: float = param(
-        3.5, min=0.02, max=120.0, unit="s",
-        help="upper end (exclusive) of the randomised election timeout; the 1 s spread over the"
-        " minimum exceeds the worst one-way delay, which keeps split votes rare (our choice)",
+        3.5,
+        min=0.02,
+        max=120.0,
+        unit="s",
+        help="upper end (exclusive) of the randomised election timeout; a spread of 2 s, over"
+        " three times the worst one-way delay, keeps split votes rare (our choice)",
     )
     peer_lost_delay_max_s: float = param(
-        2.0, min=0.0, max=60.0, unit="s",
-        help="after the transport reports the leader's liveliness token gone, start an election"
-        " after a random delay in [0, this): 0 means at once; a little spread stops all"
-        " followers campaigning in the same instant (our choice)",
+        2.0,
+        min=0.0,
+        max=60.0,
+        unit="s",
+        help="after the transport reports the leader's liveliness token gone, campaign after a"
+        " random delay in [0, this) instead of a full timeout; 0 means at once. Same spread"
+        " as the election timeout, so followers do not all stand together (our choice)",
     )
     vote_retry_s: float = param(
-        0.25, min=0.001, max=60.0, unit="s",
+        0.25,
+        min=0.001,
+        max=60.0,
+        unit="s",
         help="a (pre-)candidate resends unanswered (pre)vote requests this often (Raft 5.1"
         " retries RPCs without a response), so one lost message on a lossy link does not cost"
         " a whole election timeout (our choice)",
     )
     vote_retries: int = param(
-        3, min=0, max=100,
+        3,
+        min=0,
+        max=100,
         help="resends per campaign; few, so that polls left open during a partition do not all"
         " conclude at the instant it heals (our choice)",
     )

@@ -467,7 +467,8 @@ class RaftNode:
         if self._in_lease(now):
             return []
         if self._pre_candidate and (m.task_term, m.task_version) > (
-            self._task_term, self._task_version
+            self._task_term,
+            self._task_version,
         ):
             # Our addition: stand aside for a strictly more up-to-date poller. It
             # can win every vote we could and more; competing only splits the vote.

@@ -89,15 +89,38 @@ class HuntingConfig:
         30.0,
         min=0.0,
         unit="m",
-        help="Once the target is within this distance of the base point, the potential "
-        "points move with the target (our choice).",
+        help="Once the target is within this distance of the base point (or past it along the "
+        "planned heading) the potential points move with the target, so the ring that waited "
+        "at the base point closes round it and keeps it (our choice).",
     )
     close_in_auv_m: float = param(
-        60.0,
+        0.0,
         min=0.0,
         unit="m",
         help="An AUV within this distance of the target keeps its slot round the moving "
-        "target instead of the planned point (our choice).",
+        "target instead of the planned point; 0 = off (our choice: off, since it makes AUVs "
+        "chase the target before the ring is ready).",
+    )
+    arrival_margin_s: float = param(
+        10.0,
+        min=0.0,
+        unit="s",
+        help="Each AUV must be able to reach the base point this long before the target does. "
+        "The paper's earliest encounter point leaves no slack, yet an AUV has to reach a slot "
+        "r_h away from it and settle there before the target arrives (our addition).",
+    )
+    keep_base_point: bool = param(
+        True,
+        help="On periodic and deviation replans keep the previous base point while the new "
+        "predicted track still passes within deviation_m of it, ahead of the target, so the "
+        "ring is not dragged along by prediction noise (our addition).",
+    )
+    goal_lead_s: float = param(
+        2.0,
+        min=0.0,
+        unit="s",
+        help="When the points move with the target, aim this far ahead of the slot along the "
+        "target's velocity (our choice).",
     )
     min_heading_speed: float = param(
         0.05,

@@ -21,6 +21,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections.abc import Iterable, Mapping
+from typing import NamedTuple
 
 import numpy as np
 
@@ -120,10 +121,18 @@ class HuntPlanner:
         track_ts = now + np.arange(0.0, cfg.horizon_s + 0.5 * cfg.track_dt, cfg.track_dt)
         px, py = model.predict(track_ts)
         states = np.array([auv_states[i] for i in live], dtype=float).reshape(-1, 5)
-        idx, times = encounter_points(states, track_ts, np.column_stack((px, py)), self.limits, now)
-        k = base_point_index(idx, times)
-        base = (float(px[k]), float(py[k]))
-        heading = model.heading_at(float(track_ts[k]))
+        kept = self._kept_base(current, reason, track_ts, px, py) if current is not None else None
+        if kept is not None:
+            base, heading = kept
+        else:
+            # Deadlines earlier by the arrival margin: an AUV must be there before the target.
+            idx, times = encounter_points(
+                states, track_ts - cfg.arrival_margin_s, np.column_stack((px, py)), self.limits,
+                now,
+            )
+            k = base_point_index(idx, times)
+            base = (float(px[k]), float(py[k]))
+            heading = model.heading_at(float(track_ts[k]))
         m = len(live)
         points = potential_points(base, heading, cfg.r_h, m)
         cols = assign(
@@ -145,6 +154,29 @@ class HuntPlanner:
             live=live,
             reason=reason,
         )
+
+    def _kept_base(
+        self,
+        current: TaskState,
+        reason: str,
+        track_ts: np.ndarray,
+        px: np.ndarray,
+        py: np.ndarray,
+    ) -> tuple[tuple[float, float], float] | None:
+        """The current base point and heading, if a periodic/deviation replan may keep them.
+
+        Kept while the new predicted track still passes within deviation_m of the
+        base point at a time still ahead; otherwise the ring would wait in the wrong
+        place and a new base point is due.
+        """
+        if not self.config.keep_base_point or reason not in ("periodic", "deviation"):
+            return None
+        bx, by = current.base_point
+        d = np.hypot(px - bx, py - by)
+        j = int(np.argmin(d))
+        if d[j] > self.config.deviation_m or j == 0:
+            return None
+        return current.base_point, current.target_heading
 
     def _score(
         self,
@@ -188,6 +220,23 @@ class HuntPlanner:
         return cols if new_score < old_score * (1.0 - self.config.hysteresis) else old
 
 
+class SlotGoal(NamedTuple):
+    """Where an AUV should be now, and how that place is moving (m, m/s)."""
+
+    x: float
+    y: float
+    vx: float = 0.0
+    vy: float = 0.0
+
+    @property
+    def xy(self) -> tuple[float, float]:
+        return (self.x, self.y)
+
+    @property
+    def moving(self) -> bool:
+        return self.vx != 0.0 or self.vy != 0.0
+
+
 def goal_for(
     task: TaskState,
     auv_id: int,
@@ -195,38 +244,45 @@ def goal_for(
     my_xy: tuple[float, float],
     now: float,
     config: HuntingConfig,
-) -> tuple[float, float]:
+) -> SlotGoal:
     """Where this AUV should head now under the replicated plan.
 
-    Towards its assigned potential point; once the hunt closes in (the
-    target's estimate within `close_in_m` of the base point, or this AUV
-    within `close_in_auv_m` of the target), the point moves with the target:
-    the target's estimated position now plus r_h at the slot's angle relative
-    to the target's current heading (slot i sits at heading + 2 pi i / m, as
-    T_{i+1} does round the base point), so the formation is kept round the
-    moving target. `target_estimate` is (t, x, y, vx, vy), extrapolated to
-    `now` at constant velocity. An AUV the plan does not include (it was not
-    live when planned) heads for the target itself, or the base point if the
-    target is unknown (our choice).
+    Before the target arrives the AUV goes to its assigned potential point
+    and waits there: the ring is laid round the base point on the target's
+    predicted path. Once the target is within `close_in_m` of the base point,
+    or already past it along the planned heading (stateless, so it latches as
+    the target moves on), the ring moves with the target: the slot keeps its
+    offset from the ring's centre, which is now the target's estimated
+    position, and the goal leads it by `goal_lead_s` along the target's
+    velocity. `target_estimate` is (t, x, y, vx, vy), extrapolated to `now`
+    at constant velocity. An AUV the plan does not include (it was not live
+    when planned) heads for the target itself, or the base point if the target
+    is unknown (our choice).
     """
     slot = next(
         (j for aid, j in task.assignment if aid == auv_id and 0 <= j < len(task.points)), None
     )
     target: tuple[float, float] | None = None
-    heading = task.target_heading
+    vx = vy = 0.0
     if target_estimate is not None:
         t_e, x, y, vx, vy = target_estimate
         dt = max(now - t_e, 0.0)
         target = (x + vx * dt, y + vy * dt)
-        if math.hypot(vx, vy) >= config.min_heading_speed:
-            heading = math.atan2(vy, vx)
     if slot is None:
-        return target if target is not None else task.base_point
+        if target is None:
+            return SlotGoal(*task.base_point)
+        return SlotGoal(target[0], target[1], vx, vy)
+    px, py = task.points[slot]
     if target is not None:
-        near_base = math.dist(target, task.base_point) <= config.close_in_m
-        near_me = math.dist(target, my_xy) <= config.close_in_auv_m
-        if near_base or near_me:
-            radius = task.radius if task.radius > 0.0 else config.r_h
-            ang = heading + 2.0 * math.pi * slot / len(task.points)
-            return (target[0] + radius * math.cos(ang), target[1] + radius * math.sin(ang))
-    return task.points[slot]
+        bx, by = task.base_point
+        ux, uy = math.cos(task.target_heading), math.sin(task.target_heading)
+        along = (target[0] - bx) * ux + (target[1] - by) * uy
+        engaged = math.dist(target, task.base_point) <= config.close_in_m or along >= 0.0
+        if config.close_in_auv_m > 0.0 and math.dist(target, my_xy) <= config.close_in_auv_m:
+            engaged = True
+        if engaged:
+            lead = config.goal_lead_s
+            gx = target[0] + (px - bx) + vx * lead
+            gy = target[1] + (py - by) + vy * lead
+            return SlotGoal(gx, gy, vx, vy)
+    return SlotGoal(px, py)

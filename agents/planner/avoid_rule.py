@@ -17,6 +17,8 @@ candidate nearest the stern is the most clockwise one on the right-hand side.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -54,17 +56,25 @@ def avoidance_direction(
     delta: float,
     only_closing: bool,
 ) -> float | None:
-    """phi_ob for the neighbours inside R_a (None when the rule does not apply)."""
-    if nx.shape[0] == 0:
-        return None
-    rx = nx - x
-    ry = ny - y
-    inside = rx * rx + ry * ry <= r_a * r_a
-    if only_closing:
-        rvx = nvx - v * np.cos(phi)
-        rvy = nvy - v * np.sin(phi)
-        inside &= rx * rvx + ry * rvy < 0.0
-    if not inside.any():
-        return None
-    cand = base_directions(x, y, nx[inside], ny[inside], delta)
-    return pick_direction(cand, phi)
+    """phi_ob for the neighbours inside R_a (None when the rule does not apply).
+
+    A handful of neighbours at most, once per cycle: plain floats are cheaper
+    than numpy calls on arrays of length 1-4 here.
+    """
+    vx, vy = v * math.cos(phi), v * math.sin(phi)
+    stern = stern_direction(phi)
+    best: float | None = None
+    best_gap = math.inf
+    r_a2 = r_a * r_a
+    for px, py, pvx, pvy in zip(nx.tolist(), ny.tolist(), nvx.tolist(), nvy.tolist(),
+                                strict=True):
+        rx, ry = px - x, py - y
+        if rx * rx + ry * ry > r_a2:
+            continue
+        if only_closing and rx * (pvx - vx) + ry * (pvy - vy) >= 0.0:
+            continue
+        cand = float(wrap_angle(math.atan2(ry, rx) - delta))
+        gap = abs(float(wrap_angle(cand - stern)))
+        if gap < best_gap:
+            best, best_gap = cand, gap
+    return best

@@ -92,6 +92,9 @@ class PlannerConfig:
                                     help="less progress than this over the window = stalled")
     stall_goal_jump_m: float = param(10.0, min=0.0, unit="m",
                                      help="a goal that jumps further restarts the stall window")
+    sagrrt_retry_s: float = param(
+        5.0, min=0.0, unit="s",
+        help="after a SAGRRT search found nothing, wait this long before searching again")
     sagrrt_on_stall: bool = param(
         True, help="also ask SAGRRT for guidance when stalled, not only on F_a = 1 (our choice)")
 
@@ -133,6 +136,8 @@ class PlannerConfig:
     dagrrt_check_m: float = param(
         40.0, min=0.0, unit="m",
         help="an acceptable node's onward line to the goal is checked this far (our choice)")
+    dagrrt_max_iterations: int = param(
+        1500, min=1, help="sampled points per DAGRRT search at most (its region is local)")
     dagrrt_replan_s: float = param(3.0, min=0.0, unit="s",
                                    help="at most one DAGRRT search per obstacle this often")
 

@@ -12,7 +12,9 @@ is divided into regions, all moving with it (constant velocity):
 
 When the AUV reaches the danger boundary, an RRT grows from it; a node is
 timed by its path length at `dagrrt_speed_factor * v_max` and discarded when it
-lies in the danger region at that time. The first node that is acceptable
+(or its edge's midpoint) lies in the danger region at that time. If the AUV is
+already inside (an obstacle detected late), nodes that lead out of the region
+are kept too, so the tree can escape instead of failing. The first node that is acceptable
 (outside danger, and its straight onward line towards the goal stays outside
 the danger region over time for `dagrrt_check_m` and is free of static
 obstacles) is the local goal; the backtracked path, pruned by the key-point
@@ -136,10 +138,15 @@ def danger_zone(obstacle: ObstacleTrack, limits: VehicleLimits, cfg: PlannerConf
 
 
 def _safe_along(zones: Sequence[DangerZone], px: Array, py: Array, t: Array) -> NDArray[np.bool_]:
-    ok = np.ones(np.shape(px), dtype=bool)
-    for z in zones:  # a handful of obstacles; all points of each at once
-        ok &= ~z.in_danger(px, py, t)
-    return ok
+    return _min_gap(zones, px, py, t) >= 0.0
+
+
+def _min_gap(zones: Sequence[DangerZone], px: Array, py: Array, t: Array) -> Array:
+    """Signed distance to the nearest danger region, each point at its own time."""
+    g = zones[0].gap(px, py, t)
+    for z in zones[1:]:  # a handful of obstacles; all points of each at once
+        g = np.minimum(g, z.gap(px, py, t))
+    return g
 
 
 def dagrrt(chart: GridMap, start: Point, goal: Point, zones: Sequence[DangerZone],
@@ -153,11 +160,19 @@ def dagrrt(chart: GridMap, start: Point, goal: Point, zones: Sequence[DangerZone
     n_check = max(2, int(math.ceil(cfg.dagrrt_check_m / max(0.5 * cfg.rrt_step_m, 0.5))) + 1)
     frac = np.linspace(0.0, 1.0, n_check)[None, :]
 
+    escape = 0.25 * cfg.rrt_step_m
+
     def edge_ok(x0: Array, y0: Array, x1: Array, y1: Array, parent: NDArray[np.intp],
                 pc: Array, nc: Array) -> NDArray[np.bool_]:
-        # the new node and the edge's midpoint, each at the time it is reached
-        ok = _safe_along(zones, x1, y1, nc / v_ref)
-        ok &= _safe_along(zones, 0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (pc + nc) / v_ref)
+        # The new node and the edge's midpoint, each at the time it is reached, must be
+        # outside danger; or, for a parent already inside (the AUV may start there when
+        # an obstacle shows up close), the node must lead out: a clearly larger gap.
+        n = x0.shape[0]
+        g = _min_gap(zones, np.concatenate([x1, 0.5 * (x0 + x1), x0]),
+                     np.concatenate([y1, 0.5 * (y0 + y1), y0]),
+                     np.concatenate([nc, 0.5 * (pc + nc), pc]) / v_ref)
+        g_new, g_mid, g_par = g[:n], g[n:2 * n], g[2 * n:]
+        ok = ((g_new >= 0.0) & (g_mid >= 0.0)) | ((g_par < 0.0) & (g_new > g_par + escape))
         if ok.any():
             idx = np.nonzero(ok)[0]
             ok[idx] = static_ok(x0[idx], y0[idx], x1[idx], y1[idx], parent[idx], pc[idx], nc[idx])
@@ -188,7 +203,7 @@ def dagrrt(chart: GridMap, start: Point, goal: Point, zones: Sequence[DangerZone
     box = (max(0.0, start[0] - reach), max(0.0, start[1] - reach),
            min(chart.width, start[0] + reach), min(chart.height, start[1] + reach))
     grown = rrt.grow(start, box, goal, rng, step=cfg.rrt_step_m, goal_bias=cfg.rrt_goal_bias,
-                     max_iterations=cfg.rrt_max_iterations, batch=cfg.rrt_batch,
+                     max_iterations=cfg.dagrrt_max_iterations, batch=cfg.rrt_batch,
                      edge_ok=edge_ok, accept=accept)
     edges = grown.tree.edges()
     n_nodes = grown.tree.nodes.shape[0]

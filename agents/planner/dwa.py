@@ -53,6 +53,18 @@ class MovingSet:
     def size(self) -> int:
         return int(self.x.shape[0])
 
+    def near(self, x: float, y: float, reach: float, horizon: float, cap: float) -> MovingSet:
+        """Only the movers that can come within keep_out + cap of a sample in the horizon."""
+        if not self.size:
+            return self
+        dist = np.hypot(self.x - x, self.y - y)
+        speed = np.hypot(self.vx, self.vy)
+        keep = dist - self.keep_out <= cap + reach + speed * horizon
+        if keep.all():
+            return self
+        return MovingSet(self.x[keep], self.y[keep], self.vx[keep], self.vy[keep],
+                         self.keep_out[keep])
+
     def concat(self, other: MovingSet) -> MovingSet:
         if not other.size:
             return self
@@ -78,8 +90,8 @@ class Evaluation:
 
     v_cmd: Array  # (S,)
     w_cmd: Array  # (S,)
-    rel_x: Array  # (H, S)
-    rel_y: Array
+    rel_x: NDArray[np.float32]  # (H, S)
+    rel_y: NDArray[np.float32]
     end_x: Array  # (S,)
     end_y: Array
     end_phi: Array
@@ -103,7 +115,7 @@ class DwaCore:
         self.nv, self.nw = config.v_samples, config.w_samples
         self.samples = s = self.nv * self.nw
         self.t = config.dt * np.arange(1, h + 1, dtype=float)  # (H,)
-        self._cum = np.tril(np.ones((h, h))) * config.dt  # running sum times dt
+        self._cum = (np.tril(np.ones((h, h))) * config.dt).astype(np.float32)  # running sum * dt
         self.static_min = config.body_radius_m + config.static_margin_m
         probe_step = 0.5 * resolution
         d_max = float(limits.braking_distance(limits.v_max))
@@ -111,11 +123,13 @@ class DwaCore:
         self.probe = probe_step * np.arange(1, n_probe + 1, dtype=float)  # (J,)
         self.probe_step = probe_step
         self._cell_diag = float(np.sqrt(2.0) * resolution)
-        self._prod = np.empty((h, self.nv, self.nw))
-        self._rx = np.empty((h, s))
-        self._ry = np.empty((h, s))
-        self._rx32 = np.empty((h, s), np.float32)
-        self._ry32 = np.empty((h, s), np.float32)
+        self._open_water = (self.static_min + self._cell_diag
+                            + max(config.clearance_cap_m, d_max + self.probe_step))
+        # Offsets from the start are metres, so float32 keeps them to ~1e-6 m and
+        # halves the memory traffic of the largest arrays of the cycle.
+        self._prod = np.empty((h, self.nv, self.nw), np.float32)
+        self._rx = np.empty((h, s), np.float32)
+        self._ry = np.empty((h, s), np.float32)
         self._mover_bufs: dict[int, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
 
     # --- rollout of the whole grid ----------------------------------------------------------
@@ -132,18 +146,17 @@ class DwaCore:
     def _positions(self, vs: Array, phis: Array) -> None:
         """Fill self._rx/_ry (H, S) with the offsets of every sample after every step."""
         h = self.steps
-        vt = vs.T[:, :, None]  # (H, n_v, 1)
-        np.multiply(vt, np.cos(phis).T[:, None, :], out=self._prod)
+        vt = vs.T.astype(np.float32)[:, :, None]  # (H, n_v, 1)
+        np.multiply(vt, np.cos(phis).T.astype(np.float32)[:, None, :], out=self._prod)
         np.matmul(self._cum, self._prod.reshape(h, self.samples), out=self._rx)
-        np.multiply(vt, np.sin(phis).T[:, None, :], out=self._prod)
+        np.multiply(vt, np.sin(phis).T.astype(np.float32)[:, None, :], out=self._prod)
         np.matmul(self._cum, self._prod.reshape(h, self.samples), out=self._ry)
 
     # --- admissibility pieces ---------------------------------------------------------
     def _min_gaps(self, x: float, y: float, movers: MovingSet) -> Array:
         """Per mover, smallest centre distance minus keep-out over the horizon, (N, S).
 
-        float32: offsets are metres to tens of metres, so the error is ~1e-5 m,
-        and the (N, H, S) passes are the largest arrays of the cycle.
+        In float32 like the offsets: relative positions of tens of metres, ~1e-5 m.
         """
         n = movers.size
         bufs = self._mover_bufs.get(n)
@@ -154,11 +167,9 @@ class DwaCore:
         d, e = bufs
         px = ((movers.x - x)[:, None] + movers.vx[:, None] * self.t[None, :]).astype(np.float32)
         py = ((movers.y - y)[:, None] + movers.vy[:, None] * self.t[None, :]).astype(np.float32)
-        np.copyto(self._rx32, self._rx, casting="same_kind")
-        np.copyto(self._ry32, self._ry, casting="same_kind")
-        np.subtract(self._rx32[None], px[:, :, None], out=d)
+        np.subtract(self._rx[None], px[:, :, None], out=d)
         np.multiply(d, d, out=d)
-        np.subtract(self._ry32[None], py[:, :, None], out=e)
+        np.subtract(self._ry[None], py[:, :, None], out=e)
         np.multiply(e, e, out=e)
         d += e
         closest = np.sqrt(d.min(axis=1), dtype=np.float64)  # (N, S)
@@ -208,17 +219,32 @@ class DwaCore:
         cfg = self.cfg
         vs, phis, ws = self.profiles(x, y, phi, v, w, v_axis, w_axis)
         self._positions(vs, phis)
-        v_cmd = np.repeat(v_axis, self.nw)
-        w_cmd = np.tile(w_axis, self.nv)
+        grid = (self.nv, self.nw)
+        v_cmd = np.broadcast_to(v_axis[:, None], grid).reshape(-1)
+        w_cmd = np.broadcast_to(w_axis[None, :], grid).reshape(-1)
         ex = self._rx[-1] + x
         ey = self._ry[-1] + y
-        ephi = np.tile(phis[:, -1], self.nv)
-        ev = np.repeat(vs[:, -1], self.nw)
+        ephi = np.broadcast_to(phis[None, :, -1], grid).reshape(-1)
+        ev = np.broadcast_to(vs[:, -1, None], grid).reshape(-1)
 
-        clr = self.lookup.at_offset(x, y, self._rx, self._ry)
-        static_clear = clr.min(axis=0)
-        ok = static_clear >= self.static_min
-        ok &= self._can_brake(ex, ey, ephi, ev, clr[-1])
+        # Open water: if the AUV's own clearance exceeds everything any sample can
+        # travel plus what the clearance term and a stop can use, every sample is
+        # statically admissible with a saturated score: skip the (H, S) lookups.
+        # (The field is 1-Lipschitz up to a cell diagonal, so this is exact.)
+        reach = max(v, float(v_axis[-1])) * cfg.horizon_s
+        if self.lookup.point(x, y) >= reach + self._open_water:
+            static_clear = np.full(self.samples, self.static_min + cfg.clearance_cap_m)
+            ok = np.ones(self.samples, dtype=bool)
+        else:
+            clr = self.lookup.at_offset(x, y, self._rx, self._ry)
+            static_clear = clr.min(axis=0)
+            ok = static_clear >= self.static_min
+            ok &= self._can_brake(ex, ey, ephi, ev, clr[-1])
+        # Movers that cannot come within their score cap during the horizon add a
+        # constant (saturated) term and can never collide: leave them out.
+        obstacles = obstacles.near(x, y, reach, cfg.horizon_s,
+                                   cfg.dynamic_margin_m + cfg.dynamic_cap_m)
+        neighbours = neighbours.near(x, y, reach, cfg.horizon_s, cfg.neighbour_cap_m)
         dyn_gap = nbr_gap = None
         n_obs = obstacles.size
         if n_obs or neighbours.size:
@@ -259,5 +285,5 @@ class DwaCore:
         """The best sample's positions (H, 2), speeds (H,) and turn rates (H,) (copies)."""
         b = ev.best
         i, j = divmod(b, self.nw)
-        xy = np.stack([ev.rel_x[:, b] + x, ev.rel_y[:, b] + y], axis=1)
+        xy = np.stack([ev.rel_x[:, b] + np.float64(x), ev.rel_y[:, b] + np.float64(y)], axis=1)
         return xy, ev.v_profiles[i].copy(), ev.w_profiles[j].copy()

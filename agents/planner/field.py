@@ -11,6 +11,8 @@ than the arithmetic on this machine (page faults of fresh mappings).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -48,18 +50,25 @@ class ClearanceLookup:
         return self._lookup(fx, fy, idx, val)
 
     def _lookup(self, fx: Array, fy: Array, idx: NDArray[np.intp], val: Array) -> Array:
+        # Padded cell index = floor(x / res) + 1, clipped into the zero ring [0, n + 1].
+        # After the clip the values are >= 0, so truncation (the cast) is the floor.
         np.divide(fx, self._res, out=fx)
         np.divide(fy, self._res, out=fy)
-        np.floor(fx, out=fx)
+        fx += 1.0
+        fy += 1.0
+        np.clip(fx, 0.0, self._nx + 1.0, out=fx)
+        np.clip(fy, 0.0, self._ny + 1.0, out=fy)
         np.floor(fy, out=fy)
-        np.clip(fx, -1.0, self._nx, out=fx)
-        np.clip(fy, -1.0, self._ny, out=fy)
-        fy += 1.0
         fy *= self._stride
-        fy += fx
-        fy += 1.0
+        fy += fx  # fx's fraction is dropped by the cast: the sum's floor is the index
         np.copyto(idx, fy, casting="unsafe")
         return np.take(self._flat, idx, out=val)
+
+    def point(self, x: float, y: float) -> float:
+        """Clearance at one point, in plain floats."""
+        ix = min(max(math.floor(x / self._res) + 1, 0), int(self._nx) + 1)
+        iy = min(max(math.floor(y / self._res) + 1, 0), int(self._ny) + 1)
+        return float(self._flat[iy * int(self._stride) + ix])
 
     def __call__(self, x: ArrayLike, y: ArrayLike) -> Array:
         """Clearance at points of any shape (fresh array)."""

@@ -74,13 +74,17 @@ class Planner:
         self._stall = StallDetector(config.stall_window_s, config.stall_progress_m,
                                     config.stall_goal_jump_m)
         self._counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
-        self._los_margin = config.body_radius_m + config.static_margin_m
+        # "Can go straight there" keeps the RRT's margin; "still in sight at all" (a
+        # guidance point the AUV already steers to) only the DWA's own minimum.
+        self._sight_margin = config.rrt_margin_m
+        self._tight_margin = config.body_radius_m + config.static_margin_m
         # static guidance (SAGRRT) and the goal it was planned for
         self._static_guide: list[Point] = []
         self._static_goal: Point | None = None
         # dynamic guidance (DAGRRT)
         self._dyn_guide: list[Point] = []
         self._last_dagrrt: float = -math.inf
+        self._last_sagrrt_fail: float = -math.inf
         self._edges: Array = np.zeros((0, 4))
         self._searches = 0  # RRT stream index, for seeding
         self._was_stalled = False
@@ -101,8 +105,8 @@ class Planner:
         self._searches += 1
         return np.random.default_rng([self.seed, self.config.rrt_seed_offset, self._searches])
 
-    def _visible(self, x: float, y: float, p: Point) -> bool:
-        return bool(self.chart.segments_free(x, y, p[0], p[1], self._los_margin))
+    def _visible(self, x: float, y: float, p: Point, margin: float) -> bool:
+        return bool(self.chart.segments_free(x, y, p[0], p[1], margin))
 
     def _obstacle_set(self, obstacles: Sequence[ObstacleTrack]) -> MovingSet:
         if not obstacles:
@@ -135,15 +139,19 @@ class Planner:
         return 0.0, (self.limits.w_max if side[0] >= side[1] else -self.limits.w_max)
 
     # --- guidance management --------------------------------------------------------------
-    def _advance(self, guide: list[Point], x: float, y: float) -> None:
-        """Drop reached guidance points; jump to the furthest later one in sight."""
+    def _advance(self, guide: list[Point], x: float, y: float, by_sight: bool) -> None:
+        """Drop reached guidance points; with by_sight, jump to the furthest one in sight.
+
+        DAGRRT points are not skipped by sight: static sight says nothing about
+        where the obstacle will be.
+        """
         reach2 = self.config.guide_reach_m ** 2
         while guide and (guide[0][0] - x) ** 2 + (guide[0][1] - y) ** 2 <= reach2:
             guide.pop(0)
             self._counters["guidance_reached"] += 1
-        if len(guide) > 1:
+        if by_sight and len(guide) > 1:
             pts = np.asarray(guide[1:], dtype=float)
-            seen = self.chart.segments_free(x, y, pts[:, 0], pts[:, 1], self._los_margin)
+            seen = self.chart.segments_free(x, y, pts[:, 0], pts[:, 1], self._sight_margin)
             if seen.any():
                 last = int(np.nonzero(seen)[0][-1]) + 1
                 self._counters["guidance_reached"] += last
@@ -158,10 +166,13 @@ class Planner:
             if goal_visible or moved:
                 self._static_guide.clear()
             else:
-                self._advance(self._static_guide, x, y)
-                if self._static_guide and not self._visible(x, y, self._static_guide[0]):
+                self._advance(self._static_guide, x, y, by_sight=True)
+                if self._static_guide and not self._visible(x, y, self._static_guide[0],
+                                                            self._tight_margin):
                     self._static_guide.clear()  # lost sight of it: plan again below
         if self._static_guide or goal_visible or not (cfg.sagrrt and want_search):
+            return
+        if now - self._last_sagrrt_fail < cfg.sagrrt_retry_s:
             return
         self._counters["sagrrt_runs"] += 1
         result = sag.sagrrt(self.chart, (x, y), goal, cfg, self._rng())
@@ -172,6 +183,7 @@ class Planner:
             self._stall.reset()
         else:
             self._counters["sagrrt_failures"] += 1
+            self._last_sagrrt_fail = now
 
     def _update_dynamic_guidance(self, now: float, x: float, y: float, phi: float, v: float,
                                  goal: Point, obstacles: Sequence[ObstacleTrack]
@@ -190,7 +202,7 @@ class Planner:
             if not any(z.in_risk(x, y) for z in zones):
                 self._dyn_guide.clear()
             else:
-                self._advance(self._dyn_guide, x, y)
+                self._advance(self._dyn_guide, x, y, by_sight=False)
         if (not self._dyn_guide and gaps[k] <= cfg.dagrrt_trigger_band_m
                 and now - self._last_dagrrt >= cfg.dagrrt_replan_s):
             self._last_dagrrt = now
@@ -242,13 +254,13 @@ class Planner:
         want_search = trap or (stalled and cfg.sagrrt_on_stall)
         goal_visible = True
         if self._static_guide or (cfg.sagrrt and want_search):
-            goal_visible = self._visible(x, y, goal)
+            goal_visible = self._visible(x, y, goal, self._sight_margin)
         if trap and not goal_visible:
             self._counters["trap_flags"] += 1
         self._update_static_guidance(now, x, y, goal, goal_visible, want_search)
 
         d_s = None
-        if cfg.dagrrt and obstacles:
+        if cfg.dagrrt:
             d_s = self._update_dynamic_guidance(now, x, y, phi, v, goal, obstacles)
 
         if self._dyn_guide:
@@ -277,6 +289,9 @@ class Planner:
                 window: tuple[float, float, float, float], trap: bool, stalled: bool,
                 local: Point, mode: str, avoid: float | None, d_s: float | None) -> Plan:
         guidance = tuple(self._dyn_guide) + tuple(self._static_guide)
+        edges = self._edges
+        if not guidance:  # a tree is shown while its guidance is followed (or once, if failed)
+            self._edges = np.zeros((0, 4))
         n_ok = int(ev.admissible.sum())
         candidates = np.stack([ev.end_x, ev.end_y], axis=1)
         if ev.best < 0:
@@ -284,7 +299,7 @@ class Planner:
             v_cmd, w_cmd = self._fallback(x, y, phi)
             info = PlanInfo(candidates_xy=candidates, admissible_mask=ev.admissible,
                             window=window, trap=trap, stalled=stalled, guidance=guidance,
-                            local_goal=local, rrt_edges=self._edges, mode="fallback",
+                            local_goal=local, rrt_edges=edges, mode="fallback",
                             admissible=0, avoid_direction=avoid, d_s=d_s,
                             counters=self.counters)
             return Plan(v_cmd, w_cmd, info)
@@ -302,7 +317,7 @@ class Planner:
             stalled=stalled,
             guidance=guidance,
             local_goal=local,
-            rrt_edges=self._edges,
+            rrt_edges=edges,
             mode=mode,
             admissible=n_ok,
             avoid_direction=avoid,

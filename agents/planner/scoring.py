@@ -47,9 +47,12 @@ def rule_score(end_phi: Array, direction: float) -> Array:
 
 
 def normalise(score: Array, admissible: NDArray[np.bool_]) -> Array:
-    """Divide by the sum over the admissible set; inadmissible samples get 0."""
-    s = np.where(admissible, score, 0.0)
-    total = float(s.sum())
+    """Divide by the sum over the admissible set.
+
+    Values at inadmissible samples are left scaled, not zeroed: the caller
+    discards them, and skipping the masking keeps this cheap.
+    """
+    total = float(np.dot(score, admissible))
     if total <= 0.0:
-        return s
-    return s / total
+        return np.zeros_like(score)
+    return score * (1.0 / total)

@@ -44,11 +44,25 @@ def window_axes(
     straight is always a candidate (the regular spacing may step over it).
     """
     v_lo, v_hi, w_lo, w_hi = window
-    vs = np.linspace(v_lo, v_hi, n_v)
-    ws = np.linspace(w_lo, w_hi, n_w)
+    vs = v_lo + (v_hi - v_lo) * _unit(n_v)
+    ws = w_lo + (w_hi - w_lo) * _unit(n_w)
+    vs[-1], ws[-1] = v_hi, w_hi
     if w_lo < 0.0 < w_hi:
         ws[np.argmin(np.abs(ws))] = 0.0
     return vs, ws
+
+
+_UNITS: dict[int, Array] = {}
+
+
+def _unit(n: int) -> Array:
+    """linspace(0, 1, n), computed once per n (read-only)."""
+    u = _UNITS.get(n)
+    if u is None:
+        u = np.linspace(0.0, 1.0, n)
+        u.flags.writeable = False
+        _UNITS[n] = u
+    return u
 
 
 def sample_window(

@@ -1,0 +1,85 @@
+"""The chaos harness: 1,000 random fault schedules must not break Raft's invariants."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from agents.consensus import ConsensusConfig, RaftNode, VoteResponse
+from agents.consensus.node import Envelope
+from swarm.chaos import ChaosConfig, format_chaos_report, heal_bound, run_chaos
+
+KEYS = {
+    "schedules",
+    "seed",
+    "violations",
+    "violation_examples",
+    "failover_ms",
+    "split_vote_rate",
+    "elections",
+    "sim_time_s",
+    "wall_time_s",
+    "heal_bound_s",
+}
+
+
+def test_thousand_schedules_without_violations() -> None:
+    calls: list[tuple[int, int]] = []
+    r = run_chaos(1000, seed=2024, progress=lambda k, n: calls.append((k, n)))
+    assert r["violations"] == 0, r["violation_examples"]
+    assert set(r) >= KEYS and r["schedules"] == 1000
+    assert calls[0] == (1, 1000) and calls[-1] == (1000, 1000)
+    f = r["failover_ms"]
+    assert f["count"] > 300 and 0 < f["p50"] <= f["p95"] <= f["max"]
+    assert 0.0 <= r["split_vote_rate"] < 0.5 and r["elections"] > 1000
+    assert r["heal_bound_s"] == pytest.approx(
+        heal_bound(ConsensusConfig(), ChaosConfig()), abs=1e-3
+    )
+    assert r["heal_to_leader_ms"]["max"] < 1000 * r["heal_bound_s"]
+    json.dumps(r)  # JSON-ready as is
+
+
+def test_deterministic_for_a_seed() -> None:
+    a, b = run_chaos(15, seed=5), run_chaos(15, seed=5)
+    a.pop("wall_time_s"), b.pop("wall_time_s")
+    assert a == b
+    c = run_chaos(15, seed=6)
+    assert c["sim_time_s"] != a["sim_time_s"] or c["failover_ms"] != a["failover_ms"]
+
+
+def test_detects_a_node_that_votes_twice_in_a_term(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Teeth: break 'one vote per term' and the harness must see two leaders in a term."""
+
+    def vote_for_anyone(self: RaftNode, m: object, now: float) -> list[Envelope]:
+        if m.term > self.term:
+            self._become_follower(m.term, None, now)
+        return [Envelope(m.sender, VoteResponse(self.term, self.node_id, m.term == self.term))]
+
+    monkeypatch.setattr(RaftNode, "_on_vote_request", vote_for_anyone)
+    cfg = ChaosConfig(max_loss=0.0, leader_crash_p=1.0)
+    r = run_chaos(40, seed=1, consensus=ConsensusConfig(prevote=False), chaos=cfg)
+    assert r["violations"] > 0
+    assert any("two leaders in term" in v for v in r["violation_examples"])
+
+
+def test_reports_missing_leader_after_heal() -> None:
+    r = run_chaos(3, seed=1, consensus=ConsensusConfig(enabled=False))
+    assert r["violations"] == 3
+    assert all("within" in v and "heal" in v for v in r["violation_examples"])
+
+
+def test_heal_bound_follows_the_timeouts() -> None:
+    cc, ch = ConsensusConfig(), ChaosConfig()
+    d = ch.max_latency_s + ch.max_jitter_s
+    e = cc.election_timeout_max_s
+    assert heal_bound(cc, ch) == pytest.approx(e + ch.heal_attempts * (e + 4 * d) + 2 * d)
+
+
+def test_human_report() -> None:
+    r = run_chaos(5, seed=3)
+    text = format_chaos_report(r)
+    assert "5 schedules" in text and "failover" in text and "split-vote rate" in text
+    assert "OK" in text
+    bad = dict(r, violations=1, violation_examples=["schedule 0: t=1s: two leaders"])
+    assert "FAILED" in format_chaos_report(bad) and "two leaders" in format_chaos_report(bad)

@@ -1,0 +1,567 @@
+"""One test per Raft election / term-handling rule, after etcd's raft_paper_test.go.
+
+Single nodes are driven by hand-made messages; cluster-level rules (PreVote,
+CheckQuorum, losing the majority) use a tiny virtual-clock network below.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import pytest
+
+from agents.consensus import (
+    CANDIDATE,
+    FOLLOWER,
+    LEADER,
+    ConsensusConfig,
+    Envelope,
+    Heartbeat,
+    HeartbeatAck,
+    PreVoteRequest,
+    PreVoteResponse,
+    RaftNode,
+    VoteRequest,
+    VoteResponse,
+)
+from agents.task import TaskState
+
+IDS = (1, 2, 3, 4, 5)
+CFG = ConsensusConfig()
+LATE = 100.0  # a time after any election timeout
+
+
+def task(n: int) -> TaskState:
+    return TaskState(t=float(n), reason=f"plan {n}")
+
+
+def sent(envs: list[Envelope], kind: type) -> list[Envelope]:
+    return [e for e in envs if isinstance(e.msg, kind)]
+
+
+def make_leader(node: RaftNode, now: float = 0.0) -> list[Envelope]:
+    """Drive `node` through PreVote and a vote to leadership by hand."""
+    out = node.tick(now)  # arms the timer
+    out = node.tick(now + CFG.election_timeout_max_s)
+    t = now + CFG.election_timeout_max_s
+    if node.config.prevote:
+        polled = node.term + 1
+        for p in node.members[1 : node.quorum_size]:
+            out = node.receive(PreVoteResponse(node.term, p, True, polled), t)
+    term = node.term
+    for p in node.members[1 : node.quorum_size]:
+        out = node.receive(VoteResponse(term, p, True), t)
+    assert node.role == LEADER
+    return out
+
+
+def follower_of(leader: int, term: int, node_id: int = 1, now: float = 0.0) -> RaftNode:
+    n = RaftNode(node_id, IDS, CFG, seed=1)
+    n.receive(Heartbeat(term, leader, leader, term, 1, task(0)), now)
+    assert n.role == FOLLOWER and n.leader_id == leader
+    return n
+
+
+# --- terms ---------------------------------------------------------------------------
+def test_start_as_follower() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    assert (n.role, n.term, n.leader_id, n.task, n.has_quorum) == (FOLLOWER, 0, None, None, False)
+
+
+@pytest.mark.parametrize("role", [FOLLOWER, CANDIDATE, LEADER])
+def test_higher_term_adopted_from_any_message(role: str) -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(prevote=False), seed=0)
+    if role == CANDIDATE:
+        n.tick(0.0)
+        n.tick(LATE)
+    elif role == LEADER:
+        make_leader(n)
+    assert n.role == role
+    before = n.term
+    n.receive(VoteResponse(before + 5, 2, False), LATE + 1)
+    assert n.term == before + 5
+    assert n.role == FOLLOWER and n.leader_id is None and n.voted_for is None
+
+
+def test_higher_term_heartbeat_names_the_new_leader() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.receive(Heartbeat(4, 3, 3, 4, 2, task(2)), 1.0)
+    assert (n.term, n.role, n.leader_id, n.task, n.task_version) == (4, FOLLOWER, 3, task(2), 2)
+
+
+def test_prevote_request_does_not_bump_receiver_term() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.tick(0.0)
+    out = n.receive(PreVoteRequest(7, 2, 0, 0), LATE)
+    assert n.term == 0 and n.voted_for is None
+    (resp,) = sent(out, PreVoteResponse)
+    assert resp.msg.granted and resp.msg.term == 0 and resp.msg.prevote_term == 7
+
+
+@pytest.mark.parametrize(
+    "msg",
+    [
+        Heartbeat(2, 3, 3, 2, 9, TaskState(reason="stale")),
+        HeartbeatAck(2, 3, True, 9),
+        VoteRequest(2, 3, 9, 9),
+        VoteResponse(2, 3, True),
+        PreVoteResponse(2, 3, True, 3),
+    ],
+    ids=lambda m: type(m).__name__,
+)
+def test_stale_messages_are_ignored(msg: object) -> None:
+    n = follower_of(leader=2, term=5)
+    before = (n.term, n.role, n.leader_id, n.voted_for, n.task, n.task_version)
+    out = n.receive(msg, 0.5)
+    assert (n.term, n.role, n.leader_id, n.voted_for, n.task, n.task_version) == before
+    for e in out:  # answers only tell the stale sender our newer term
+        assert e.msg.term == 5 and not getattr(e.msg, "granted", getattr(e.msg, "ok", False))
+
+
+def test_stale_leader_is_told_the_newer_term() -> None:
+    n = follower_of(leader=2, term=5)
+    (ack,) = n.receive(Heartbeat(3, 4, 4, 3, 1, None), 0.5)
+    assert ack.to == 4 and ack.msg == HeartbeatAck(5, 1, False, 1)
+
+
+# --- elections -----------------------------------------------------------------------
+def test_follower_polls_prevotes_on_timeout_without_bumping_term() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.tick(0.0)
+    assert n.tick(n.election_timeout * 0.99) == []
+    (req,) = n.tick(CFG.election_timeout_max_s)
+    assert req.to is None and req.msg == PreVoteRequest(1, 1, 0, 0)
+    assert n.term == 0 and n.role == FOLLOWER and n.pre_candidate
+
+
+def test_prevote_majority_starts_real_election() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.tick(0.0)
+    n.tick(LATE)
+    assert n.receive(PreVoteResponse(0, 2, True, 1), LATE) == []
+    (req,) = n.receive(PreVoteResponse(0, 3, True, 1), LATE)
+    assert n.role == CANDIDATE and n.term == 1 and n.voted_for == 1
+    assert req.to is None and req.msg == VoteRequest(1, 1, 0, 0)
+
+
+def test_without_prevote_timeout_starts_election_directly() -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(prevote=False), seed=0)
+    n.tick(0.0)
+    (req,) = n.tick(LATE)
+    assert n.role == CANDIDATE and n.term == 1 and n.votes_granted == 1
+    assert req.msg == VoteRequest(1, 1, 0, 0)
+
+
+def test_candidate_starts_new_election_after_timeout() -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(prevote=False), seed=0)
+    n.tick(0.0)
+    n.tick(10.0)
+    assert (n.role, n.term) == (CANDIDATE, 1)
+    n.tick(10.0 + CFG.election_timeout_max_s)
+    assert (n.role, n.term) == (CANDIDATE, 2)
+
+
+@pytest.mark.parametrize(
+    ("size", "grants", "rejects", "role"),
+    [
+        (1, (), (), LEADER),
+        (3, (2,), (), LEADER),
+        (3, (), (2, 3), FOLLOWER),
+        (3, (), (2,), CANDIDATE),
+        (5, (2, 3), (), LEADER),
+        (5, (2,), (3,), CANDIDATE),
+        (5, (2,), (3, 4, 5), FOLLOWER),
+    ],
+)
+def test_majority_of_configured_members_wins(
+    size: int, grants: tuple[int, ...], rejects: tuple[int, ...], role: str
+) -> None:
+    members = tuple(range(1, size + 1))
+    n = RaftNode(1, members, ConsensusConfig(prevote=False), seed=0)
+    n.tick(0.0)
+    n.tick(LATE)
+    for p in grants:
+        n.receive(VoteResponse(1, p, True), LATE)
+    for p in rejects:
+        n.receive(VoteResponse(1, p, False), LATE)
+    assert n.role == role and n.term == 1
+
+
+def test_duplicate_vote_counts_once() -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(prevote=False), seed=0)
+    n.tick(0.0)
+    n.tick(LATE)
+    for _ in range(3):
+        n.receive(VoteResponse(1, 2, True), LATE)
+    assert n.role == CANDIDATE and n.votes_granted == 2
+
+
+def test_at_most_one_vote_per_term() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.tick(0.0)
+    (a,) = n.receive(VoteRequest(1, 2, 0, 0), LATE)
+    (b,) = n.receive(VoteRequest(1, 3, 0, 0), LATE)
+    (again,) = n.receive(VoteRequest(1, 2, 0, 0), LATE)  # a retry gets the same answer
+    assert a.msg.granted and not b.msg.granted and again.msg.granted
+    assert n.voted_for == 2
+    (c,) = n.receive(VoteRequest(2, 3, 0, 0), LATE)  # a new term frees the vote
+    assert c.msg.granted and n.voted_for == 3 and n.term == 2
+
+
+@pytest.mark.parametrize(
+    ("cand", "granted"),
+    [((1, 3), True), ((1, 4), True), ((2, 1), True), ((1, 2), False), ((0, 9), False)],
+)
+def test_vote_only_for_up_to_date_candidate(cand: tuple[int, int], granted: bool) -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.receive(Heartbeat(1, 5, 5, 1, 3, task(3)), 0.0)  # holds stamp (1, 3)
+    (resp,) = n.receive(VoteRequest(2, 2, *cand), LATE)
+    assert resp.msg.granted is granted
+    (pre,) = RaftNode(1, IDS, CFG).receive(PreVoteRequest(1, 2, 0, 0), LATE)
+    assert pre.msg.granted  # an empty voter accepts anyone
+    n2 = RaftNode(1, IDS, CFG, seed=0)
+    n2.receive(Heartbeat(1, 5, 5, 1, 3, task(3)), 0.0)
+    (pv,) = n2.receive(PreVoteRequest(2, 2, *cand), LATE)
+    assert pv.msg.granted is granted
+
+
+@pytest.mark.parametrize("term", [1, 2])
+def test_candidate_steps_down_on_valid_leader(term: int) -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(prevote=False), seed=0)
+    n.tick(0.0)
+    n.tick(LATE)
+    out = n.receive(Heartbeat(term, 4, 4, term, 1, task(1)), LATE)
+    assert n.role == FOLLOWER and n.leader_id == 4 and n.term == term and n.task == task(1)
+    assert sent(out, HeartbeatAck)[0].msg.ok
+
+
+def test_candidate_ignores_heartbeat_of_older_term() -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(prevote=False), seed=0)
+    n.tick(0.0)
+    n.tick(LATE)
+    n.tick(LATE + CFG.election_timeout_max_s)
+    assert n.term == 2
+    n.receive(Heartbeat(1, 4, 4, 1, 1, task(1)), LATE + 4)
+    assert n.role == CANDIDATE and n.term == 2
+
+
+def test_leader_steps_down_on_higher_term() -> None:
+    """A recovered old leader reverts to follower when it hears the new leader (paper 5.1)."""
+    n = RaftNode(1, IDS, CFG, seed=0)
+    make_leader(n)
+    n.propose(task(1), LATE)
+    out = n.receive(Heartbeat(n.term + 1, 3, 3, n.term + 1, 1, task(9)), LATE + 1)
+    assert n.role == FOLLOWER and n.leader_id == 3 and n.task == task(9)
+    assert sent(out, HeartbeatAck)[0].msg.ok
+
+
+def test_leader_steps_down_on_rejecting_ack_with_higher_term() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    make_leader(n)
+    n.receive(HeartbeatAck(n.term + 2, 4, False, 0), LATE + 1)
+    assert n.role == FOLLOWER and n.term == 3 and n.leader_id is None
+
+
+def test_election_timeouts_spread_over_their_range() -> None:
+    n = RaftNode(1, IDS, CFG, seed=3)
+    samples = []
+    for k in range(400):
+        n.receive(Heartbeat(1, 2, 2, 1, 1, None), float(k))  # each valid heartbeat resets
+        samples.append(n.election_timeout)
+    lo, hi = CFG.election_timeout_min_s, CFG.election_timeout_max_s
+    assert all(lo <= s < hi for s in samples)
+    assert min(samples) < lo + 0.05 * (hi - lo) and max(samples) > hi - 0.05 * (hi - lo)
+    # Nodes handed the same seed still draw different timeouts.
+    firsts = set()
+    for i in IDS:
+        m = RaftNode(i, IDS, CFG, seed=7)
+        m.tick(0.0)
+        firsts.add(m.election_timeout)
+    assert len(firsts) == len(IDS)
+
+
+def test_timeout_fires_at_its_randomised_deadline() -> None:
+    n = RaftNode(1, IDS, CFG, seed=5)
+    n.tick(2.0)
+    deadline = n.next_deadline
+    assert deadline == pytest.approx(2.0 + n.election_timeout)
+    assert n.tick(deadline - 1e-6) == []
+    assert sent(n.tick(deadline), PreVoteRequest)
+
+
+# --- leaders and the task register --------------------------------------------------
+def test_new_leader_republishes_its_task_under_its_term() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.receive(Heartbeat(1, 2, 2, 1, 4, task(4)), 0.0)
+    (hb,) = make_leader(n, now=1.0)
+    assert n.term == 2 and (n.task_term, n.task_version, n.task) == (2, 1, task(4))
+    assert hb.to is None and hb.msg == Heartbeat(2, 1, 1, 2, 1, task(4))
+
+
+def test_leader_broadcasts_heartbeats_with_the_task() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    make_leader(n)
+    t = CFG.election_timeout_max_s
+    assert n.tick(t + CFG.heartbeat_s / 2) == []
+    (hb,) = n.tick(t + CFG.heartbeat_s)
+    assert isinstance(hb.msg, Heartbeat) and hb.to is None and hb.msg.term == n.term
+
+
+def test_propose_only_on_leader_and_bumps_version() -> None:
+    f = RaftNode(2, IDS, CFG, seed=0)
+    assert f.propose(task(1), 0.0) == [] and f.task is None
+    n = RaftNode(1, IDS, CFG, seed=0)
+    make_leader(n)
+    (hb,) = n.propose(task(1), LATE)
+    assert (n.task, n.task_version) == (task(1), 2)
+    assert hb.msg.task == task(1) and hb.msg.task_version == 2
+    n.propose(task(2), LATE)
+    assert n.task_version == 3
+
+
+def test_follower_never_regresses_on_reordered_heartbeat() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.receive(Heartbeat(1, 2, 2, 1, 3, task(3)), 0.0)
+    (ack,) = n.receive(Heartbeat(1, 2, 2, 1, 2, task(2)), 0.1)
+    assert (n.task, n.task_version) == (task(3), 3) and ack.msg.task_version == 3
+
+
+def test_acks_give_leader_quorum_and_acked_version() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    make_leader(n)
+    n.propose(task(1), LATE)
+    assert not n.has_quorum
+    n.receive(HeartbeatAck(n.term, 2, True, 2), LATE)
+    assert not n.has_quorum and n.acked_version == 0
+    n.receive(HeartbeatAck(n.term, 3, True, 1), LATE)
+    assert n.has_quorum and n.acked_version == 1
+    n.receive(HeartbeatAck(n.term, 4, True, 2), LATE)
+    assert n.acked_version == 2
+
+
+def test_follower_lease_ignores_vote_requests() -> None:
+    """Raft 4.2.3: soon after hearing a leader, no term bump and no vote for anyone."""
+    n = follower_of(leader=2, term=3)
+    assert n.receive(VoteRequest(9, 4, 9, 9), 0.5) == []
+    assert n.receive(PreVoteRequest(9, 4, 9, 9), 0.5) == []
+    assert n.term == 3 and n.voted_for is None and n.has_quorum
+    later = CFG.election_timeout_min_s + 0.01
+    (resp,) = n.receive(VoteRequest(9, 4, 9, 9), later)
+    assert resp.msg.granted and n.term == 9
+
+
+def test_peer_lost_hint_starts_election_early() -> None:
+    n = follower_of(leader=2, term=3)
+    assert n.peer_lost(4, 0.2) == [] and n.leader_id == 2  # not our leader: ignored
+    n.peer_lost(2, 0.2)
+    assert n.leader_id is None and not n.has_quorum
+    assert n.next_deadline < 0.2 + CFG.peer_lost_delay_max_s
+    out = n.tick(0.2 + CFG.peer_lost_delay_max_s)
+    assert sent(out, PreVoteRequest) and n.term == 3  # PreVote: no term bump yet
+    # With no delay, at once; and the lease no longer blocks others' polls.
+    m = RaftNode(1, IDS, ConsensusConfig(peer_lost_delay_max_s=0.0), seed=0)
+    m.receive(Heartbeat(3, 2, 2, 3, 1, None), 0.0)
+    assert sent(m.peer_lost(2, 0.1), PreVoteRequest)
+    assert m.receive(PreVoteRequest(4, 5, 3, 1), 0.1)[0].msg.granted
+
+
+def test_prevote_poller_stands_aside_for_more_up_to_date_poller() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.receive(Heartbeat(1, 2, 2, 1, 3, task(3)), 0.0)
+    n.tick(LATE)
+    assert n.pre_candidate
+    n.receive(PreVoteRequest(2, 4, 1, 2), LATE)  # less up to date: keep polling
+    assert n.pre_candidate
+    (resp,) = n.receive(PreVoteRequest(2, 5, 1, 4), LATE)
+    assert resp.msg.granted and not n.pre_candidate
+    n.receive(PreVoteResponse(1, 3, True, 2), LATE)
+    n.receive(PreVoteResponse(1, 4, True, 2), LATE)
+    assert n.role == FOLLOWER and n.term == 1
+
+
+def test_unanswered_requests_are_retried_a_few_times() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.tick(0.0)
+    t = n.next_deadline
+    n.tick(t)
+    n.receive(PreVoteResponse(0, 2, False, 1), t)
+    next_campaign = t + n.election_timeout
+    resent = []
+    while n.next_deadline < next_campaign:
+        resent.append(n.tick(n.next_deadline))
+    assert len(resent) == CFG.vote_retries
+    for r in resent:  # point to point, not to the one that answered
+        assert sorted(e.to for e in r) == [3, 4, 5] and sent(r, PreVoteRequest) == r
+
+
+def test_crash_and_restart_keep_only_persistent_state() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.receive(Heartbeat(1, 2, 2, 1, 2, task(2)), 0.0)
+    n.receive(VoteRequest(2, 3, 1, 2), LATE)
+    n.crash()
+    assert n.tick(LATE + 10) == [] and n.receive(Heartbeat(3, 2, 2, 3, 1, None), LATE) == []
+    n.restart(LATE + 20)
+    assert (n.term, n.voted_for, n.task, n.task_version) == (2, 3, task(2), 2)
+    assert (n.role, n.leader_id, n.has_quorum) == (FOLLOWER, None, False)
+    (resp,) = n.receive(VoteRequest(2, 4, 9, 9), LATE + 20)
+    assert not resp.msg.granted  # the vote of term 2 survived the crash
+
+
+def test_disabled_node_is_inert() -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(enabled=False), seed=0)
+    assert n.tick(0.0) == [] and n.tick(LATE) == []
+    assert n.receive(VoteRequest(1, 2, 0, 0), LATE) == []
+    assert n.role == FOLLOWER and n.term == 0
+
+
+def test_rejects_bad_membership_and_timings() -> None:
+    with pytest.raises(ValueError, match="not among"):
+        RaftNode(9, IDS)
+    with pytest.raises(ValueError, match="unique"):
+        RaftNode(1, (1, 1, 2))
+    with pytest.raises(ValueError, match="election_timeout_min_s"):
+        ConsensusConfig(election_timeout_min_s=2.0, election_timeout_max_s=1.0)
+    with pytest.raises(ValueError, match="heartbeat_s"):
+        ConsensusConfig(heartbeat_s=2.0)
+
+
+# --- cluster-level rules on a virtual-clock network -----------------------------------
+class Cluster:
+    """Five nodes, fixed latency, ticked every `dt`; links can be cut and nodes crashed."""
+
+    def __init__(self, config: ConsensusConfig = CFG, latency: float = 0.02, seed: int = 0):
+        self.nodes = {i: RaftNode(i, IDS, config, seed=seed) for i in IDS}
+        self.latency = latency
+        self.now = 0.0
+        self.queue: list[tuple[float, int, int, int, object]] = []
+        self.seq = 0
+        self.cut: set[frozenset[int]] = set()
+        self.down: set[int] = set()
+
+    def _send(self, src: int, envs: list[Envelope]) -> None:
+        for e in envs:
+            for dst in [j for j in IDS if j != src] if e.to is None else [e.to]:
+                if frozenset((src, dst)) not in self.cut:
+                    self.seq += 1
+                    heapq.heappush(self.queue, (self.now + self.latency, self.seq, src, dst, e.msg))
+
+    def run(self, duration: float, dt: float = 0.01) -> None:
+        end = self.now + duration
+        while self.now < end - 1e-9:
+            step_end = self.now + dt
+            while self.queue and self.queue[0][0] <= step_end:
+                t, _, src, dst, msg = heapq.heappop(self.queue)
+                self.now = t
+                if dst not in self.down and frozenset((src, dst)) not in self.cut:
+                    self._send(dst, self.nodes[dst].receive(msg, t))
+            self.now = step_end
+            for i in IDS:
+                if i not in self.down:
+                    self._send(i, self.nodes[i].tick(self.now))
+
+    def isolate(self, i: int) -> None:
+        self.cut |= {frozenset((i, j)) for j in IDS if j != i}
+
+    def heal(self) -> None:
+        self.cut.clear()
+
+    def crash(self, i: int) -> None:
+        self.down.add(i)
+        self.nodes[i].crash()
+
+    def leaders(self) -> list[int]:
+        return [i for i, n in self.nodes.items() if i not in self.down and n.role == LEADER]
+
+    def propose(self, t: TaskState) -> None:
+        (lead,) = self.leaders()
+        self._send(lead, self.nodes[lead].propose(t, self.now))
+
+
+def elected(c: Cluster) -> int:
+    c.run(8.0)
+    (lead,) = c.leaders()
+    assert c.nodes[lead].has_quorum
+    return lead
+
+
+def test_cluster_elects_one_leader_and_replicates() -> None:
+    c = Cluster()
+    lead = elected(c)
+    c.propose(task(1))
+    c.run(0.5)
+    assert all(n.task == task(1) and n.leader_id == lead for n in c.nodes.values())
+
+
+def test_prevote_keeps_rejoining_node_from_disrupting_healthy_leader() -> None:
+    c = Cluster()
+    lead = elected(c)
+    other = next(i for i in IDS if i != lead)
+    term = c.nodes[lead].term
+    c.isolate(other)
+    c.run(20.0)  # many election timeouts alone
+    assert c.nodes[other].term == term  # polls never bumped its term
+    c.heal()
+    c.run(5.0)
+    assert c.leaders() == [lead] and c.nodes[lead].term == term
+    assert c.nodes[other].leader_id == lead
+
+
+def test_without_prevote_rejoining_node_deposes_leader() -> None:
+    """The disruption PreVote prevents (shows the test above can fail)."""
+    c = Cluster(ConsensusConfig(prevote=False, check_quorum=False))
+    lead = elected(c)
+    other = next(i for i in IDS if i != lead)
+    term = c.nodes[lead].term
+    c.isolate(other)
+    c.run(20.0)
+    assert c.nodes[other].term > term + 3
+    c.heal()
+    c.run(10.0)
+    assert c.nodes[lead].term > term and len(c.leaders()) == 1
+
+
+def test_check_quorum_leader_cut_off_steps_down() -> None:
+    c = Cluster()
+    lead = elected(c)
+    term = c.nodes[lead].term
+    c.isolate(lead)
+    c.run(CFG.election_timeout_min_s + 0.2)
+    assert c.nodes[lead].role == FOLLOWER and not c.nodes[lead].has_quorum
+    assert c.nodes[lead].term == term  # stepped down on its own, nobody told it
+    c.run(8.0)
+    (new,) = c.leaders()
+    assert new != lead and c.nodes[new].term > term
+
+
+def test_without_check_quorum_cut_off_leader_leads_on() -> None:
+    c = Cluster(ConsensusConfig(check_quorum=False))
+    lead = elected(c)
+    c.isolate(lead)
+    c.run(8.0)
+    assert c.nodes[lead].role == LEADER and not c.nodes[lead].has_quorum
+    assert len(c.leaders()) == 2  # two leaders, necessarily of different terms
+    assert len({c.nodes[i].term for i in c.leaders()}) == 2
+
+
+@pytest.mark.parametrize("leader_survives", [True, False])
+def test_no_quorum_no_leader_and_survivors_keep_last_task(leader_survives: bool) -> None:
+    c = Cluster()
+    lead = elected(c)
+    c.propose(task(7))
+    c.run(1.0)
+    others = [i for i in IDS if i != lead]
+    dead = others[:3] if leader_survives else [lead, *others[:2]]
+    for i in dead:
+        c.crash(i)
+    c.run(30.0)
+    survivors = [i for i in IDS if i not in dead]
+    assert c.leaders() == []
+    for i in survivors:
+        n = c.nodes[i]
+        assert n.task == task(7) and not n.has_quorum and n.role != LEADER
+    # A majority back: a leader again, still carrying the agreed task.
+    c.down.discard(dead[0])
+    c.nodes[dead[0]].restart(c.now)
+    c.run(10.0)
+    (new,) = c.leaders()
+    assert c.nodes[new].has_quorum and c.nodes[new].task == task(7)
