@@ -81,8 +81,9 @@ class TargetTrack:
             self._cache = TargetEstimate(t_ref, float(x[i]), float(y[i]))
             return self._cache
         design = np.stack([np.ones_like(dt), dt], axis=1) * np.sqrt(w)[:, None]
-        coef, *_ = np.linalg.lstsq(design, np.stack([x, y], axis=1) * np.sqrt(w)[:, None],
-                                   rcond=None)
+        coef, *_ = np.linalg.lstsq(
+            design, np.stack([x, y], axis=1) * np.sqrt(w)[:, None], rcond=None
+        )
         (px, py), (vx, vy) = coef
         speed = float(np.hypot(vx, vy))
         if self.max_speed is not None and speed > self.max_speed > 0:

@@ -144,7 +144,8 @@ def _time_dwa_cluttered(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimit
                                                rng.uniform(-math.pi, math.pi, 4), strict=True))]
         obs = [ObstacleTrack(x + 12 * math.cos(phi + 0.5), y + 12 * math.sin(phi + 0.5),
                              -0.5 * math.cos(phi), -0.5 * math.sin(phi), 2.0)]
-        goal = (x + 100 * math.cos(phi), y + 100 * math.sin(phi))
+        goal = (float(np.clip(x + 100 * math.cos(phi), 5, chart.width - 5)),
+                float(np.clip(y + 100 * math.sin(phi), 5, chart.height - 5)))
         before = planner.counters
         t0 = time.perf_counter()
         planner.plan(i * cfg.control_period_s, x, y, phi, 1.5, 0.0, goal, obs, nbrs)

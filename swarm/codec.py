@@ -209,7 +209,6 @@ class Codec:
 def default_message_types() -> list[type]:
     """Every message kind the project sends."""
     from agents import messages as m
-
     from swarm.live_messages import MESSAGE_TYPES as live_types
 
     kinds: list[type] = [m.Observation, m.Command, m.AuvState, m.PlanView, *live_types]

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -82,30 +82,17 @@ class LinkFaults:
                 raise ValueError(f"{f.name}: expected a value between {lo:g} and {hi:g}, got {v!r}")
 
 
-class _Uniforms:
-    """Uniform [0, 1) draws from a seeded Generator in blocks (scalar calls are slow)."""
-
-    __slots__ = ("_rng", "_buf", "_i")
-
-    def __init__(self, rng: np.random.Generator) -> None:
-        self._rng = rng
-        self._buf: list[float] = []
-        self._i = 0
-
-    def next(self) -> float:
-        if self._i >= len(self._buf):
-            self._buf = self._rng.random(1024).tolist()
-            self._i = 0
-        u = self._buf[self._i]
-        self._i += 1
-        return u
+def _uniforms(rng: np.random.Generator) -> Iterator[float]:
+    """Endless uniform [0, 1) draws, fetched from the Generator in blocks (scalar calls are slow)."""
+    while True:
+        yield from rng.random(1024).tolist()
 
 
 class FaultModel:
     """Per-link faults, partitions and crashed nodes, with one seeded random stream."""
 
     def __init__(self, seed: int, default: LinkFaults | None = None) -> None:
-        self._u = _Uniforms(np.random.default_rng(seed)).next
+        self._u = _uniforms(np.random.default_rng(seed)).__next__
         self._default = default if default is not None else LinkFaults()
         self._links: dict[tuple[int, int], LinkFaults] = {}
         self._group: dict[int, int] = {}

@@ -13,13 +13,32 @@ import numpy as np  # noqa: E402
 from swarm.trace import Trace  # noqa: E402
 from world.gridmap import GridMap  # noqa: E402
 
-AUV_COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown",
-               "tab:pink", "tab:olive", "tab:cyan", "tab:gray", "navy", "teal", "maroon"]
+AUV_COLOURS = [
+    "tab:blue",
+    "tab:orange",
+    "tab:green",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:olive",
+    "tab:cyan",
+    "tab:gray",
+    "navy",
+    "teal",
+    "maroon",
+]
 
 
 def draw_chart(ax: plt.Axes, chart: GridMap) -> None:
-    ax.imshow(chart.occupied, origin="lower", cmap="Greys", vmin=0, vmax=1.4,
-              extent=(0, chart.width, 0, chart.height), interpolation="nearest")
+    ax.imshow(
+        chart.occupied,
+        origin="lower",
+        cmap="Greys",
+        vmin=0,
+        vmax=1.4,
+        extent=(0, chart.width, 0, chart.height),
+        interpolation="nearest",
+    )
 
 
 def plot_trajectories(
@@ -51,8 +70,14 @@ def plot_trajectories(
     if trace.obstacle_xy and len(trace.obstacle_xy[0]):
         ob = np.array(trace.obstacle_xy)
         for k in range(ob.shape[1]):
-            ax.plot(ob[:, k, 0], ob[:, k, 1], ":", color="k", lw=1.2,
-                    label="dynamic obstacle" if k == 0 else None)
+            ax.plot(
+                ob[:, k, 0],
+                ob[:, k, 1],
+                ":",
+                color="k",
+                lw=1.2,
+                label="dynamic obstacle" if k == 0 else None,
+            )
     if target_goal is not None:
         ax.plot(*target_goal, "X", color="crimson", ms=11, label="target goal")
     live_last = alive[-1]
@@ -61,8 +86,7 @@ def plot_trajectories(
         ang = np.arctan2(p[:, 1] - txy[-1, 1], p[:, 0] - txy[-1, 0])
         poly = p[np.argsort(ang)]
         poly = np.vstack([poly, poly[:1]])
-        ax.plot(poly[:, 0], poly[:, 1], "-", color="k", lw=0.8, alpha=0.7,
-                label="final formation")
+        ax.plot(poly[:, 0], poly[:, 1], "-", color="k", lw=0.8, alpha=0.7, label="final formation")
     if radius:
         circ = plt.Circle(txy[-1], radius, fill=False, ls=":", color="crimson", alpha=0.6)
         ax.add_patch(circ)

@@ -31,8 +31,9 @@ class Trace:
         self.alive.append(world.alive.copy())
         self.target_xy.append(world.target_xy)
         ob = world.obstacles
-        self.obstacle_xy.append(np.stack([ob.x, ob.y], axis=1).copy() if len(ob) else
-                                np.zeros((0, 2)))
+        self.obstacle_xy.append(
+            np.stack([ob.x, ob.y], axis=1).copy() if len(ob) else np.zeros((0, 2))
+        )
 
     def arrays(self) -> dict[str, NDArray[np.float64]]:
         return {

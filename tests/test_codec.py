@@ -19,12 +19,28 @@ def codec() -> Codec:
 
 
 def test_round_trip_of_every_message_kind(codec):
-    task = TaskState(t=1.0, base_point=(1.0, 2.0), points=((1.0, 2.0), (3.0, 4.0)),
-                     assignment=((1, 0), (2, 1)), track=((1.0, 2.0, 3.0),), live=(1, 2),
-                     reason="initial")
+    task = TaskState(
+        t=1.0,
+        base_point=(1.0, 2.0),
+        points=((1.0, 2.0), (3.0, 4.0)),
+        assignment=((1, 0), (2, 1)),
+        track=((1.0, 2.0, 3.0),),
+        live=(1, 2),
+        reason="initial",
+    )
     msgs = [
-        Observation(3, 0.3, 1.0, 2.0, 0.1, 1.5, 0.0,
-                    (Contact("target", 0, 5.0, 6.0, 0.5, 0.5, 1.0),), (0.3, 5.0, 6.0), False),
+        Observation(
+            3,
+            0.3,
+            1.0,
+            2.0,
+            0.1,
+            1.5,
+            0.0,
+            (Contact("target", 0, 5.0, 6.0, 0.5, 0.5, 1.0),),
+            (0.3, 5.0, 6.0),
+            False,
+        ),
         Command(3, 1.0, -0.2),
         AuvState(0.3, 1.0, 2.0, 0.1, 1.5, "leader", 2, 1, (0.2, 5.0, 6.0, 0.5, 0.5), (7.0, 8.0)),
         Heartbeat(2, 1, 1, 2, 5, task),
@@ -71,9 +87,18 @@ def test_random_bytes_never_raise(data):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.recursive(st.none() | st.booleans() | st.integers(-(2**63), 2**64 - 1) | st.floats() | st.text(max_size=5),
-                    lambda ch: st.lists(ch, max_size=6), max_leaves=30),
-       st.sampled_from(["obs", "cmd", "state", "raft.heartbeat", "raft.vote"]))
+@given(
+    st.recursive(
+        st.none()
+        | st.booleans()
+        | st.integers(-(2**63), 2**64 - 1)
+        | st.floats()
+        | st.text(max_size=5),
+        lambda ch: st.lists(ch, max_size=6),
+        max_leaves=30,
+    ),
+    st.sampled_from(["obs", "cmd", "state", "raft.heartbeat", "raft.vote"]),
+)
 def test_random_bodies_never_raise(body, kind):
     c = Codec("s1")
     c.decode(envelope(kind, body))

@@ -192,7 +192,9 @@ def test_goal_for_waits_at_the_assigned_point_before_the_target_arrives() -> Non
     for aid, j in task.assignment:
         g = goal_for(task, aid, est, STATES[aid][:2], 30.0, HuntingConfig())
         assert g.xy == task.points[j] and not g.moving
-        assert goal_for(task, aid, None, STATES[aid][:2], 30.0, HuntingConfig()).xy == task.points[j]
+        assert (
+            goal_for(task, aid, None, STATES[aid][:2], 30.0, HuntingConfig()).xy == task.points[j]
+        )
 
 
 def test_goal_for_moves_the_ring_with_the_target_once_it_arrives() -> None:

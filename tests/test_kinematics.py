@@ -60,22 +60,32 @@ def test_bounds_are_enforced():
 def test_vectorised_over_vehicles_equals_one_by_one():
     rng = np.random.default_rng(3)
     n = 7
-    s0 = [rng.uniform(0, 100, n), rng.uniform(0, 100, n), rng.uniform(-3, 3, n),
-          rng.uniform(0, 2, n), rng.uniform(-1, 1, n)]
+    s0 = [
+        rng.uniform(0, 100, n),
+        rng.uniform(0, 100, n),
+        rng.uniform(-3, 3, n),
+        rng.uniform(0, 2, n),
+        rng.uniform(-1, 1, n),
+    ]
     vc, wc = rng.uniform(0, 2, n), rng.uniform(-1, 1, n)
     together = step(*s0, vc, wc, LIM, 0.1)
     for i in range(n):
-        alone = step(*(a[i:i + 1] for a in s0), vc[i:i + 1], wc[i:i + 1], LIM, 0.1)
+        alone = step(*(a[i : i + 1] for a in s0), vc[i : i + 1], wc[i : i + 1], LIM, 0.1)
         for a, b in zip(together, alone, strict=True):
             assert a[i] == b[0]
 
 
 @settings(max_examples=60, deadline=None)
 @given(
-    v0=st.floats(0, 2), w0=st.floats(-1.0, 1.0), vc=st.floats(-1, 4), wc=st.floats(-3, 3),
+    v0=st.floats(0, 2),
+    w0=st.floats(-1.0, 1.0),
+    vc=st.floats(-1, 4),
+    wc=st.floats(-3, 3),
 )
 def test_rollout_matches_repeated_steps_and_respects_limits(v0, w0, vc, wc):
-    xs, ys, phis, vs, ws = rollout(1.0, 2.0, 0.3, v0, w0, np.array([vc]), np.array([wc]), LIM, 0.1, 30)
+    xs, ys, phis, vs, ws = rollout(
+        1.0, 2.0, 0.3, v0, w0, np.array([vc]), np.array([wc]), LIM, 0.1, 30
+    )
     x, y, phi, v, w = (np.array([a]) for a in (1.0, 2.0, 0.3, v0, w0))
     prev_v, prev_w = v0, w0
     for k in range(30):

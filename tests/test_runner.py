@@ -1,4 +1,4 @@
-"""The in-process runner: end to end on every scenario, deterministic per seed, message-passing only."""
+"""In-process runner: end to end on every scenario, deterministic per seed, messages only."""
 
 from __future__ import annotations
 
@@ -12,8 +12,19 @@ from swarm.runner import InProcessRun, run_scenario
 from swarm.scenario import load_scenario
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
-REQUIRED = {"scenario", "method", "seed", "success", "capture_time_s", "travel_distance_m",
-            "turning_cost_rad", "min_separation_m", "collisions", "sim_time_s", "wall_time_s"}
+REQUIRED = {
+    "scenario",
+    "method",
+    "seed",
+    "success",
+    "capture_time_s",
+    "travel_distance_m",
+    "turning_cost_rad",
+    "min_separation_m",
+    "collisions",
+    "sim_time_s",
+    "wall_time_s",
+}
 
 
 def strip_wall(d: dict) -> dict:
@@ -24,7 +35,7 @@ def strip_wall(d: dict) -> dict:
 def test_tracking_hunt_runs_to_an_end_on_every_scenario(name):
     loaded = load_scenario(CONFIGS / f"{name}.toml")
     r = run_scenario(loaded, method="tracking").to_json()
-    assert REQUIRED <= set(r)
+    assert set(r) >= REQUIRED
     assert r["outcome"] in ("encircled", "target_escaped", "timeout")
     assert r["sim_time_s"] > 10.0
     assert r["travel_distance_m"] > 100.0  # the AUVs moved on their commands
@@ -78,12 +89,16 @@ def test_scheduled_failures_stop_a_vehicle_and_its_messages():
 
 
 def test_cli_sim_json_prints_exactly_one_object(capsys):
-    assert main(["sim", str(CONFIGS / "table1.toml"), "--method", "tracking", "--until", "15",
-                 "--json"]) == 0
+    assert (
+        main(
+            ["sim", str(CONFIGS / "table1.toml"), "--method", "tracking", "--until", "15", "--json"]
+        )
+        == 0
+    )
     out = capsys.readouterr().out.strip().splitlines()
     assert len(out) == 1
     d = json.loads(out[0])
-    assert REQUIRED <= set(d) and d["sim_time_s"] == pytest.approx(15.0)
+    assert set(d) >= REQUIRED and d["sim_time_s"] == pytest.approx(15.0)
     assert d["method"] == "tracking" and d["scenario"] == "table1"
 
 

@@ -66,11 +66,14 @@ def test_bad_file_names_file_key_and_expectation(tmp_path, old, new, key, words)
 
 
 def test_bad_failure_spec_and_fault_table(tmp_path):
-    p = write_variant(tmp_path, 'at_s = 25.0\nwho = "random"', 'at_s = 25.0\nwho = "somebody"',
-                      base="table5")
+    p = write_variant(
+        tmp_path, 'at_s = 25.0\nwho = "random"', 'at_s = 25.0\nwho = "somebody"', base="table5"
+    )
     with pytest.raises(ConfigError, match="failures"):
         load_scenario(p)
-    p2 = write_variant(tmp_path / "b", "[[auvs]]", '[[faults]]\nat_s = 1.0\naction = "explode"\n\n[[auvs]]')
+    p2 = write_variant(
+        tmp_path / "b", "[[auvs]]", '[[faults]]\nat_s = 1.0\naction = "explode"\n\n[[auvs]]'
+    )
     with pytest.raises(ConfigError, match="faults"):
         load_scenario(p2)
 

@@ -57,6 +57,7 @@ term, vote, and the task register (the single-register stand-in for the log).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,28 +88,15 @@ class Envelope:
     msg: Message
 
 
-class _Uniforms:
-    """Uniform [0, 1) draws from a seeded Generator, fetched in blocks.
+def _uniforms(rng: np.random.Generator) -> Iterator[float]:
+    """Endless uniform [0, 1) draws, fetched from the Generator in blocks.
 
-    A scalar Generator call costs about a microsecond; timers are redrawn on
-    every heartbeat, so blocks keep the chaos harness fast. Same seed, same
+    A scalar Generator call costs about a microsecond and timers are redrawn
+    on every heartbeat; blocks keep the chaos harness fast. Same seed, same
     sequence.
     """
-
-    __slots__ = ("_rng", "_buf", "_i")
-
-    def __init__(self, rng: np.random.Generator) -> None:
-        self._rng = rng
-        self._buf: list[float] = []
-        self._i = 0
-
-    def next(self) -> float:
-        if self._i >= len(self._buf):
-            self._buf = self._rng.random(256).tolist()
-            self._i = 0
-        u = self._buf[self._i]
-        self._i += 1
-        return u
+    while True:
+        yield from rng.random(256).tolist()
 
 
 class RaftNode:
@@ -132,7 +120,7 @@ class RaftNode:
         self._quorum = len(members) // 2 + 1
         self._cfg = config if config is not None else ConsensusConfig()
         # Mix the node id in: hosts often hand every node the scenario's seed.
-        self._rand = _Uniforms(np.random.default_rng((seed, node_id)))
+        self._rand = _uniforms(np.random.default_rng((seed, node_id))).__next__
         self._lease_on = self._cfg.prevote or self._cfg.check_quorum
         self._handlers = {
             PreVoteRequest: self._on_prevote_request,
@@ -200,7 +188,7 @@ class RaftNode:
             return []
         self._leader_id = None
         self._heard_leader_at = _NEVER
-        delay = self._rand.next() * self._cfg.peer_lost_delay_max_s
+        delay = self._rand() * self._cfg.peer_lost_delay_max_s
         self._election_deadline = min(self._election_deadline, now + delay)
         return self.tick(now)
 
@@ -351,7 +339,7 @@ class RaftNode:
     def _arm_election(self, now: float) -> None:
         cfg = self._cfg
         lo, hi = cfg.election_timeout_min_s, cfg.election_timeout_max_s
-        self._timeout = lo + (hi - lo) * self._rand.next()
+        self._timeout = lo + (hi - lo) * self._rand()
         self._election_deadline = now + self._timeout
         self._armed = True
 

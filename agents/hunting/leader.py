@@ -127,7 +127,10 @@ class HuntPlanner:
         else:
             # Deadlines earlier by the arrival margin: an AUV must be there before the target.
             idx, times = encounter_points(
-                states, track_ts - cfg.arrival_margin_s, np.column_stack((px, py)), self.limits,
+                states,
+                track_ts - cfg.arrival_margin_s,
+                np.column_stack((px, py)),
+                self.limits,
                 now,
             )
             k = base_point_index(idx, times)
