@@ -72,8 +72,9 @@ def _free_point(chart: GridMap, rng: np.random.Generator, clearance: float) -> t
     return float(ix) + 0.5, float(iy) + 0.5
 
 
-def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats: int,
-              seed: int) -> dict[str, Any]:
+def _time_dwa(
+    chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats: int, seed: int
+) -> dict[str, Any]:
     """Closed-loop cycles with four escorts and one crossing obstacle, restarted as needed."""
     rng = np.random.default_rng(seed)
     steady: list[float] = []
@@ -85,23 +86,33 @@ def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats
         # one episode: start in open water, goal 150 m away, escorts 12-25 m round the AUV
         x, y = _free_point(chart, rng, 30.0)
         heading = float(rng.uniform(-math.pi, math.pi))
-        goal = (float(np.clip(x + 150 * math.cos(heading), 5, chart.width - 5)),
-                float(np.clip(y + 150 * math.sin(heading), 5, chart.height - 5)))
+        goal = (
+            float(np.clip(x + 150 * math.cos(heading), 5, chart.width - 5)),
+            float(np.clip(y + 150 * math.sin(heading), 5, chart.height - 5)),
+        )
         phi, v, w = heading, 1.0, 0.0
-        offsets = [(r * math.cos(a), r * math.sin(a))
-                   for r, a in zip(rng.uniform(12, 25, 4), rng.uniform(-math.pi, math.pi, 4),
-                                   strict=True)]
+        offsets = [
+            (r * math.cos(a), r * math.sin(a))
+            for r, a in zip(rng.uniform(12, 25, 4), rng.uniform(-math.pi, math.pi, 4), strict=True)
+        ]
         # a 1 kn obstacle crossing ahead from the left, close enough to matter
-        ob = np.array([x + 30 * math.cos(heading) - 15 * math.sin(heading),
-                       y + 30 * math.sin(heading) + 15 * math.cos(heading),
-                       0.5 * math.sin(heading), -0.5 * math.cos(heading)])
+        ob = np.array(
+            [
+                x + 30 * math.cos(heading) - 15 * math.sin(heading),
+                y + 30 * math.sin(heading) + 15 * math.cos(heading),
+                0.5 * math.sin(heading),
+                -0.5 * math.cos(heading),
+            ]
+        )
         planner = Planner(cfg, limits, chart, seed=seed)
         for cycle in range(60):
             if len(every) >= repeats:
                 break
             now = cycle * cfg.control_period_s
-            nbrs = [NeighbourTrack(i + 1, x + ox, y + oy, phi + 0.3 * (i - 1.5), 1.5)
-                    for i, (ox, oy) in enumerate(offsets)]
+            nbrs = [
+                NeighbourTrack(i + 1, x + ox, y + oy, phi + 0.3 * (i - 1.5), 1.5)
+                for i, (ox, oy) in enumerate(offsets)
+            ]
             obs = [ObstacleTrack(float(ob[0]), float(ob[1]), float(ob[2]), float(ob[3]), 2.0)]
             before = planner.counters
             c0 = time.thread_time()
@@ -111,8 +122,10 @@ def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats
             cpu = (time.thread_time() - c0) * 1e3
             after = planner.counters
             every.append(ms)
-            if (after["sagrrt_runs"] == before["sagrrt_runs"]
-                    and after["dagrrt_runs"] == before["dagrrt_runs"]):
+            if (
+                after["sagrrt_runs"] == before["sagrrt_runs"]
+                and after["dagrrt_runs"] == before["dagrrt_runs"]
+            ):
                 steady.append(ms)
                 steady_cpu.append(cpu)
             else:
@@ -120,14 +133,16 @@ def _time_dwa(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats
             if plan.info.mode == "arrived":
                 break
             for _ in range(per):
-                x, y, phi, v, w = (float(a) for a in step(x, y, phi, v, w, plan.v_cmd,
-                                                          plan.w_cmd, limits, DT))
+                x, y, phi, v, w = (
+                    float(a) for a in step(x, y, phi, v, w, plan.v_cmd, plan.w_cmd, limits, DT)
+                )
             ob[:2] += ob[2:] * cfg.control_period_s
     return {"steady": steady, "steady_cpu": steady_cpu, "all": every, "search_cycles": searches}
 
 
-def _time_dwa_cluttered(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits,
-                        repeats: int, seed: int) -> list[float]:
+def _time_dwa_cluttered(
+    chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats: int, seed: int
+) -> list[float]:
     """The full path every time: near rocks (no open-water shortcut), every mover close."""
     rng = np.random.default_rng(seed + 3)
     planner = Planner(cfg, limits, chart, seed=seed)
@@ -138,22 +153,41 @@ def _time_dwa_cluttered(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimit
         iy, ix = band[rng.integers(len(band))]
         x, y = float(ix) + 0.5, float(iy) + 0.5
         phi = float(rng.uniform(-math.pi, math.pi))
-        nbrs = [NeighbourTrack(k + 1, x + r * math.cos(a), y + r * math.sin(a),
-                               float(rng.uniform(-math.pi, math.pi)), 1.5)
-                for k, (r, a) in enumerate(zip(rng.uniform(8, 15, 4),
-                                               rng.uniform(-math.pi, math.pi, 4), strict=True))]
-        obs = [ObstacleTrack(x + 12 * math.cos(phi + 0.5), y + 12 * math.sin(phi + 0.5),
-                             -0.5 * math.cos(phi), -0.5 * math.sin(phi), 2.0)]
-        goal = (float(np.clip(x + 100 * math.cos(phi), 5, chart.width - 5)),
-                float(np.clip(y + 100 * math.sin(phi), 5, chart.height - 5)))
+        nbrs = [
+            NeighbourTrack(
+                k + 1,
+                x + r * math.cos(a),
+                y + r * math.sin(a),
+                float(rng.uniform(-math.pi, math.pi)),
+                1.5,
+            )
+            for k, (r, a) in enumerate(
+                zip(rng.uniform(8, 15, 4), rng.uniform(-math.pi, math.pi, 4), strict=True)
+            )
+        ]
+        obs = [
+            ObstacleTrack(
+                x + 12 * math.cos(phi + 0.5),
+                y + 12 * math.sin(phi + 0.5),
+                -0.5 * math.cos(phi),
+                -0.5 * math.sin(phi),
+                2.0,
+            )
+        ]
+        goal = (
+            float(np.clip(x + 100 * math.cos(phi), 5, chart.width - 5)),
+            float(np.clip(y + 100 * math.sin(phi), 5, chart.height - 5)),
+        )
         before = planner.counters
         t0 = time.perf_counter()
         planner.plan(i * cfg.control_period_s, x, y, phi, 1.5, 0.0, goal, obs, nbrs)
         dt = (time.perf_counter() - t0) * 1e3
         after = planner.counters
         i += 1
-        if (after["sagrrt_runs"], after["dagrrt_runs"]) == (before["sagrrt_runs"],
-                                                           before["dagrrt_runs"]):
+        if (after["sagrrt_runs"], after["dagrrt_runs"]) == (
+            before["sagrrt_runs"],
+            before["dagrrt_runs"],
+        ):
             ms.append(dt)
     return ms
 
@@ -175,8 +209,9 @@ def _time_sagrrt(chart: GridMap, cfg: PlannerConfig, repeats: int, seed: int) ->
     return {"ms": ms, "found_rate": found / max(1, len(ms))}
 
 
-def _time_dagrrt(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats: int,
-                 seed: int) -> dict[str, Any]:
+def _time_dagrrt(
+    chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repeats: int, seed: int
+) -> dict[str, Any]:
     rng = np.random.default_rng(seed + 2)
     ms: list[float] = []
     found = 0
@@ -190,13 +225,18 @@ def _time_dagrrt(chart: GridMap, cfg: PlannerConfig, limits: VehicleLimits, repe
         speed = float(rng.uniform(0.5, 1.5))
         meet = (x + 40 * math.cos(heading), y + 40 * math.sin(heading))
         cross = heading + math.pi / 2
-        ob = ObstacleTrack(meet[0] - 20 * speed * math.cos(cross),
-                           meet[1] - 20 * speed * math.sin(cross),
-                           speed * math.cos(cross), speed * math.sin(cross), 2.0)
+        ob = ObstacleTrack(
+            meet[0] - 20 * speed * math.cos(cross),
+            meet[1] - 20 * speed * math.sin(cross),
+            speed * math.cos(cross),
+            speed * math.sin(cross),
+            2.0,
+        )
         zone = dag.danger_zone(ob, limits, cfg)
         t0 = time.perf_counter()
-        res = dag.dagrrt(chart, (x, y), goal, [zone], limits, cfg,
-                         np.random.default_rng([seed, len(ms)]))
+        res = dag.dagrrt(
+            chart, (x, y), goal, [zone], limits, cfg, np.random.default_rng([seed, len(ms)])
+        )
         ms.append((time.perf_counter() - t0) * 1e3)
         found += res.found
     return {"ms": ms, "found_rate": found / max(1, len(ms))}
@@ -210,7 +250,7 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
     probe = Planner(cfg, limits, chart, seed=seed)
     dwa = _time_dwa(chart, cfg, limits, repeats, seed)
     full = _time_dwa_cluttered(chart, cfg, limits, repeats, seed)
-    n_search = max(1, min(repeats, 100))
+    n_search = max(1, repeats)
     sa = _time_sagrrt(chart, cfg, n_search, seed)
     da = _time_dagrrt(chart, cfg, limits, n_search, seed)
     return {
@@ -239,23 +279,25 @@ def format_planner_bench(result: dict[str, Any]) -> str:
     d, a = result["dwa_cycle_ms"], result["plan_all_cycles_ms"]
     c, f = result["dwa_cycle_cpu_ms"], result["dwa_cycle_cluttered_ms"]
     s, g = result["sagrrt_ms"], result["dagrrt_ms"]
-    return "\n".join([
-        f"planner bench on {result['map']}: {result['samples']} samples x "
-        f"{result['horizon_steps']} steps, {result['neighbours']} AUVs + "
-        f"{result['dynamic_obstacles']} dynamic obstacle in range",
-        f"  DWA cycle       median {d['median']:.3f} ms   p95 {d['p95']:.3f} ms"
-        f"   ({result['cycles'] - result['search_cycles']} cycles)",
-        f"  DWA cycle (CPU) median {c['median']:.3f} ms   p95 {c['p95']:.3f} ms"
-        "   (this thread's CPU time: what wall time would be on an idle core)",
-        f"  DWA near rocks  median {f['median']:.3f} ms   p95 {f['p95']:.3f} ms"
-        "   (no open-water shortcut, all movers within 15 m)",
-        f"  all cycles      median {a['median']:.3f} ms   p95 {a['p95']:.3f} ms"
-        f"   ({result['search_cycles']} with an RRT search)",
-        f"  SAGRRT search   median {s['median']:.3f} ms   p95 {s['p95']:.3f} ms"
-        f"   (found {result['sagrrt_found_rate']:.0%} of {result['searches']})",
-        f"  DAGRRT search   median {g['median']:.3f} ms   p95 {g['p95']:.3f} ms"
-        f"   (found {result['dagrrt_found_rate']:.0%} of {result['searches']})",
-    ])
+    return "\n".join(
+        [
+            f"planner bench on {result['map']}: {result['samples']} samples x "
+            f"{result['horizon_steps']} steps, {result['neighbours']} AUVs + "
+            f"{result['dynamic_obstacles']} dynamic obstacle in range",
+            f"  DWA cycle       median {d['median']:.3f} ms   p95 {d['p95']:.3f} ms"
+            f"   ({result['cycles'] - result['search_cycles']} cycles)",
+            f"  DWA cycle (CPU) median {c['median']:.3f} ms   p95 {c['p95']:.3f} ms"
+            "   (this thread's CPU time: what wall time would be on an idle core)",
+            f"  DWA near rocks  median {f['median']:.3f} ms   p95 {f['p95']:.3f} ms"
+            "   (no open-water shortcut, all movers within 15 m)",
+            f"  all cycles      median {a['median']:.3f} ms   p95 {a['p95']:.3f} ms"
+            f"   ({result['search_cycles']} with an RRT search)",
+            f"  SAGRRT search   median {s['median']:.3f} ms   p95 {s['p95']:.3f} ms"
+            f"   (found {result['sagrrt_found_rate']:.0%} of {result['searches']})",
+            f"  DAGRRT search   median {g['median']:.3f} ms   p95 {g['p95']:.3f} ms"
+            f"   (found {result['dagrrt_found_rate']:.0%} of {result['searches']})",
+        ]
+    )
 
 
 def main() -> None:

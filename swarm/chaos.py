@@ -125,7 +125,8 @@ class ChaosSchedule:
 
     Events use FaultSchedule's actions; a crash's `node` may be "leader"
     (whoever leads at that moment) and its `downtime_s` says when it restarts
-    (if still within the fault phase; the heal restarts everyone).
+    (if still within the fault phase; the heal restarts everyone). Events at
+    or after `fault_phase_s` are ignored.
     """
 
     fault_phase_s: float
@@ -304,7 +305,8 @@ def simulate(
         observe(i)
 
     for ev in schedule.events:
-        push(heap, (ev.t, next(seq), _FAULT, 0, ev))
+        if ev.t < schedule.fault_phase_s:  # the healed phase is fault-free by definition
+            push(heap, (ev.t, next(seq), _FAULT, 0, ev))
     push(heap, (cfg.propose_period_s, next(seq), _PROPOSE, 0, None))
     push(heap, (schedule.fault_phase_s, next(seq), _HEAL, 0, None))
     for i in ids:

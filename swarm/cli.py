@@ -125,7 +125,90 @@ def cmd_bench(args: argparse.Namespace) -> int:
         result = run_planner_bench(repeats=args.repeats, seed=args.seed)
         print(json.dumps(result) if args.json else format_planner_bench(result))
         return 0
+    if args.what == "live":
+        from swarm.bench_live import format_live_bench, run_live_bench
+
+        result = run_live_bench(
+            scenario=args.scenario,
+            kills=args.kills,
+            stops=args.stops,
+            cpu_window_s=args.cpu_window,
+            progress=not args.json,
+        )
+        print(json.dumps(result) if args.json else format_live_bench(result))
+        return 0
     raise UserError(f"unknown benchmark {args.what!r}")
+
+
+# --- live swarm ------------------------------------------------------------------------
+def cmd_node(args: argparse.Namespace) -> int:
+    try:
+        if args.role == "world":
+            from swarm.node_world import run_world_node
+
+            return run_world_node(args)
+        from swarm.node_auv import run_auv_node
+
+        return run_auv_node(args)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+
+
+def cmd_launch(args: argparse.Namespace) -> int:
+    from swarm.launch import LaunchError, run_launch
+
+    try:
+        return run_launch(args)
+    except (LaunchError, ValueError) as e:
+        raise UserError(str(e)) from None
+
+
+def _ops_call(fn: Any, *a: Any) -> Any:
+    from swarm.ops import OpsError
+
+    try:
+        return fn(*a)
+    except OpsError as e:
+        raise UserError(str(e)) from None
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from swarm import ops
+
+    s = _ops_call(ops.status, args.swarm, args.listen)
+    print(json.dumps(s) if args.json else ops.format_status(s))
+    return 0
+
+
+def cmd_kill(args: argparse.Namespace) -> int:
+    from swarm import ops
+
+    pid = _ops_call(ops.kill, args.swarm, args.id)
+    print(f"killed AUV{args.id} (pid {pid}, SIGKILL)")
+    return 0
+
+
+def cmd_restart(args: argparse.Namespace) -> int:
+    from swarm import ops
+
+    pid = _ops_call(ops.restart, args.swarm, args.id, args.timeout)
+    print(f"AUV{args.id} is back (pid {pid})")
+    return 0
+
+
+def cmd_netem(args: argparse.Namespace) -> int:
+    from swarm import ops
+
+    msg = _ops_call(ops.build_netem, args.loss, args.latency, args.jitter, args.partition, args.heal)
+    name = _ops_call(ops.netem, args.swarm, msg)
+    print(f"swarm {name}: network faults sent to every node")
+    return 0
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    from swarm.router import run_router
+
+    return run_router(args.listen, args.connect, args.multicast)
 
 
 def cmd_config(args: argparse.Namespace) -> int:
@@ -200,18 +283,140 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_chaos)
 
     b = sub.add_parser(
-        "bench", help="benchmarks (planner)", description="Measure the project's hot paths."
+        "bench", help="benchmarks (planner, live)", description="Measure the project's hot paths."
     )
-    b.add_argument("what", choices=["planner"], help="planner: DWA cycle, SAGRRT and DAGRRT times")
-    b.add_argument("--repeats", type=int, default=200, help="cycles to time (default 200)")
+    b.add_argument(
+        "what",
+        choices=["planner", "live"],
+        help="planner: DWA cycle, SAGRRT and DAGRRT times; live: failover, latency and CPU of "
+        "a live swarm",
+    )
+    b.add_argument("--repeats", type=int, default=200, help="planner: cycles to time (default 200)")
     b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--kills", type=int, default=10, help="live: SIGKILL failovers (default 10)")
+    b.add_argument("--stops", type=int, default=10, help="live: SIGSTOP failovers (default 10)")
+    b.add_argument(
+        "--cpu-window", type=float, default=10.0, help="live: seconds of CPU sampling (default 10)"
+    )
+    b.add_argument("--scenario", default=None, help="live: scenario (default configs/table1.toml)")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
+
+    _add_live_parsers(sub, list(METHODS))
 
     k = sub.add_parser("config", help="list every scenario key with its default and meaning")
     k.add_argument("grep", nargs="?", default="", help="only keys containing this text")
     k.set_defaults(func=cmd_config)
     return p
+
+
+def _add_live_parsers(sub: Any, methods: list[str]) -> None:
+    from swarm.node_common import add_fault_options, add_node_options
+
+    n = sub.add_parser(
+        "node",
+        help="run one node of a live swarm (what `swarm launch` starts)",
+        description="Run the world or one AUV as its own process on Zenoh.",
+    )
+    roles = n.add_subparsers(dest="role", metavar="ROLE", required=True)
+    w = roles.add_parser("world", help="the world: physics, sensing, scoring, viewer")
+    add_node_options(w, methods)
+    w.add_argument(
+        "--rerun",
+        default="off",
+        metavar="MODE",
+        help="spawn | web | save:PATH | off (default off)",
+    )
+    w.add_argument("--duration", type=float, default=None, metavar="S", help="sim seconds to run")
+    w.add_argument("--result-file", default=None, help="write the result JSON here, not stdout")
+    w.add_argument(
+        "--join-timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="wait this long for every AUV before starting (default 30)",
+    )
+    w.add_argument(
+        "--keep-running",
+        action="store_true",
+        help="do not end at encirclement or escape; run until --duration",
+    )
+    w.set_defaults(func=cmd_node)
+    a = roles.add_parser("auv", help="one AUV: consensus, hunting, planning")
+    a.add_argument("--id", type=int, required=True, help="AUV id (from the scenario)")
+    add_node_options(a, methods)
+    a.add_argument("--plans", action="store_true", help="publish planner views for a viewer")
+    a.add_argument("--restarted", action="store_true", help=argparse.SUPPRESS)
+    a.set_defaults(func=cmd_node)
+
+    la = sub.add_parser(
+        "launch",
+        help="start a live swarm: the world and one process per AUV over Zenoh",
+        description="Start the world and one process per AUV on loopback (Zenoh peer mode on "
+        "explicit endpoints), show a live status line, print the mission's result. Ctrl-C stops "
+        "every process.",
+    )
+    la.add_argument(
+        "scenario", nargs="?", default=None, help="scenario file (default configs/table1.toml)"
+    )
+    la.add_argument(
+        "--rerun",
+        default="spawn",
+        metavar="MODE",
+        help="spawn | web | save:PATH | off (default spawn; off when there is no display)",
+    )
+    la.add_argument("--speed", type=float, default=1.0, help="sim seconds per wall second")
+    add_fault_options(la)
+    la.add_argument("--duration", type=float, default=None, metavar="S", help="sim seconds to run")
+    la.add_argument("--swarm", default=None, help="swarm id (default: a fresh unique one)")
+    la.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    la.add_argument("--method", choices=methods, default=None, help="hunting method")
+    la.add_argument("--seed", type=int, default=None, help="random seed")
+    la.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key"
+    )
+    la.add_argument(
+        "--keep-running", action="store_true", help="run until --duration even after the end"
+    )
+    la.add_argument("--quiet", action="store_true", help="no status line or event lines")
+    la.set_defaults(func=cmd_launch)
+
+    def swarm_opt(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--swarm", default=None, help="which swarm (optional if only one runs)")
+
+    st = sub.add_parser("status", help="leader, term and every node of a running swarm")
+    swarm_opt(st)
+    st.add_argument("--json", action="store_true", help="print one JSON object")
+    st.add_argument("--listen", type=float, default=1.0, help="seconds to listen (default 1)")
+    st.set_defaults(func=cmd_status)
+
+    ki = sub.add_parser("kill", help="SIGKILL one AUV's process (like kill -9)")
+    ki.add_argument("id", type=int, help="AUV id")
+    swarm_opt(ki)
+    ki.set_defaults(func=cmd_kill)
+
+    re = sub.add_parser("restart", help="respawn one AUV; it rejoins as a follower")
+    re.add_argument("id", type=int, help="AUV id")
+    swarm_opt(re)
+    re.add_argument("--timeout", type=float, default=20.0, help="seconds to wait for it")
+    re.set_defaults(func=cmd_restart)
+
+    ne = sub.add_parser("netem", help="change network faults of a running swarm")
+    swarm_opt(ne)
+    ne.add_argument("--loss", type=float, default=None, metavar="P", help="loss probability")
+    ne.add_argument("--latency", type=float, default=None, metavar="MS", help="one-way delay")
+    ne.add_argument("--jitter", type=float, default=None, metavar="MS", help="delay jitter")
+    ne.add_argument("--partition", default=None, metavar="GROUPS", help='e.g. "1,2|3,4,5"')
+    ne.add_argument("--heal", action="store_true", help="remove the partition")
+    ne.set_defaults(func=cmd_netem)
+
+    ro = sub.add_parser("router", help="a Zenoh router (router mode, in Python) for multi-host")
+    ro.add_argument(
+        "--listen", action="append", default=[], metavar="EP", help="default tcp/0.0.0.0:7447"
+    )
+    ro.add_argument("--connect", action="append", default=[], metavar="EP", help="other routers")
+    ro.add_argument("--multicast", action="store_true", help="also answer multicast scouting")
+    ro.set_defaults(func=cmd_router)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

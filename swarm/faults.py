@@ -83,7 +83,7 @@ class LinkFaults:
 
 
 def _uniforms(rng: np.random.Generator) -> Iterator[float]:
-    """Endless uniform [0, 1) draws, fetched from the Generator in blocks (scalar calls are slow)."""
+    """Endless uniform [0, 1) draws, fetched from the Generator in blocks (scalars are slow)."""
     while True:
         yield from rng.random(1024).tolist()
 

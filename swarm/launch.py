@@ -522,7 +522,7 @@ class Launcher:
         lost = {
             c.node: c.state for c in self.children.values() if c.name != "world" and c.state != "exited"
         }
-        clean = self.exit_code == 0 and result is not None
+        clean = self.exit_code != 1 and result is not None
         if clean:
             shutil.rmtree(self.logdir, ignore_errors=True)
         if result is not None:

@@ -257,9 +257,10 @@ class WorldNode:
                 self.recorder.close()
             except Exception as e:  # noqa: BLE001 - the viewer never decides the mission
                 print(f"world: viewer close failed: {e}", file=sys.stderr)
-        if lifetime.stopped.is_set() and not self._finished():
-            return lifetime.exit_code  # stopped from outside: no result
-        result = self.result()
+        interrupted = lifetime.stopped.is_set() and not self._finished()
+        if interrupted and not self.started:
+            return lifetime.exit_code  # stopped before the mission began: nothing to report
+        result = self.result(interrupted)
         final = self.status()
         self._publish(world_status_key(self.keys), final)
         self._publish(result_key(self.keys), result)
@@ -281,9 +282,10 @@ class WorldNode:
             os.replace(tmp, self.args.result_file)
         else:
             print(text, flush=True)
-        return 0
+        return lifetime.exit_code if interrupted else 0
 
-    def result(self) -> MissionResult:
+    def result(self, interrupted: bool = False) -> MissionResult:
+        """The mission's scores; outcome "interrupted" when stopped from outside early."""
         w = self.world
         m = w.metrics.summary()
         err = w.encirclement_error_m() if w.alive.any() else math.inf
@@ -292,7 +294,7 @@ class WorldNode:
             method=self.method,
             seed=self.seed,
             success=bool(w.tracker.formed),
-            outcome=self.outcome(),
+            outcome="interrupted" if interrupted and not w.tracker.formed else self.outcome(),
             capture_time_s=None
             if w.tracker.capture_time is None
             else round(float(w.tracker.capture_time), 6),

@@ -92,7 +92,7 @@ WATER: Rgb = (14, 30, 52)
 ROCK: Rgb = (168, 150, 112)
 LEVELS = {
     "leader": rr.TextLogLevel.INFO,
-    "election": rr.TextLogLevel.DEBUG,
+    "election": rr.TextLogLevel.INFO,
     "failure": rr.TextLogLevel.ERROR,
     "silent": rr.TextLogLevel.WARN,
     "fault": rr.TextLogLevel.WARN,
@@ -108,6 +108,7 @@ TRAIL_STEP_S = 1.0  # sim time between stored trail samples
 TRAIL_WINDOW_S = 30.0  # one trail entity per window, so each tick re-logs only the newest part
 SIM_STALE_S = 2.0  # sim seconds without a new state report before an AUV shows as silent
 LIVE_STALE_S = 2.0  # wall seconds, ditto, for the live node (AUVs report on their own clocks)
+LIVE_FLUSH_S = 5.0  # longest wait for a viewer to take the last data when the live node stops
 ARROW_M = 12.0  # heading arrow length (m)
 
 
@@ -146,7 +147,16 @@ def blueprint(width_m: float, height_m: float) -> rrb.Blueprint:
 
 def new_stream(name: str, live: bool) -> rr.RecordingStream:
     """A recording stream of our own, with a fresh recording id."""
-    rec = rr.RecordingStream(APP_ID, recording_id=f"{name}-{uuid.uuid4().hex[:12]}")
+    # Files: few large chunks (every chunk carries its own schema, so thousands of tiny
+    # ones would double the size); live: rerun's default low-latency batching.
+    batcher = (
+        None
+        if live
+        else rr.ChunkBatcherConfig(flush_tick=10.0, flush_num_bytes=16 << 20, flush_num_rows=4096)
+    )
+    rec = rr.RecordingStream(
+        APP_ID, recording_id=f"{name}-{uuid.uuid4().hex[:12]}", batcher_config=batcher
+    )
     rec.send_recording_name(name)
     if not live:  # in-process runs: only simulated time matters
         rec.set_log_time_enabled(False)
@@ -172,11 +182,11 @@ class Frame:
 
     leader: tuple[int, int] | None  # (id, term) the swarm agrees on
     roles: dict[int, str]  # per AUV id: leader/follower/candidate/failed/silent
-    fresh: set[int]  # AUVs whose latest state/plan reports are recent
+    fresh: set[int]  # AUVs whose latest state report is recent (their plans are shown)
 
 
 class Freshness:
-    """When each AUV's newest state and plan report arrived, by object identity."""
+    """When each AUV's newest state report arrived (a new object in WorldHost.states)."""
 
     def __init__(self, clock: Callable[[], float], stale_s: float) -> None:
         self.clock = clock
@@ -637,6 +647,7 @@ class LiveRecorder:
         self.watch = LiveWatch()
         self._next_t = 0.0
         self._next_wall = 0.0
+        self._painted_tick = -1
         self._closed = False
         self.painter.paint_static()
         self.log_tick()
@@ -712,16 +723,26 @@ class LiveRecorder:
         for kind, text in self.watch.changes(w, self.world_host, roles):
             self.painter.event(w.t, kind, text)
         wall = time.monotonic()
-        if (w.t < self._next_t - 1e-9 or wall < self._next_wall) and not w.done:
-            return
-        self._next_t = w.t + self.period_s
-        self._next_wall = wall + 1.0 / LIVE_MAX_HZ
+        due = w.t >= self._next_t - 1e-9 and wall >= self._next_wall
+        if (due or w.done) and w.tick != self._painted_tick:
+            self._next_t = w.t + self.period_s
+            self._next_wall = wall + 1.0 / LIVE_MAX_HZ
+            self._paint(roles, fresh)
+
+    def _paint(self, roles: dict[int, str], fresh: set[int]) -> None:
+        self._painted_tick = self.world.tick
         self.painter.paint(Frame(self.watch.leader, roles, fresh))
 
     def close(self) -> None:
-        """Flush everything; a saved file is complete once this returns."""
+        """Flush everything; a saved file is complete once this returns.
+
+        The flush is bounded: a viewer that was closed by the user must not hang the node.
+        """
         if self._closed:
             return
         self._closed = True
-        self.rec.flush()
+        if self.world.tick != self._painted_tick:  # the final state, whatever the throttle did
+            fresh = self.fresh.update(self.world_host)
+            self._paint(roles_of(self.world, self.world_host, fresh), fresh)
+        self.rec.flush(timeout_sec=LIVE_FLUSH_S)
         self.rec.disconnect()

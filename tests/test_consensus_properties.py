@@ -62,9 +62,10 @@ events = st.one_of(
 
 @st.composite
 def schedules(draw: st.DrawFn) -> ChaosSchedule:
+    phase = draw(st.floats(2.0, 8.0))
     evs = [FaultEvent(0.0, "link", draw(link_args())), *draw(st.lists(events, max_size=8))]
-    evs.sort(key=lambda e: e.t)
-    return ChaosSchedule(draw(st.floats(2.0, 8.0)), tuple(evs))
+    evs = sorted((e for e in evs if e.t < phase), key=lambda e: e.t)
+    return ChaosSchedule(phase, tuple(evs))
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

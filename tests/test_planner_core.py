@@ -30,8 +30,9 @@ def drive(planner: Planner, state, goal, seconds: float, final_goal: bool = True
         if k % per == 0:
             plan = planner.plan(k * dt, x, y, phi, v, w, goal, final_goal=final_goal)
             plans.append(plan)
-        x, y, phi, v, w = (float(a) for a in step(x, y, phi, v, w, plan.v_cmd, plan.w_cmd,
-                                                  LIMITS, dt))
+        x, y, phi, v, w = (
+            float(a) for a in step(x, y, phi, v, w, plan.v_cmd, plan.w_cmd, LIMITS, dt)
+        )
         track.append((x, y, phi, v, w))
     return np.array(track), plans
 
@@ -94,8 +95,13 @@ def test_keeps_static_clearance_past_a_wall():
 def test_traditional_preset_switches_everything_off():
     base = PlannerConfig(w_rule=0.3)
     trad = traditional_dwa_config(base)
-    assert not (trad.improved_window or trad.sampling_window or trad.sagrrt or trad.dagrrt
-                or trad.avoid_rule)
+    assert not (
+        trad.improved_window
+        or trad.sampling_window
+        or trad.sagrrt
+        or trad.dagrrt
+        or trad.avoid_rule
+    )
     assert trad.w_rule == 0.3 and trad.v_samples == base.v_samples
 
 
@@ -109,3 +115,42 @@ def test_fallback_when_nothing_is_admissible():
     assert plan.v_cmd == 0.0 and abs(plan.w_cmd) == LIMITS.w_max
     assert plan.w_cmd > 0  # more free water to the north (left) than the south edge
     assert planner.counters["fallbacks"] == 1
+
+
+def test_evades_when_a_neighbour_leaves_no_admissible_sample():
+    """An AUV crossing close ahead: nothing stays clear of its prediction, so keep most gap."""
+    from agents.planner import NeighbourTrack
+
+    cfg = PlannerConfig()
+    planner = Planner(cfg, LIMITS, open_chart(), seed=4)
+    state = (30.0, 30.0, 0.0, 1.5, 0.0)
+    other = NeighbourTrack(2, 36.0, 36.0, -math.pi / 2, 2.0)  # crossing our bow from port
+    plan = planner.plan(0.0, *state, (55.0, 30.0), neighbours=[other])
+    assert plan.info.mode == "evade" and plan.info.admissible == 0
+    assert planner.counters["evasions"] == 1 and planner.counters["fallbacks"] == 1
+
+    t = cfg.dt * np.arange(1, planner.steps + 1)
+    ox, oy = other.x + 0.0 * t, other.y - other.speed * t
+
+    def closest(xy):
+        return float(np.min(np.hypot(xy[:, 0] - ox, xy[:, 1] - oy)))
+
+    # it keeps more distance than a plain stop would
+    xs, ys, *_ = rollout(*state, np.array([0.0]), np.array([0.0]), LIMITS, cfg.dt, planner.steps)
+    assert closest(plan.info.chosen_xy) > closest(np.stack([xs[0], ys[0]], axis=1)) + 0.5
+
+
+def test_same_seed_same_run():
+    occ = np.zeros((60, 80), dtype=bool)
+    occ[15:46, 45:48] = True
+    occ[15:18, 25:48] = True
+    occ[43:46, 25:48] = True
+    chart = GridMap(occ, 1.0)
+    runs = []
+    for _ in range(2):
+        planner = Planner(PlannerConfig(), LIMITS, chart, seed=11)
+        track, plans = drive(planner, (8.0, 30.0, 0.0, 0.0, 0.0), (70.0, 30.0), 40.0)
+        runs.append((track, [p.info.guidance for p in plans], planner.counters))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1] and runs[0][2] == runs[1][2]
+    assert runs[0][2]["sagrrt_runs"] >= 1  # the search (seeded) was part of it

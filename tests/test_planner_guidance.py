@@ -7,10 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from agents.planner import ObstacleTrack, Planner, PlannerConfig
+from agents.planner import ObstacleTrack, Planner, PlannerConfig, rrt
 from agents.planner import avoid_rule as ar
 from agents.planner import dagrrt as dag
-from agents.planner import rrt
 from agents.planner.sagrrt import sagrrt
 from agents.planner.sampling_window import trap_flag
 from world.gridmap import GridMap
@@ -33,8 +32,7 @@ def test_trap_flag_inside_u_but_not_in_open_water_or_facing_the_exit():
     chart = u_chart()
     inside, _, ranges = trap_flag(chart, 35.0, 30.0, 0.0, CFG.theta_r, CFG.rho_m, CFG.n_rays)
     assert inside and np.all(ranges < CFG.rho_m)
-    facing_exit, _, _ = trap_flag(chart, 35.0, 30.0, math.pi, CFG.theta_r, CFG.rho_m,
-                                  CFG.n_rays)
+    facing_exit, _, _ = trap_flag(chart, 35.0, 30.0, math.pi, CFG.theta_r, CFG.rho_m, CFG.n_rays)
     assert not facing_exit
     # outside the U, looking into it: the bottom is still further away than rho
     outside, _, _ = trap_flag(chart, 10.0, 30.0, 0.0, CFG.theta_r, CFG.rho_m, CFG.n_rays)
@@ -50,8 +48,10 @@ def test_key_points_keep_only_points_whose_skipping_collides():
     occ = np.zeros((40, 40), dtype=bool)
     occ[0:25, 15:20] = True  # block south of the line y = 30 between x = 15 and 20
     chart = GridMap(occ, 1.0)
-    path = np.array([[5, 5], [7, 12], [9, 20], [12, 30], [18, 31], [24, 30], [28, 20],
-                     [30, 10], [32, 5]], dtype=float)
+    path = np.array(
+        [[5, 5], [7, 12], [9, 20], [12, 30], [18, 31], [24, 30], [28, 20], [30, 10], [32, 5]],
+        dtype=float,
+    )
 
     def free_from(ax, ay, anchor, qx, qy):
         return chart.segments_free(ax, ay, qx, qy, 1.0)
@@ -77,8 +77,9 @@ def test_sagrrt_guidance_leads_out_of_the_u_and_is_deterministic():
     pts = np.vstack([[start], np.asarray(a.guidance)])
     root_margin = CFG.body_radius_m + CFG.static_margin_m
     assert chart.segments_free(pts[0, 0], pts[0, 1], pts[1, 0], pts[1, 1], root_margin)
-    assert chart.segments_free(pts[1:-1, 0], pts[1:-1, 1], pts[2:, 0], pts[2:, 1],
-                               CFG.rrt_margin_m).all()
+    assert chart.segments_free(
+        pts[1:-1, 0], pts[1:-1, 1], pts[2:, 0], pts[2:, 1], CFG.rrt_margin_m
+    ).all()
     assert chart.line_of_sight(*pts[-1], *goal, CFG.rrt_margin_m)  # local goal sees the goal
     assert a.edges.shape[1] == 4 and a.edges.shape[0] == a.nodes - 1
     assert a.iterations <= CFG.rrt_max_iterations
@@ -117,8 +118,7 @@ def test_turn_time_bang_bang_cases():
 def test_safe_distance_formula_and_monotone_in_obstacle_speed():
     t_w = dag.steering_time(LIMITS, CFG.maneuver_angles)
     v_o, d_o = 0.5144, 4.0  # 1 kn, 4 m body
-    expect = (v_o * ((2.0 + v_o) / 0.5 + t_w + math.sqrt(2 * d_o / 0.5))
-              + (4.0 + v_o**2) / 1.0 + 2.0)
+    expect = v_o * ((2.0 + v_o) / 0.5 + t_w + math.sqrt(2 * d_o / 0.5)) + (4.0 + v_o**2) / 1.0 + 2.0
     assert dag.safe_distance(v_o, d_o, LIMITS, t_w, 2.0) == pytest.approx(expect)
     ds = [dag.safe_distance(v, d_o, LIMITS, t_w, 2.0) for v in (0.0, 0.5, 1.0, 2.0)]
     assert all(b > a for a, b in zip(ds, ds[1:], strict=False))
@@ -155,8 +155,7 @@ def test_dagrrt_guidance_stays_out_of_the_danger_region_over_time():
 
 # --- avoid-right rule (4.2) -------------------------------------------------------------------
 def test_base_direction_is_bearing_rotated_clockwise_and_wrapped():
-    d = ar.base_directions(0.0, 0.0, np.array([10.0, -10.0]), np.array([0.0, -0.001]),
-                           math.pi / 4)
+    d = ar.base_directions(0.0, 0.0, np.array([10.0, -10.0]), np.array([0.0, -0.001]), math.pi / 4)
     assert d[0] == pytest.approx(-math.pi / 4)
     assert d[1] == pytest.approx(math.pi - math.pi / 4, abs=1e-3)  # wrapped past -pi
 
@@ -173,12 +172,23 @@ def test_several_neighbours_pick_the_most_clockwise_candidate():
 def test_rule_only_applies_inside_r_a_and_when_closing():
     kw = dict(r_a=20.0, delta=math.pi / 4, only_closing=True)
     ahead = (np.array([15.0]), np.array([0.0]))
-    closing = ar.avoidance_direction(0.0, 0.0, 0.0, 1.0, *ahead, np.array([-1.0]),
-                                     np.array([0.0]), **kw)
+    closing = ar.avoidance_direction(
+        0.0, 0.0, 0.0, 1.0, *ahead, np.array([-1.0]), np.array([0.0]), **kw
+    )
     assert closing == pytest.approx(-math.pi / 4)
-    leaving = ar.avoidance_direction(0.0, 0.0, 0.0, 1.0, *ahead, np.array([2.0]),
-                                     np.array([0.0]), **kw)
+    leaving = ar.avoidance_direction(
+        0.0, 0.0, 0.0, 1.0, *ahead, np.array([2.0]), np.array([0.0]), **kw
+    )
     assert leaving is None
-    far = ar.avoidance_direction(0.0, 0.0, 0.0, 1.0, np.array([25.0]), np.array([0.0]),
-                                 np.array([-1.0]), np.array([0.0]), **kw)
+    far = ar.avoidance_direction(
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        np.array([25.0]),
+        np.array([0.0]),
+        np.array([-1.0]),
+        np.array([0.0]),
+        **kw,
+    )
     assert far is None

@@ -46,8 +46,7 @@ def simulate(
             tracks = () if ob is None else (ObstacleTrack(*ob),)
             for i in range(n):
                 others = [NeighbourTrack(j, *st[j, :4]) for j in range(n) if j != i]
-                plan = planners[i].plan(k * DT, *st[i], goals[i], tracks, others,
-                                        final_goal=True)
+                plan = planners[i].plan(k * DT, *st[i], goals[i], tracks, others, final_goal=True)
                 cmd[i] = (plan.v_cmd, plan.w_cmd)
                 modes[i].append(plan.info.mode)
         st = np.stack(step(*st.T, cmd[:, 0], cmd[:, 1], LIMITS, DT), axis=1)
@@ -80,8 +79,9 @@ def test_u_trap_improved_escapes_traditional_stagnates():
     clr = chart.clearance_at(states[:, 0, 0], states[:, 0, 1])
     assert clr.min() >= base.body_radius_m + base.static_margin_m - 1e-9
 
-    states_t, _, planners_t, modes_t = simulate(chart, traditional_dwa_config(base), start,
-                                                goal, 90.0)
+    states_t, _, planners_t, modes_t = simulate(
+        chart, traditional_dwa_config(base), start, goal, 90.0
+    )
     d_trad = np.hypot(states_t[:, 0, 0] - goal[0][0], states_t[:, 0, 1] - goal[0][1])
     assert d_trad.min() > 20.0  # never got out: the goal is behind the U
     assert "stalled" in modes_t[0] and planners_t[0].counters["stalls"] >= 1
@@ -94,8 +94,9 @@ def test_fast_dynamic_obstacle_crossing_keeps_clearance():
     v_o, t_meet = 1.5, 25.0  # 3 kn, three times the paper's obstacle; aimed at the AUV
     x_meet = 16.0 + 2.0 * t_meet  # where the AUV would be at t_meet going straight
     obstacle = (x_meet, 60.0 - v_o * t_meet, 0.0, v_o, 2.0)
-    states, obs_xy, planners, modes = simulate(chart, cfg, [(20.0, 60.0, 0.0)],
-                                               [(180.0, 60.0)], 110.0, obstacle)
+    states, obs_xy, planners, modes = simulate(
+        chart, cfg, [(20.0, 60.0, 0.0)], [(180.0, 60.0)], 110.0, obstacle
+    )
     gap = np.hypot(states[:, 0, 0] - obs_xy[:, 0], states[:, 0, 1] - obs_xy[:, 1])
     keep_out = obstacle[4] + cfg.body_radius_m + cfg.dynamic_margin_m
     assert gap.min() > keep_out
@@ -104,8 +105,9 @@ def test_fast_dynamic_obstacle_crossing_keeps_clearance():
 
     # Going straight would have hit it: the situation really needed avoiding.
     t = np.arange(1, states.shape[0] + 1) * DT
-    straight_x = np.clip(20.0 + np.minimum(t, 4.0) ** 2 / 4.0 + 2.0 * np.maximum(t - 4.0, 0.0),
-                         None, 180.0)
+    straight_x = np.clip(
+        20.0 + np.minimum(t, 4.0) ** 2 / 4.0 + 2.0 * np.maximum(t - 4.0, 0.0), None, 180.0
+    )
     assert np.hypot(straight_x - obs_xy[:, 0], 60.0 - obs_xy[:, 1]).min() < keep_out
 
 
@@ -141,15 +143,20 @@ def test_head_on_without_rule_is_not_forced_right():
     sep = np.hypot(states[:, 0, 0] - states[:, 1, 0], states[:, 0, 1] - states[:, 1, 1])
     k = int(np.argmin(sep))
     assert sep.min() > cfg.r_d_m
-    assert not (_lateral(states[k, 0], states[k, 1]) > 1.0
-                and _lateral(states[k, 1], states[k, 0]) > 1.0)
+    assert not (
+        _lateral(states[k, 0], states[k, 1]) > 1.0 and _lateral(states[k, 1], states[k, 0]) > 1.0
+    )
 
 
 def test_four_auvs_swap_corners_without_collision():
     chart = GridMap(np.zeros((120, 120), dtype=bool), 1.0)
     cfg = PlannerConfig()
-    starts = [(10.0, 10.0, math.pi / 4), (110.0, 10.0, 3 * math.pi / 4),
-              (110.0, 110.0, -3 * math.pi / 4), (10.0, 110.0, -math.pi / 4)]
+    starts = [
+        (10.0, 10.0, math.pi / 4),
+        (110.0, 10.0, 3 * math.pi / 4),
+        (110.0, 110.0, -3 * math.pi / 4),
+        (10.0, 110.0, -math.pi / 4),
+    ]
     goals = [(110.0, 110.0), (10.0, 110.0), (10.0, 10.0), (110.0, 10.0)]
     states, _, planners, _ = simulate(chart, cfg, starts, goals, 140.0)
     xy = states[:, :, :2]

@@ -15,7 +15,7 @@ from rerun.chunk import RrdReader
 from swarm.cli import main
 from swarm.runner import InProcessRun
 from swarm.scenario import load_scenario
-from swarm.viz import LiveRecorder, Trails, ViewerUnavailable
+from swarm.viz import ROCK, LiveRecorder, SimRecorder, Trails, ViewerUnavailable
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -93,6 +93,28 @@ def test_sim_rrd_loads_back_with_expected_entities(tmp_path: Path, capsys) -> No
     assert f"AUV{leader['leader']} leads (term {leader['term']})" in texts
     assert any(txt.startswith("mission ended") for txt in texts)
     assert rows["/metrics/live_auvs:Scalars:scalars"][-1][1] == [5.0]
+
+
+def test_map_image_rows_follow_the_chart_under_a_y_flip(tmp_path: Path) -> None:
+    """North up: the image keeps row 0 = south (as the chart) and world/ flips y for the view."""
+    run = InProcessRun(load_scenario(CONFIGS / "table7.toml"), until_s=0.5)
+    rrd = tmp_path / "map.rrd"
+    rec = SimRecorder.to_file(rrd, run)
+    rec.close()
+    statics = {}
+    for chunk in RrdReader(rrd).store().stream():
+        if chunk.is_static:
+            batch = chunk.to_record_batch()
+            for name in batch.schema.names:
+                statics[f"{chunk.entity_path}:{name}"] = batch.column(name).to_pylist()[0]
+    assert statics["/world:Transform3D:scale"] == [[1.0, -1.0, 1.0]]
+    fmt = statics["/world/map:Image:format"][0]
+    occ = run.world.chart.occupied
+    assert (fmt["height"], fmt["width"]) == occ.shape
+    img = np.array(statics["/world/map:Image:buffer"][0], np.uint8).reshape(*occ.shape, 3)
+    rock = np.all(img == np.array(ROCK, np.uint8), axis=2)
+    np.testing.assert_array_equal(rock, occ)
+    assert not np.array_equal(occ, occ[::-1])  # the check would miss a flip on a symmetric map
 
 
 def test_live_recorder_save_derives_leader_and_failures(tmp_path: Path) -> None:

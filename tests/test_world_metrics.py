@@ -159,8 +159,21 @@ def test_encircled_positive() -> None:
 
 
 def test_encircled_negative_cases() -> None:
-    far = encircled(TGT, _ring([0, 72, 144, 216, 288], [30, 30, 30, 30, 42.5]), CRIT)
-    assert not far.ok and far.inside_hull  # one AUV 12.5 m off the ring
+    # One AUV 12.5 m off a regular five-ring: it is not on the ring, and its absence leaves a
+    # 144 deg gap; four AUVs spread evenly close the ring without it, unless every live AUV
+    # must be on the ring.
+    five = _ring([0, 72, 144, 216, 288], [30, 30, 30, 30, 42.5])
+    far = encircled(TGT, five, CRIT)
+    assert not far.ok and far.n_auvs == 4 and np.isclose(far.max_gap_rad, np.deg2rad(144))
+    spread = _ring([0, 90, 180, 270, 300], [30, 30, 30, 30, 42.5])
+    assert encircled(TGT, spread, CRIT).ok and encircled(TGT, spread, CRIT).n_auvs == 4
+    strict = encircled(TGT, spread, EncirclementCriteria(require_all_live=True))
+    assert not strict.ok and strict.n_auvs == 0
+    # Off the ring AUVs leave a gap: two of five off -> 144 deg gap > 140.
+    two_off = encircled(TGT, _ring([0, 72, 144, 216, 288], [30, 30, 50, 30, 5]), CRIT)
+    assert (
+        not two_off.ok and two_off.n_auvs == 3 and np.isclose(two_off.max_gap_rad, np.deg2rad(144))
+    )
     gap = encircled(TGT, _ring([0, 40, 80, 120, 200]), CRIT)  # 160 deg gap
     assert not gap.ok and np.isclose(gap.max_gap_rad, np.deg2rad(160)) and gap.inside_hull
     # target outside the hull: all on one side, with a gap bound that lets it through
@@ -174,8 +187,8 @@ def test_encircled_negative_cases() -> None:
 
 
 def test_gap_exactly_at_bound_passes() -> None:
-    assert encircled(TGT, _ring([0, 150, 255]), CRIT).ok  # gaps 150, 105, 105
-    assert not encircled(TGT, _ring([0, 150.5, 255]), CRIT).ok
+    assert encircled(TGT, _ring([0, 140, 250]), CRIT).ok  # gaps 140, 110, 110
+    assert not encircled(TGT, _ring([0, 140.5, 250]), CRIT).ok
 
 
 def test_angular_gaps_sum_to_two_pi() -> None:

@@ -220,25 +220,42 @@ class MetricsAccumulator:
 
 @dataclass(frozen=True)
 class EncirclementCriteria:
-    """When the live AUVs count as having encircled the target (all our choices)."""
+    """When the target counts as encircled (all our choices; the paper gives no rule).
+
+    The ring: live AUVs whose distance to the target is within radius_tol_m of
+    radius_m. The target is encircled when at least min_auvs AUVs are on the
+    ring, no angular gap between neighbouring ring AUVs exceeds max_gap_deg
+    (so there is no escape corridor) and the target is inside their polygon,
+    all held for hold_s. With require_all_live every live AUV must be on the
+    ring. The rule looks only at positions, never at what a method planned,
+    so every method is judged by the same test.
+    """
 
     radius_m: float = param(
         30.0, min=0.0, unit="m", help="encirclement radius r_h the AUVs should hold (paper 5.2.3)"
     )
     radius_tol_m: float = param(
-        12.0, min=0.0, unit="m", help="allowed |distance to target - radius_m| for every AUV"
+        12.0,
+        min=0.0,
+        unit="m",
+        help="an AUV is on the ring when |distance to target - radius_m| is at most this",
     )
     max_gap_deg: float = param(
-        150.0,
+        140.0,
         min=0.0,
         max=360.0,
         unit="deg",
-        help="largest allowed angular gap between neighbouring AUVs around the target",
+        help="largest allowed angular gap between neighbouring ring AUVs around the target"
+        " (140: a triangle may be 20 deg off regular; three AUVs on a five-slot ring leave a"
+        " gap of at least 144 deg)",
     )
     hold_s: float = param(
         3.0, min=0.0, unit="s", help="the test must hold this long without a break"
     )
-    min_auvs: int = param(3, min=1, help="fewest live AUVs that can form an encirclement")
+    min_auvs: int = param(3, min=1, help="fewest ring AUVs that can form an encirclement")
+    require_all_live: bool = param(
+        False, help="also require every live AUV to be on the ring (stricter than the default)"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -281,28 +298,32 @@ def encircled(
     gap bound, and matters only for looser bounds.
     """
     p = np.asarray(auv_xy_live, float).reshape(-1, 2)
-    n = int(p.shape[0])
-    if n == 0:
+    if p.shape[0] == 0:
         return EncirclementCheck(False, TWO_PI, np.zeros(0), False, 0)
-    dx = p[:, 0] - target_xy[0]
-    dy = p[:, 1] - target_xy[1]
+    radial = np.hypot(p[:, 0] - target_xy[0], p[:, 1] - target_xy[1]) - criteria.radius_m
+    on_ring = np.abs(radial) <= criteria.radius_tol_m
+    if criteria.require_all_live and not on_ring.all():
+        ring = p[:0]
+    else:
+        ring = p[on_ring]
+    n = int(ring.shape[0])
+    if n == 0:
+        return EncirclementCheck(False, TWO_PI, radial, False, 0)
+    dx = ring[:, 0] - target_xy[0]
+    dy = ring[:, 1] - target_xy[1]
     dist = np.hypot(dx, dy)
-    radial = dist - criteria.radius_m
     a = np.sort(np.arctan2(dy, dx))
     max_gap = max(float((a[1:] - a[:-1]).max(initial=0.0)), float(a[0] + TWO_PI - a[-1]))
     off = dist > 0.0
     if off.all():
         inside = bool(n >= 3 and max_gap < np.pi - 1e-12)
     else:
-        around = p[off]
+        around = ring[off]
         inside = bool(
             around.shape[0] >= 3 and angular_gaps(target_xy, around).max() < np.pi - 1e-12
         )
     ok = bool(
-        n >= criteria.min_auvs
-        and inside
-        and max_gap <= np.deg2rad(criteria.max_gap_deg) + 1e-12
-        and (np.abs(radial) <= criteria.radius_tol_m).all()
+        n >= criteria.min_auvs and inside and max_gap <= np.deg2rad(criteria.max_gap_deg) + 1e-12
     )
     return EncirclementCheck(ok, max_gap, radial, inside, n)
 

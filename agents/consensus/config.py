@@ -12,8 +12,10 @@ We keep etcd's 100 ms heartbeat but not its 1000 ms election timeout:
   on 0.5 s links stepped down before their first acks arrived.
 - election_timeout_max_s = 3.5 s. Split votes happen when several nodes stand
   within about one one-way delay of each other; a 2 s spread is over three
-  times the worst delay. Measured with `swarm chaos` on loss-free links with
-  up to 0.6 s delay: 36 % of elections split with [1, 2) s against 6 % here.
+  times the worst delay. Measured with `swarm chaos` (1,000 schedules, crashes
+  on loss-free links with up to 0.6 s delay): 18 % of elections split with
+  [1, 2) s against 6 % here, and the slowest recovery after a heal fell from
+  7.6 s to 6.9 s; failover p50 rose from 2.2 s to 2.4 s.
 - peer_lost_delay_max_s = 2.0 s. A liveliness hint (the transport saw the
   leader's process vanish) replaces the minimum timeout, whose job is to be
   sure the leader is gone, but keeps the same random spread, or every

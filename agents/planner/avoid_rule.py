@@ -66,8 +66,7 @@ def avoidance_direction(
     best: float | None = None
     best_gap = math.inf
     r_a2 = r_a * r_a
-    for px, py, pvx, pvy in zip(nx.tolist(), ny.tolist(), nvx.tolist(), nvy.tolist(),
-                                strict=True):
+    for px, py, pvx, pvy in zip(nx.tolist(), ny.tolist(), nvx.tolist(), nvy.tolist(), strict=True):
         rx, ry = px - x, py - y
         if rx * rx + ry * ry > r_a2:
             continue

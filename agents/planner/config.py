@@ -23,10 +23,13 @@ class PlannerConfig:
 
     # --- the improvements (each can be switched off for the baseline) -----------------
     improved_window: bool = param(
-        True, help="3.2: velocity window spans what is reachable over the whole prediction "
-        "period T (False: one control cycle, the traditional DWA)")
+        True,
+        help="3.2: velocity window spans what is reachable over the whole prediction "
+        "period T (False: one control cycle, the traditional DWA)",
+    )
     sampling_window: bool = param(
-        True, help="3.3: obstacle sampling window (rays ahead) raising the trap flag F_a")
+        True, help="3.3: obstacle sampling window (rays ahead) raising the trap flag F_a"
+    )
     sagrrt: bool = param(True, help="3.4: SAGRRT guidance points out of static traps")
     dagrrt: bool = param(True, help="3.5: DAGRRT guidance points round dynamic obstacles")
     avoid_rule: bool = param(True, help="4.2: avoid-to-the-right rule term for other AUVs")
@@ -34,12 +37,17 @@ class PlannerConfig:
     # --- sampling and rollout ------------------------------------------------------------
     v_samples: int = param(20, min=2, max=200, help="speed samples across the window")
     w_samples: int = param(21, min=2, max=200, help="turn-rate samples across the window")
-    horizon_s: float = param(3.0, min=0.2, max=30.0, unit="s",
-                             help="prediction period T of each rollout")
+    horizon_s: float = param(
+        3.0, min=0.2, max=30.0, unit="s", help="prediction period T of each rollout"
+    )
     dt: float = param(0.1, min=0.01, max=1.0, unit="s", help="rollout step (world step)")
     control_period_s: float = param(
-        0.5, min=0.01, max=10.0, unit="s",
-        help="how often plan() is called; the one-cycle (traditional) window spans this")
+        0.5,
+        min=0.01,
+        max=10.0,
+        unit="s",
+        help="how often plan() is called; the one-cycle (traditional) window spans this",
+    )
 
     # --- scoring weights (terms are normalised across the admissible set) ------------
     w_heading: float = param(1.0, min=0.0, help="weight of the heading-to-goal term")
@@ -50,96 +58,157 @@ class PlannerConfig:
     w_rule: float = param(1.0, min=0.0, help="weight of the avoid-to-the-right rule term (4.2)")
 
     # --- body, margins and score caps (our choices; the paper gives none) -------------
-    body_radius_m: float = param(1.0, min=0.0, unit="m",
-                                 help="radius of the AUV's hull circle (our choice)")
+    body_radius_m: float = param(
+        1.0, min=0.0, unit="m", help="radius of the AUV's hull circle (our choice)"
+    )
     static_margin_m: float = param(
-        0.5, min=0.0, unit="m",
+        0.5,
+        min=0.0,
+        unit="m",
         help="extra static clearance beyond the body radius; covers the half cell of the "
-        "grid's centre-to-centre distance field (our choice)")
-    dynamic_margin_m: float = param(0.5, min=0.0, unit="m",
-                                    help="extra clearance to a dynamic obstacle's circle (our choice)")
-    clearance_cap_m: float = param(8.0, min=0.1, unit="m",
-                                   help="static clearance above this scores the same (our choice)")
-    dynamic_cap_m: float = param(15.0, min=0.1, unit="m",
-                                 help="dynamic clearance above this scores the same (our choice)")
-    neighbour_cap_m: float = param(15.0, min=0.1, unit="m",
-                                   help="clearance beyond R_d above this scores the same (our choice)")
-    goal_tolerance_m: float = param(2.0, min=0.1, unit="m",
-                                    help="distance at which a final goal counts as reached")
+        "grid's centre-to-centre distance field (our choice)",
+    )
+    dynamic_margin_m: float = param(
+        0.5, min=0.0, unit="m", help="extra clearance to a dynamic obstacle's circle (our choice)"
+    )
+    neighbour_margin_m: float = param(
+        1.0,
+        min=0.0,
+        unit="m",
+        help="extra distance beyond R_d kept from other AUVs' predicted paths; absorbs "
+        "prediction error (they turn; their state is a message old) (our choice)",
+    )
+    clearance_cap_m: float = param(
+        8.0, min=0.1, unit="m", help="static clearance above this scores the same (our choice)"
+    )
+    dynamic_cap_m: float = param(
+        15.0, min=0.1, unit="m", help="dynamic clearance above this scores the same (our choice)"
+    )
+    neighbour_cap_m: float = param(
+        15.0, min=0.1, unit="m", help="clearance beyond R_d above this scores the same (our choice)"
+    )
+    goal_tolerance_m: float = param(
+        2.0, min=0.1, unit="m", help="distance at which a final goal counts as reached"
+    )
 
     # --- inter-AUV space division and rule (4.1, 4.2) ------------------------------------
-    r_d_m: float = param(4.0, min=0.0, unit="m", help="R_d: collision radius between AUVs (our choice)")
-    r_a_m: float = param(20.0, min=0.0, unit="m", help="R_a: inside it the avoid-right rule applies "
-                         "(our choice)")
-    r_s_m: float = param(40.0, min=0.0, unit="m", help="R_s: beyond it another AUV is ignored "
-                         "(our choice)")
-    delta_theta_av: float = param(math.pi / 4, min=0.0, max=math.pi / 4, unit="rad",
-                                  help="avoidance magnitude: bearing rotated clockwise by this")
+    r_d_m: float = param(
+        4.0, min=0.0, unit="m", help="R_d: collision radius between AUVs (our choice)"
+    )
+    r_a_m: float = param(
+        20.0, min=0.0, unit="m", help="R_a: inside it the avoid-right rule applies (our choice)"
+    )
+    r_s_m: float = param(
+        40.0, min=0.0, unit="m", help="R_s: beyond it another AUV is ignored (our choice)"
+    )
+    delta_theta_av: float = param(
+        math.pi / 4,
+        min=0.0,
+        max=math.pi / 4,
+        unit="rad",
+        help="avoidance magnitude: bearing rotated clockwise by this",
+    )
     rule_only_closing: bool = param(
-        True, help="apply the rule only to AUVs whose distance is shrinking (our reading of "
-        "'when there is a risk of collision')")
+        True,
+        help="apply the rule only to AUVs whose distance is shrinking (our reading of "
+        "'when there is a risk of collision')",
+    )
 
     # --- obstacle sampling window (3.3) -------------------------------------------------
-    theta_r: float = param(math.pi / 3, min=0.0, max=math.pi, unit="rad",
-                           help="half opening of the sampling window (our choice: sonar half-angle)")
+    theta_r: float = param(
+        math.pi / 3,
+        min=0.0,
+        max=math.pi,
+        unit="rad",
+        help="half opening of the sampling window (our choice: sonar half-angle)",
+    )
     rho_m: float = param(30.0, min=1.0, unit="m", help="length of the sampling rays (our choice)")
     n_rays: int = param(13, min=2, max=361, help="sampling rays across +-theta_r")
 
     # --- stall detection (our addition; the baseline's stagnation shows here) ------------
-    stall_window_s: float = param(12.0, min=0.5, unit="s",
-                                  help="window over which progress towards the goal is measured")
-    stall_progress_m: float = param(1.5, min=0.0, unit="m",
-                                    help="less progress than this over the window = stalled")
-    stall_goal_jump_m: float = param(10.0, min=0.0, unit="m",
-                                     help="a goal that jumps further restarts the stall window")
+    stall_window_s: float = param(
+        12.0, min=0.5, unit="s", help="window over which progress towards the goal is measured"
+    )
+    stall_progress_m: float = param(
+        1.5, min=0.0, unit="m", help="less progress than this over the window = stalled"
+    )
+    stall_goal_jump_m: float = param(
+        10.0, min=0.0, unit="m", help="a goal that jumps further restarts the stall window"
+    )
     sagrrt_retry_s: float = param(
-        5.0, min=0.0, unit="s",
-        help="after a SAGRRT search found nothing, wait this long before searching again")
+        5.0,
+        min=0.0,
+        unit="s",
+        help="after a SAGRRT search found nothing, wait this long before searching again",
+    )
     sagrrt_on_stall: bool = param(
-        True, help="also ask SAGRRT for guidance when stalled, not only on F_a = 1 (our choice)")
+        True, help="also ask SAGRRT for guidance when stalled, not only on F_a = 1 (our choice)"
+    )
 
     # --- RRT searches (3.4, 3.5); bounds are iteration counts, never clocks ------------
     rrt_max_iterations: int = param(4000, min=1, help="sampled points per search at most")
-    rrt_batch: int = param(16, min=1, max=256,
-                           help="points sampled and checked together per search step (vectorised)")
+    rrt_batch: int = param(
+        16, min=1, max=256, help="points sampled and checked together per search step (vectorised)"
+    )
     rrt_step_m: float = param(5.0, min=0.1, unit="m", help="RRT extension step (our choice)")
-    rrt_goal_bias: float = param(0.1, min=0.0, max=1.0,
-                                 help="probability of sampling the goal instead of a random point")
+    rrt_goal_bias: float = param(
+        0.1, min=0.0, max=1.0, help="probability of sampling the goal instead of a random point"
+    )
     rrt_seed_offset: int = param(0, min=0, help="added to the planner seed for RRT streams")
-    rrt_margin_m: float = param(2.5, min=0.0, unit="m",
-                                help="clearance kept by RRT edges and line-of-sight checks")
+    rrt_margin_m: float = param(
+        2.5, min=0.0, unit="m", help="clearance kept by RRT edges and line-of-sight checks"
+    )
     rrt_sample_margin_m: float = param(
-        60.0, min=0.0, unit="m",
-        help="SAGRRT samples in the box round AUV and goal grown by this (our choice)")
-    guide_reach_m: float = param(4.0, min=0.1, unit="m",
-                                 help="a guidance point closer than this counts as reached")
+        60.0,
+        min=0.0,
+        unit="m",
+        help="SAGRRT samples in the box round AUV and goal grown by this (our choice)",
+    )
+    guide_reach_m: float = param(
+        4.0, min=0.1, unit="m", help="a guidance point closer than this counts as reached"
+    )
     guidance_goal_shift_m: float = param(
-        25.0, min=0.0, unit="m", help="drop static guidance when the goal moved this far")
+        25.0, min=0.0, unit="m", help="drop static guidance when the goal moved this far"
+    )
 
     # --- DAGRRT (3.5) -------------------------------------------------------------------
     d_p_m: float = param(2.0, unit="m", help="d_p: distance threshold adjustment in d_s")
     maneuver_angles: tuple[float, ...] = param(
-        (math.pi, math.pi / 2), unit="rad",
-        help="turns summed in t_omega; the printed formula is a pi turn plus a pi/2 turn")
+        (math.pi, math.pi / 2),
+        unit="rad",
+        help="turns summed in t_omega; the printed formula is a pi turn plus a pi/2 turn",
+    )
     d_s_max_m: float = param(60.0, min=0.0, unit="m", help="cap on d_s (our choice)")
     dagrrt_ahead_s: float = param(
-        15.0, min=0.0, unit="s",
-        help="the forward (danger) space reaches this long along the obstacle's velocity")
+        15.0,
+        min=0.0,
+        unit="s",
+        help="the forward (danger) space reaches this long along the obstacle's velocity",
+    )
     dagrrt_risk_band_m: float = param(
-        15.0, min=0.0, unit="m", help="risk region = danger region grown by this (our choice)")
+        15.0, min=0.0, unit="m", help="risk region = danger region grown by this (our choice)"
+    )
     dagrrt_trigger_band_m: float = param(
-        3.0, min=0.0, unit="m", help="DAGRRT starts within this of the danger boundary")
-    dagrrt_min_speed: float = param(0.1, min=0.0, unit="m/s",
-                                    help="slower obstacles count as static for DAGRRT")
+        3.0, min=0.0, unit="m", help="DAGRRT starts within this of the danger boundary"
+    )
+    dagrrt_min_speed: float = param(
+        0.1, min=0.0, unit="m/s", help="slower obstacles count as static for DAGRRT"
+    )
     dagrrt_speed_factor: float = param(
-        0.9, min=0.05, max=1.0, help="nodes are timed at this fraction of v_max (our choice)")
+        0.9, min=0.05, max=1.0, help="nodes are timed at this fraction of v_max (our choice)"
+    )
     dagrrt_check_m: float = param(
-        40.0, min=0.0, unit="m",
-        help="an acceptable node's onward line to the goal is checked this far (our choice)")
+        40.0,
+        min=0.0,
+        unit="m",
+        help="an acceptable node's onward line to the goal is checked this far (our choice)",
+    )
     dagrrt_max_iterations: int = param(
-        1500, min=1, help="sampled points per DAGRRT search at most (its region is local)")
-    dagrrt_replan_s: float = param(3.0, min=0.0, unit="s",
-                                   help="at most one DAGRRT search per obstacle this often")
+        1500, min=1, help="sampled points per DAGRRT search at most (its region is local)"
+    )
+    dagrrt_replan_s: float = param(
+        3.0, min=0.0, unit="s", help="at most one DAGRRT search per obstacle this often"
+    )
 
 
 def traditional_dwa_config(base: PlannerConfig) -> PlannerConfig:

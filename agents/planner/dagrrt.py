@@ -70,12 +70,16 @@ def steering_time(limits: VehicleLimits, angles: Sequence[float]) -> float:
     return sum(turn_time(a, limits.w_max, limits.alpha_max) for a in angles)
 
 
-def safe_distance(v_o: float, d_o: float, limits: VehicleLimits, t_omega: float,
-                  d_p: float) -> float:
+def safe_distance(
+    v_o: float, d_o: float, limits: VehicleLimits, t_omega: float, d_p: float
+) -> float:
     """d_s of paper 3.5 (m)."""
     a = limits.a_max
-    return (v_o * ((limits.v_max + v_o) / a + t_omega + math.sqrt(2.0 * d_o / a))
-            + (limits.v_max ** 2 + v_o ** 2) / (2.0 * a) + abs(d_p))
+    return (
+        v_o * ((limits.v_max + v_o) / a + t_omega + math.sqrt(2.0 * d_o / a))
+        + (limits.v_max**2 + v_o**2) / (2.0 * a)
+        + abs(d_p)
+    )
 
 
 @dataclass(frozen=True)
@@ -94,9 +98,11 @@ class DangerZone:
     def gap(self, px: Array | float, py: Array | float, t: Array | float = 0.0) -> Array:
         """Signed distance to the danger region at time t (<= 0 inside)."""
         speed = math.hypot(self.vx, self.vy)
-        ux, uy = self.vx / speed, self.vy / speed
         rx = np.asarray(px) - (self.x + self.vx * np.asarray(t))
         ry = np.asarray(py) - (self.y + self.vy * np.asarray(t))
+        if speed <= 1e-9:  # not moving: no forward space, only its circle
+            return np.hypot(rx, ry) - self.core
+        ux, uy = self.vx / speed, self.vy / speed
         s = rx * ux + ry * uy
         lat = ry * ux - rx * uy
         spine = np.hypot(s - np.clip(s, 0.0, self.ahead), lat)
@@ -106,18 +112,21 @@ class DangerZone:
     def boundary_gap(self, px: float, py: float) -> float:
         """`gap` for one point now, in plain floats (called every cycle)."""
         speed = math.hypot(self.vx, self.vy)
-        ux, uy = self.vx / speed, self.vy / speed
         rx, ry = px - self.x, py - self.y
-        s = rx * ux + ry * uy
         core = math.hypot(rx, ry) - self.core
+        if speed <= 1e-9:
+            return core
+        ux, uy = self.vx / speed, self.vy / speed
+        s = rx * ux + ry * uy
         if s < 0.0:
             return core
         lat = ry * ux - rx * uy
         spine = math.hypot(s - min(s, self.ahead), lat)
         return min(spine - self.d_s, core)
 
-    def in_danger(self, px: Array | float, py: Array | float,
-                  t: Array | float = 0.0) -> NDArray[np.bool_]:
+    def in_danger(
+        self, px: Array | float, py: Array | float, t: Array | float = 0.0
+    ) -> NDArray[np.bool_]:
         return self.gap(px, py, t) < 0.0
 
     def in_risk(self, px: float, py: float) -> bool:
@@ -125,16 +134,25 @@ class DangerZone:
         return self.boundary_gap(px, py) < self.risk_band
 
 
-def danger_zone(obstacle: ObstacleTrack, limits: VehicleLimits, cfg: PlannerConfig,
-                t_omega: float | None = None) -> DangerZone:
+def danger_zone(
+    obstacle: ObstacleTrack, limits: VehicleLimits, cfg: PlannerConfig, t_omega: float | None = None
+) -> DangerZone:
     """Regions of one obstacle; d_s from the paper's formula, capped by d_s_max_m."""
     v_o = math.hypot(obstacle.vx, obstacle.vy)
     d_o = 2.0 * obstacle.radius
     t_w = steering_time(limits, cfg.maneuver_angles) if t_omega is None else t_omega
     d_s = min(safe_distance(v_o, d_o, limits, t_w, cfg.d_p_m), cfg.d_s_max_m)
     core = obstacle.radius + cfg.body_radius_m + cfg.dynamic_margin_m
-    return DangerZone(obstacle.x, obstacle.y, obstacle.vx, obstacle.vy, core,
-                      max(d_s, core), v_o * cfg.dagrrt_ahead_s, cfg.dagrrt_risk_band_m)
+    return DangerZone(
+        obstacle.x,
+        obstacle.y,
+        obstacle.vx,
+        obstacle.vy,
+        core,
+        max(d_s, core),
+        v_o * cfg.dagrrt_ahead_s,
+        cfg.dagrrt_risk_band_m,
+    )
 
 
 def _safe_along(zones: Sequence[DangerZone], px: Array, py: Array, t: Array) -> NDArray[np.bool_]:
@@ -149,8 +167,15 @@ def _min_gap(zones: Sequence[DangerZone], px: Array, py: Array, t: Array) -> Arr
     return g
 
 
-def dagrrt(chart: GridMap, start: Point, goal: Point, zones: Sequence[DangerZone],
-           limits: VehicleLimits, cfg: PlannerConfig, rng: np.random.Generator) -> SearchResult:
+def dagrrt(
+    chart: GridMap,
+    start: Point,
+    goal: Point,
+    zones: Sequence[DangerZone],
+    limits: VehicleLimits,
+    cfg: PlannerConfig,
+    rng: np.random.Generator,
+) -> SearchResult:
     """Search guidance points leading from `start` round the danger regions of `zones`."""
     v_ref = limits.v_max * cfg.dagrrt_speed_factor
     margin = cfg.rrt_margin_m
@@ -162,16 +187,20 @@ def dagrrt(chart: GridMap, start: Point, goal: Point, zones: Sequence[DangerZone
 
     escape = 0.25 * cfg.rrt_step_m
 
-    def edge_ok(x0: Array, y0: Array, x1: Array, y1: Array, parent: NDArray[np.intp],
-                pc: Array, nc: Array) -> NDArray[np.bool_]:
+    def edge_ok(
+        x0: Array, y0: Array, x1: Array, y1: Array, parent: NDArray[np.intp], pc: Array, nc: Array
+    ) -> NDArray[np.bool_]:
         # The new node and the edge's midpoint, each at the time it is reached, must be
         # outside danger; or, for a parent already inside (the AUV may start there when
         # an obstacle shows up close), the node must lead out: a clearly larger gap.
         n = x0.shape[0]
-        g = _min_gap(zones, np.concatenate([x1, 0.5 * (x0 + x1), x0]),
-                     np.concatenate([y1, 0.5 * (y0 + y1), y0]),
-                     np.concatenate([nc, 0.5 * (pc + nc), pc]) / v_ref)
-        g_new, g_mid, g_par = g[:n], g[n:2 * n], g[2 * n:]
+        g = _min_gap(
+            zones,
+            np.concatenate([x1, 0.5 * (x0 + x1), x0]),
+            np.concatenate([y1, 0.5 * (y0 + y1), y0]),
+            np.concatenate([nc, 0.5 * (pc + nc), pc]) / v_ref,
+        )
+        g_new, g_mid, g_par = g[:n], g[n : 2 * n], g[2 * n :]
         ok = ((g_new >= 0.0) & (g_mid >= 0.0)) | ((g_par < 0.0) & (g_new > g_par + escape))
         if ok.any():
             idx = np.nonzero(ok)[0]
@@ -200,11 +229,24 @@ def dagrrt(chart: GridMap, start: Point, goal: Point, zones: Sequence[DangerZone
         return SearchResult(True, (), np.array([start], dtype=float))
 
     reach = max(z.d_s + z.ahead for z in zones) + 2.0 * cfg.rrt_step_m
-    box = (max(0.0, start[0] - reach), max(0.0, start[1] - reach),
-           min(chart.width, start[0] + reach), min(chart.height, start[1] + reach))
-    grown = rrt.grow(start, box, goal, rng, step=cfg.rrt_step_m, goal_bias=cfg.rrt_goal_bias,
-                     max_iterations=cfg.dagrrt_max_iterations, batch=cfg.rrt_batch,
-                     edge_ok=edge_ok, accept=accept)
+    box = (
+        max(0.0, start[0] - reach),
+        max(0.0, start[1] - reach),
+        min(chart.width, start[0] + reach),
+        min(chart.height, start[1] + reach),
+    )
+    grown = rrt.grow(
+        start,
+        box,
+        goal,
+        rng,
+        step=cfg.rrt_step_m,
+        goal_bias=cfg.rrt_goal_bias,
+        max_iterations=cfg.dagrrt_max_iterations,
+        batch=cfg.rrt_batch,
+        edge_ok=edge_ok,
+        accept=accept,
+    )
     edges = grown.tree.edges()
     n_nodes = grown.tree.nodes.shape[0]
     if grown.found < 0:

@@ -18,7 +18,8 @@ A sample is inadmissible when, within the horizon, it
 - comes closer to a static obstacle than body radius + static margin,
 - comes within (obstacle radius + body radius + margin) of a dynamic obstacle
   on its constant-velocity prediction,
-- comes inside R_d of another AUV on its constant-velocity prediction,
+- comes inside R_d (+ neighbour margin) of another AUV on its constant-velocity
+  prediction,
 or when it cannot brake in time: continuing straight from its end pose, the
 free distance is shorter than the braking distance at its end speed (a
 straight stop is what the next cycle can always fall back to).
@@ -62,17 +63,27 @@ class MovingSet:
         keep = dist - self.keep_out <= cap + reach + speed * horizon
         if keep.all():
             return self
-        return MovingSet(self.x[keep], self.y[keep], self.vx[keep], self.vy[keep],
-                         self.keep_out[keep])
+        return MovingSet(
+            self.x[keep], self.y[keep], self.vx[keep], self.vy[keep], self.keep_out[keep]
+        )
 
     def concat(self, other: MovingSet) -> MovingSet:
         if not other.size:
             return self
         if not self.size:
             return other
-        return MovingSet(*(np.concatenate([a, b]) for a, b in (
-            (self.x, other.x), (self.y, other.y), (self.vx, other.vx), (self.vy, other.vy),
-            (self.keep_out, other.keep_out))))
+        return MovingSet(
+            *(
+                np.concatenate([a, b])
+                for a, b in (
+                    (self.x, other.x),
+                    (self.y, other.y),
+                    (self.vx, other.vx),
+                    (self.vy, other.vy),
+                    (self.keep_out, other.keep_out),
+                )
+            )
+        )
 
     @classmethod
     def empty(cls) -> MovingSet:
@@ -101,13 +112,19 @@ class Evaluation:
     best: int
     v_profiles: Array  # (n_v, H) speed after each step, per speed set-point
     w_profiles: Array  # (n_w, H) turn rate after each step, per turn-rate set-point
+    evade: int = -1  # when none is admissible only because of movers: the one keeping most gap
 
 
 class DwaCore:
     """Precomputed pieces (time grid, triangular sum, braking probe, buffers) reused every cycle."""
 
-    def __init__(self, config: PlannerConfig, limits: VehicleLimits, lookup: ClearanceLookup,
-                 resolution: float) -> None:
+    def __init__(
+        self,
+        config: PlannerConfig,
+        limits: VehicleLimits,
+        lookup: ClearanceLookup,
+        resolution: float,
+    ) -> None:
         self.cfg = config
         self.limits = limits
         self.lookup = lookup
@@ -123,8 +140,9 @@ class DwaCore:
         self.probe = probe_step * np.arange(1, n_probe + 1, dtype=float)  # (J,)
         self.probe_step = probe_step
         self._cell_diag = float(np.sqrt(2.0) * resolution)
-        self._open_water = (self.static_min + self._cell_diag
-                            + max(config.clearance_cap_m, d_max + self.probe_step))
+        self._open_water = (
+            self.static_min + self._cell_diag + max(config.clearance_cap_m, d_max + self.probe_step)
+        )
         # Offsets from the start are metres, so float32 keeps them to ~1e-6 m and
         # halves the memory traffic of the largest arrays of the cycle.
         self._prod = np.empty((h, self.nv, self.nw), np.float32)
@@ -133,14 +151,16 @@ class DwaCore:
         self._mover_bufs: dict[int, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
 
     # --- rollout of the whole grid ----------------------------------------------------------
-    def profiles(self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array,
-                 w_axis: Array) -> tuple[Array, Array, Array]:
-        """Speed (n_v, H), heading (n_w, H) and turn-rate (n_w, H) profiles from the shared model."""
+    def profiles(
+        self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array, w_axis: Array
+    ) -> tuple[Array, Array, Array]:
+        """Speed (n_v, H), heading and turn-rate (n_w, H) profiles from the shared model."""
         m = max(v_axis.shape[0], w_axis.shape[0])
         v_in = np.resize(v_axis, m)
         w_in = np.resize(w_axis, m)
-        _, _, phis, vs, ws = rollout(x, y, phi, v, w, v_in, w_in, self.limits, self.cfg.dt,
-                                     self.steps)
+        _, _, phis, vs, ws = rollout(
+            x, y, phi, v, w, v_in, w_in, self.limits, self.cfg.dt, self.steps
+        )
         return vs[: v_axis.shape[0]], phis[: w_axis.shape[0]], ws[: w_axis.shape[0]]
 
     def _positions(self, vs: Array, phis: Array) -> None:
@@ -176,8 +196,9 @@ class DwaCore:
         closest -= movers.keep_out[:, None]
         return closest
 
-    def _can_brake(self, ex: Array, ey: Array, ephi: Array, ev: Array,
-                   end_clear: Array) -> NDArray[np.bool_]:
+    def _can_brake(
+        self, ex: Array, ey: Array, ephi: Array, ev: Array, end_clear: Array
+    ) -> NDArray[np.bool_]:
         """True where the straight stop from the end pose stays clear of static obstacles.
 
         Where the clearance at the end point exceeds the braking distance (plus the
@@ -222,8 +243,9 @@ class DwaCore:
         grid = (self.nv, self.nw)
         v_cmd = np.broadcast_to(v_axis[:, None], grid).reshape(-1)
         w_cmd = np.broadcast_to(w_axis[None, :], grid).reshape(-1)
-        ex = self._rx[-1] + x
-        ey = self._ry[-1] + y
+        x64, y64 = np.float64(x), np.float64(y)  # float32 offsets + float64 origin -> float64
+        ex = self._rx[-1] + x64
+        ey = self._ry[-1] + y64
         ephi = np.broadcast_to(phis[None, :, -1], grid).reshape(-1)
         ev = np.broadcast_to(vs[:, -1, None], grid).reshape(-1)
 
@@ -242,9 +264,13 @@ class DwaCore:
             ok &= self._can_brake(ex, ey, ephi, ev, clr[-1])
         # Movers that cannot come within their score cap during the horizon add a
         # constant (saturated) term and can never collide: leave them out.
-        obstacles = obstacles.near(x, y, reach, cfg.horizon_s,
-                                   cfg.dynamic_margin_m + cfg.dynamic_cap_m)
-        neighbours = neighbours.near(x, y, reach, cfg.horizon_s, cfg.neighbour_cap_m)
+        obstacles = obstacles.near(
+            x, y, reach, cfg.horizon_s, cfg.dynamic_margin_m + cfg.dynamic_cap_m
+        )
+        neighbours = neighbours.near(
+            x, y, reach, cfg.horizon_s, cfg.neighbour_margin_m + cfg.neighbour_cap_m
+        )
+        static_ok = ok.copy()
         dyn_gap = nbr_gap = None
         n_obs = obstacles.size
         if n_obs or neighbours.size:
@@ -253,37 +279,53 @@ class DwaCore:
                 dyn_gap = gaps[:n_obs].min(axis=0)
                 ok &= dyn_gap >= cfg.dynamic_margin_m
             if neighbours.size:
-                nbr_gap = gaps[n_obs:].min(axis=0)
-                ok &= nbr_gap > 0.0
+                nbr_gap = gaps[n_obs:].min(axis=0) - cfg.neighbour_margin_m
+                ok &= nbr_gap >= 0.0
 
         total = np.full(self.samples, -np.inf)
         if not ok.any():
-            return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, -1, vs,
-                              ws)
+            evade = -1
+            if static_ok.any() and (dyn_gap is not None or nbr_gap is not None):
+                # Movers block every sample (one heading at us, say): rather than
+                # braking blindly, keep the most distance among the statically safe ones.
+                worst = np.full(self.samples, np.inf)
+                if dyn_gap is not None:
+                    worst = np.minimum(worst, dyn_gap - cfg.dynamic_margin_m)
+                if nbr_gap is not None:
+                    worst = np.minimum(worst, nbr_gap)
+                worst[~static_ok] = -np.inf
+                evade = int(np.argmax(worst))
+            return Evaluation(
+                v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, -1, vs, ws, evade
+            )
 
         score = cfg.w_heading * scoring.normalise(
-            scoring.heading_score(ex, ey, ephi, goal[0], goal[1]), ok)
+            scoring.heading_score(ex, ey, ephi, goal[0], goal[1]), ok
+        )
         score += cfg.w_clearance * scoring.normalise(
-            scoring.clearance_score(static_clear - self.static_min, cfg.clearance_cap_m), ok)
+            scoring.clearance_score(static_clear - self.static_min, cfg.clearance_cap_m), ok
+        )
         score += cfg.w_speed * scoring.normalise(
-            scoring.speed_score(ev, v_desired, self.limits.v_max), ok)
+            scoring.speed_score(ev, v_desired, self.limits.v_max), ok
+        )
         if dyn_gap is not None:
             score += cfg.w_dynamic * scoring.normalise(
-                scoring.clearance_score(dyn_gap - cfg.dynamic_margin_m, cfg.dynamic_cap_m), ok)
+                scoring.clearance_score(dyn_gap - cfg.dynamic_margin_m, cfg.dynamic_cap_m), ok
+            )
         if nbr_gap is not None:
             score += cfg.w_neighbours * scoring.normalise(
-                scoring.clearance_score(nbr_gap, cfg.neighbour_cap_m), ok)
+                scoring.clearance_score(nbr_gap, cfg.neighbour_cap_m), ok
+            )
         if avoid_direction is not None:
-            score += cfg.w_rule * scoring.normalise(
-                scoring.rule_score(ephi, avoid_direction), ok)
+            score += cfg.w_rule * scoring.normalise(scoring.rule_score(ephi, avoid_direction), ok)
         total[ok] = score[ok]
         best = int(np.argmax(total))
-        return Evaluation(v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, best, vs,
-                          ws)
+        return Evaluation(
+            v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, best, vs, ws
+        )
 
-    def chosen(self, ev: Evaluation, x: float, y: float) -> tuple[Array, Array, Array]:
-        """The best sample's positions (H, 2), speeds (H,) and turn rates (H,) (copies)."""
-        b = ev.best
+    def chosen(self, ev: Evaluation, b: int, x: float, y: float) -> tuple[Array, Array, Array]:
+        """Sample b's positions (H, 2), speeds (H,) and turn rates (H,) (copies)."""
         i, j = divmod(b, self.nw)
         xy = np.stack([ev.rel_x[:, b] + np.float64(x), ev.rel_y[:, b] + np.float64(y)], axis=1)
         return xy, ev.v_profiles[i].copy(), ev.w_profiles[j].copy()

@@ -45,8 +45,8 @@ class ClearanceLookup:
     def at_offset(self, x0: float, y0: float, dx: Array, dy: Array) -> Array:
         """Clearance at (x0 + dx, y0 + dy). The result is a reused buffer: copy to keep it."""
         fx, fy, idx, val = self._buffers(dx.shape)
-        np.add(dx, x0, out=fx)
-        np.add(dy, y0, out=fy)
+        np.add(dx, np.float64(x0), out=fx)  # float64 loop even for float32 offsets
+        np.add(dy, np.float64(y0), out=fy)
         return self._lookup(fx, fy, idx, val)
 
     def _lookup(self, fx: Array, fy: Array, idx: NDArray[np.intp], val: Array) -> Array:

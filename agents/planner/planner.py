@@ -15,8 +15,10 @@ One cycle:
 4. dynamic guidance: on reaching a moving obstacle's danger boundary, DAGRRT
    guidance points lead round it;
 5. avoid-right direction from the other AUVs inside R_a;
-6. the vectorised DWA towards the local goal; if nothing is admissible, a safe
-   fallback (full deceleration, turn to the freer side).
+6. the vectorised DWA towards the local goal. If nothing is admissible only
+   because of movers, "evade": the statically safe sample keeping the most
+   distance from them; if nothing is statically safe either, the fallback: full
+   deceleration and a turn to the freer side. Both count as fallbacks.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ Point = tuple[float, float]
 COUNTERS = (
     "cycles",
     "fallbacks",
+    "evasions",
     "stalls",
     "trap_flags",
     "sagrrt_runs",
@@ -60,19 +63,22 @@ COUNTERS = (
 class Planner:
     """One AUV's local planner; keep one instance per AUV for the whole run."""
 
-    def __init__(self, config: PlannerConfig, limits: VehicleLimits, chart: GridMap,
-                 seed: int) -> None:
+    def __init__(
+        self, config: PlannerConfig, limits: VehicleLimits, chart: GridMap, seed: int
+    ) -> None:
         self.config = config
         self.limits = limits
         self.chart = chart
         self.seed = int(seed)
         self._lookup = ClearanceLookup(chart)
         self._core = DwaCore(config, limits, self._lookup, chart.resolution)
-        self._window = SamplingWindow(self._lookup, chart.resolution, config.theta_r,
-                                      config.rho_m, config.n_rays)
+        self._window = SamplingWindow(
+            self._lookup, chart.resolution, config.theta_r, config.rho_m, config.n_rays
+        )
         self._t_omega = dag.steering_time(limits, config.maneuver_angles)
-        self._stall = StallDetector(config.stall_window_s, config.stall_progress_m,
-                                    config.stall_goal_jump_m)
+        self._stall = StallDetector(
+            config.stall_window_s, config.stall_progress_m, config.stall_goal_jump_m
+        )
         self._counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         # "Can go straight there" keeps the RRT's margin; "still in sight at all" (a
         # guidance point the AUV already steers to) only the DWA's own minimum.
@@ -112,19 +118,19 @@ class Planner:
         if not obstacles:
             return MovingSet.empty()
         a = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=float)
-        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3],
-                         a[:, 4] + self.config.body_radius_m)
+        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4] + self.config.body_radius_m)
 
-    def _neighbour_set(self, x: float, y: float,
-                       neighbours: Sequence[NeighbourTrack]) -> MovingSet:
-        r_s2 = self.config.r_s_m ** 2
-        rows = [(n.x, n.y, n.speed * math.cos(n.heading), n.speed * math.sin(n.heading))
-                for n in neighbours if (n.x - x) ** 2 + (n.y - y) ** 2 <= r_s2]
+    def _neighbour_set(self, x: float, y: float, neighbours: Sequence[NeighbourTrack]) -> MovingSet:
+        r_s2 = self.config.r_s_m**2
+        rows = [
+            (n.x, n.y, n.speed * math.cos(n.heading), n.speed * math.sin(n.heading))
+            for n in neighbours
+            if (n.x - x) ** 2 + (n.y - y) ** 2 <= r_s2
+        ]
         if not rows:
             return MovingSet.empty()
         a = np.array(rows, dtype=float)
-        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3],
-                         np.full(a.shape[0], self.config.r_d_m))
+        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3], np.full(a.shape[0], self.config.r_d_m))
 
     def _desired_speed(self, dist: float, final_goal: bool) -> float:
         """Cruise at v_max; towards a final goal, no faster than a stop at it allows."""
@@ -134,8 +140,9 @@ class Planner:
 
     def _fallback(self, x: float, y: float, phi: float) -> tuple[float, float]:
         """Full deceleration and a turn towards the side with more free water."""
-        side = self.chart.raycast(x, y, np.array([phi + math.pi / 2, phi - math.pi / 2]),
-                                  self.config.rho_m)
+        side = self.chart.raycast(
+            x, y, np.array([phi + math.pi / 2, phi - math.pi / 2]), self.config.rho_m
+        )
         return 0.0, (self.limits.w_max if side[0] >= side[1] else -self.limits.w_max)
 
     # --- guidance management --------------------------------------------------------------
@@ -145,7 +152,7 @@ class Planner:
         DAGRRT points are not skipped by sight: static sight says nothing about
         where the obstacle will be.
         """
-        reach2 = self.config.guide_reach_m ** 2
+        reach2 = self.config.guide_reach_m**2
         while guide and (guide[0][0] - x) ** 2 + (guide[0][1] - y) ** 2 <= reach2:
             guide.pop(0)
             self._counters["guidance_reached"] += 1
@@ -157,18 +164,22 @@ class Planner:
                 self._counters["guidance_reached"] += last
                 del guide[:last]
 
-    def _update_static_guidance(self, now: float, x: float, y: float, goal: Point,
-                                goal_visible: bool, want_search: bool) -> None:
+    def _update_static_guidance(
+        self, now: float, x: float, y: float, goal: Point, goal_visible: bool, want_search: bool
+    ) -> None:
         cfg = self.config
         if self._static_guide:
-            moved = self._static_goal is not None and math.dist(goal, self._static_goal) > \
-                cfg.guidance_goal_shift_m
+            moved = (
+                self._static_goal is not None
+                and math.dist(goal, self._static_goal) > cfg.guidance_goal_shift_m
+            )
             if goal_visible or moved:
                 self._static_guide.clear()
             else:
                 self._advance(self._static_guide, x, y, by_sight=True)
-                if self._static_guide and not self._visible(x, y, self._static_guide[0],
-                                                            self._tight_margin):
+                if self._static_guide and not self._visible(
+                    x, y, self._static_guide[0], self._tight_margin
+                ):
                     self._static_guide.clear()  # lost sight of it: plan again below
         if self._static_guide or goal_visible or not (cfg.sagrrt and want_search):
             return
@@ -185,13 +196,16 @@ class Planner:
             self._counters["sagrrt_failures"] += 1
             self._last_sagrrt_fail = now
 
-    def _update_dynamic_guidance(self, now: float, x: float, y: float, phi: float, v: float,
-                                 goal: Point, obstacles: Sequence[ObstacleTrack]
-                                 ) -> float | None:
+    def _update_dynamic_guidance(
+        self, now: float, x: float, y: float, goal: Point, obstacles: Sequence[ObstacleTrack]
+    ) -> float | None:
         """Keep or (re)plan DAGRRT guidance; returns d_s of the most urgent mover."""
         cfg = self.config
-        zones = [dag.danger_zone(o, self.limits, cfg, self._t_omega) for o in obstacles
-                 if math.hypot(o.vx, o.vy) >= cfg.dagrrt_min_speed]
+        zones = [
+            dag.danger_zone(o, self.limits, cfg, self._t_omega)
+            for o in obstacles
+            if o.guide_round and math.hypot(o.vx, o.vy) >= cfg.dagrrt_min_speed
+        ]
         if not zones:
             self._dyn_guide.clear()
             return None
@@ -203,8 +217,11 @@ class Planner:
                 self._dyn_guide.clear()
             else:
                 self._advance(self._dyn_guide, x, y, by_sight=False)
-        if (not self._dyn_guide and gaps[k] <= cfg.dagrrt_trigger_band_m
-                and now - self._last_dagrrt >= cfg.dagrrt_replan_s):
+        if (
+            not self._dyn_guide
+            and gaps[k] <= cfg.dagrrt_trigger_band_m
+            and now - self._last_dagrrt >= cfg.dagrrt_replan_s
+        ):
             self._last_dagrrt = now
             self._counters["dagrrt_runs"] += 1
             result = dag.dagrrt(self.chart, (x, y), goal, zones, self.limits, cfg, self._rng())
@@ -239,8 +256,7 @@ class Planner:
             self._arrived = True
             self._static_guide.clear()
             self._dyn_guide.clear()
-            return Plan(0.0, 0.0, PlanInfo(mode="arrived", local_goal=goal,
-                                           counters=self.counters))
+            return Plan(0.0, 0.0, PlanInfo(mode="arrived", local_goal=goal, counters=self.counters))
 
         self._arrived = False
         stalled = self._stall.update(now, dist, goal)
@@ -261,7 +277,7 @@ class Planner:
 
         d_s = None
         if cfg.dagrrt:
-            d_s = self._update_dynamic_guidance(now, x, y, phi, v, goal, obstacles)
+            d_s = self._update_dynamic_guidance(now, x, y, goal, obstacles)
 
         if self._dyn_guide:
             local, mode = self._dyn_guide[0], "dagrrt"
@@ -273,39 +289,88 @@ class Planner:
         nbrs = self._neighbour_set(x, y, neighbours)
         avoid = None
         if cfg.avoid_rule and nbrs.size:
-            avoid = avoidance_direction(x, y, phi, v, nbrs.x, nbrs.y, nbrs.vx, nbrs.vy,
-                                        cfg.r_a_m, cfg.delta_theta_av, cfg.rule_only_closing)
+            avoid = avoidance_direction(
+                x,
+                y,
+                phi,
+                v,
+                nbrs.x,
+                nbrs.y,
+                nbrs.vx,
+                nbrs.vy,
+                cfg.r_a_m,
+                cfg.delta_theta_av,
+                cfg.rule_only_closing,
+            )
 
         span = cfg.horizon_s if cfg.improved_window else cfg.control_period_s
         window = velocity_window(v, w, self.limits, span)
         v_axis, w_axis = window_axes(window, cfg.v_samples, cfg.w_samples)
         local_dist = math.hypot(local[0] - x, local[1] - y)
         v_des = self._desired_speed(local_dist if local == goal else dist, final_goal)
-        ev = self._core.evaluate(x, y, phi, v, w, v_axis, w_axis, local, v_des,
-                                 self._obstacle_set(obstacles), nbrs, avoid)
+        ev = self._core.evaluate(
+            x,
+            y,
+            phi,
+            v,
+            w,
+            v_axis,
+            w_axis,
+            local,
+            v_des,
+            self._obstacle_set(obstacles),
+            nbrs,
+            avoid,
+        )
         return self._finish(ev, x, y, phi, v, w, window, trap, stalled, local, mode, avoid, d_s)
 
-    def _finish(self, ev: Evaluation, x: float, y: float, phi: float, v: float, w: float,
-                window: tuple[float, float, float, float], trap: bool, stalled: bool,
-                local: Point, mode: str, avoid: float | None, d_s: float | None) -> Plan:
+    def _finish(
+        self,
+        ev: Evaluation,
+        x: float,
+        y: float,
+        phi: float,
+        v: float,
+        w: float,
+        window: tuple[float, float, float, float],
+        trap: bool,
+        stalled: bool,
+        local: Point,
+        mode: str,
+        avoid: float | None,
+        d_s: float | None,
+    ) -> Plan:
         guidance = tuple(self._dyn_guide) + tuple(self._static_guide)
         edges = self._edges
         if not guidance:  # a tree is shown while its guidance is followed (or once, if failed)
             self._edges = np.zeros((0, 4))
         n_ok = int(ev.admissible.sum())
         candidates = np.stack([ev.end_x, ev.end_y], axis=1)
-        if ev.best < 0:
-            self._counters["fallbacks"] += 1
-            v_cmd, w_cmd = self._fallback(x, y, phi)
-            info = PlanInfo(candidates_xy=candidates, admissible_mask=ev.admissible,
-                            window=window, trap=trap, stalled=stalled, guidance=guidance,
-                            local_goal=local, rrt_edges=edges, mode="fallback",
-                            admissible=0, avoid_direction=avoid, d_s=d_s,
-                            counters=self.counters)
-            return Plan(v_cmd, w_cmd, info)
         b = ev.best
+        if b < 0:
+            self._counters["fallbacks"] += 1
+            if ev.evade < 0:
+                v_cmd, w_cmd = self._fallback(x, y, phi)
+                info = PlanInfo(
+                    candidates_xy=candidates,
+                    admissible_mask=ev.admissible,
+                    window=window,
+                    trap=trap,
+                    stalled=stalled,
+                    guidance=guidance,
+                    local_goal=local,
+                    rrt_edges=edges,
+                    mode="fallback",
+                    admissible=0,
+                    avoid_direction=avoid,
+                    d_s=d_s,
+                    counters=self.counters,
+                )
+                return Plan(v_cmd, w_cmd, info)
+            self._counters["evasions"] += 1
+            b, mode = ev.evade, "evade"
         v_cmd, w_cmd = float(ev.v_cmd[b]), float(ev.w_cmd[b])
-        chosen_xy, chosen_v, chosen_w = self._core.chosen(ev, x, y)
+        chosen_xy, chosen_v, chosen_w = self._core.chosen(ev, b, x, y)
         info = PlanInfo(
             candidates_xy=candidates,
             admissible_mask=ev.admissible,

@@ -22,8 +22,7 @@ Array = NDArray[np.float64]
 Point = tuple[float, float]
 
 # edge_ok(x0, y0, x1, y1, parent_index, parent_cost, new_cost) -> bool per new node
-EdgeTest = Callable[[Array, Array, Array, Array, NDArray[np.intp], Array, Array],
-                    NDArray[np.bool_]]
+EdgeTest = Callable[[Array, Array, Array, Array, NDArray[np.intp], Array, Array], NDArray[np.bool_]]
 # accept(x, y, cost) -> bool per node
 NodeTest = Callable[[Array, Array, Array], NDArray[np.bool_]]
 # free_from(ax, ay, anchor_index, qx, qy) -> bool per target
@@ -123,9 +122,9 @@ def grow(
             continue
         new, near, new_cost = new[ok], near[ok], new_cost[ok]
         m = new.shape[0]
-        nodes[n:n + m] = new
-        parents[n:n + m] = near
-        costs[n:n + m] = new_cost
+        nodes[n : n + m] = new
+        parents[n : n + m] = near
+        costs[n : n + m] = new_cost
         hit = accept(new[:, 0], new[:, 1], new_cost)
         if hit.any():
             found = n + int(np.argmax(hit))
@@ -152,8 +151,13 @@ def key_points(path: Array, free_from: SightTest) -> list[int]:
         targets = np.arange(anchor + 2, n)
         if targets.size == 0:
             break
-        free = free_from(float(path[anchor, 0]), float(path[anchor, 1]), anchor,
-                         path[targets, 0], path[targets, 1])
+        free = free_from(
+            float(path[anchor, 0]),
+            float(path[anchor, 1]),
+            anchor,
+            path[targets, 0],
+            path[targets, 1],
+        )
         blocked = np.nonzero(~free)[0]
         if blocked.size == 0:
             break

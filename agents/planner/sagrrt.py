@@ -49,8 +49,15 @@ def sample_box(chart: GridMap, a: Point, b: Point, margin: float) -> tuple[float
 def static_edge_test(chart: GridMap, margin: float, root_margin: float) -> rrt.EdgeTest:
     """Line of sight with `margin`, or `root_margin` for edges leaving the root."""
 
-    def edge_ok(x0: Array, y0: Array, x1: Array, y1: Array, parent: NDArray[np.intp],
-                parent_cost: Array, new_cost: Array) -> NDArray[np.bool_]:
+    def edge_ok(
+        x0: Array,
+        y0: Array,
+        x1: Array,
+        y1: Array,
+        parent: NDArray[np.intp],
+        parent_cost: Array,
+        new_cost: Array,
+    ) -> NDArray[np.bool_]:
         out = np.empty(x0.shape[0], dtype=bool)
         root = parent == 0
         if root.any():
@@ -70,8 +77,9 @@ def static_sight_test(chart: GridMap, margin: float, root_margin: float) -> rrt.
     return free_from
 
 
-def sagrrt(chart: GridMap, start: Point, goal: Point, cfg: PlannerConfig,
-           rng: np.random.Generator) -> SearchResult:
+def sagrrt(
+    chart: GridMap, start: Point, goal: Point, cfg: PlannerConfig, rng: np.random.Generator
+) -> SearchResult:
     """Search guidance points from `start` to a node that sees `goal`."""
     margin = cfg.rrt_margin_m
     root_margin = min(margin, cfg.body_radius_m + cfg.static_margin_m)
@@ -94,10 +102,10 @@ def sagrrt(chart: GridMap, start: Point, goal: Point, cfg: PlannerConfig,
     )
     edges = grown.tree.edges()
     if grown.found < 0:
-        return SearchResult(False, edges=edges, iterations=grown.iterations,
-                            nodes=grown.tree.nodes.shape[0])
+        return SearchResult(
+            False, edges=edges, iterations=grown.iterations, nodes=grown.tree.nodes.shape[0]
+        )
     path = grown.tree.path_to(grown.found)
     keep = rrt.key_points(path, static_sight_test(chart, margin, root_margin))
     guidance = tuple((float(path[i, 0]), float(path[i, 1])) for i in keep)
-    return SearchResult(True, guidance, path, edges, grown.iterations,
-                        grown.tree.nodes.shape[0])
+    return SearchResult(True, guidance, path, edges, grown.iterations, grown.tree.nodes.shape[0])

@@ -40,8 +40,9 @@ class SamplingWindow:
     precomputed; when the AUV's own clearance exceeds rho no ray can hit.
     """
 
-    def __init__(self, lookup: ClearanceLookup, resolution: float, theta_r: float, rho: float,
-                 n_rays: int) -> None:
+    def __init__(
+        self, lookup: ClearanceLookup, resolution: float, theta_r: float, rho: float, n_rays: int
+    ) -> None:
         self._lookup = lookup
         self._offsets = np.linspace(-theta_r, theta_r, n_rays)
         step = 0.5 * resolution

@@ -24,13 +24,19 @@ def _empty(cols: int) -> Array:
 
 @dataclass(frozen=True)
 class ObstacleTrack:
-    """A dynamic obstacle now: position, velocity and inflated radius (half its body length)."""
+    """A dynamic obstacle now: position, velocity and inflated radius (half its body length).
+
+    guide_round=False keeps it out of DAGRRT (no danger region is planned round
+    it) while the DWA still keeps clear of it: for a mover the AUV must close in
+    on, such as the hunted target, whose danger region would contain the goal.
+    """
 
     x: float
     y: float
     vx: float
     vy: float
     radius: float
+    guide_round: bool = True
 
 
 @dataclass(frozen=True)
@@ -59,7 +65,7 @@ class PlanInfo:
     guidance: tuple[tuple[float, float], ...] = ()  # remaining guidance points (static or dynamic)
     local_goal: tuple[float, float] = (0.0, 0.0)  # what the DWA steered to this cycle
     rrt_edges: Array = field(default_factory=lambda: _empty(4))  # (E, 4) x0, y0, x1, y1
-    mode: str = "goal"  # goal | sagrrt | dagrrt | stalled | fallback | arrived
+    mode: str = "goal"  # goal | sagrrt | dagrrt | stalled | evade | fallback | arrived
     admissible: int = 0  # number of admissible samples
     avoid_direction: float | None = None  # phi_ob of 4.2 when the rule is active
     d_s: float | None = None  # DAGRRT minimum distance for the nearest moving obstacle

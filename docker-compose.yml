@@ -1,0 +1,83 @@
+# A router, the world and five AUVs, each in its own container, talking over Zenoh
+# through the router (the multi-host layout on one Docker network).
+# Docker is NOT needed for the default: `swarm launch` runs the same swarm locally.
+#
+#   docker compose up --build --exit-code-from world   # run the mission; stops all at its end
+#   open the URL the world prints (http://localhost:9090/?url=...) for the Rerun web viewer
+#   docker compose kill auv2        # SIGKILL one AUV: watch the leader fail over
+#   docker compose start auv2       # it comes back and rejoins as a follower
+#   docker compose pause auv3       # freeze one AUV (like SIGSTOP); `unpause` to resume
+#   docker compose down
+#
+# Another scenario: SCENARIO=configs/table7.toml docker compose up ...
+
+name: auv-swarm
+
+x-node: &node
+  build: .
+  image: auv-swarm:local
+  init: true            # forward signals and reap children
+  restart: "no"
+  stop_grace_period: 5s
+  depends_on:
+    - router
+
+services:
+  router:
+    <<: *node
+    depends_on: []
+    command: ["router", "--listen", "tcp/0.0.0.0:7447"]
+    ports:
+      - "7447:7447"     # lets nodes/CLI on the host join through the router
+
+  world:
+    <<: *node
+    command:
+      - node
+      - world
+      - ${SCENARIO:-configs/table1.toml}
+      - --swarm
+      - compose
+      - --connect
+      - tcp/router:7447
+      - --rerun
+      - ${RERUN:-web}   # or save:/app/recordings/compose.rrd (volume below), or off
+      - --speed
+      - ${SPEED:-1}
+    ports:
+      - "9090:9090"     # Rerun web viewer
+      - "9876:9876"     # Rerun gRPC stream the web viewer connects to
+    volumes:
+      # a named volume: created writable for the image's non-root user (a bind mount
+      # would be root-owned); fetch a saved file with
+      #   docker compose cp world:/app/recordings/compose.rrd .
+      - recordings:/app/recordings
+
+  auv1:
+    <<: *node
+    command: ["node", "auv", "--id", "1", "${SCENARIO:-configs/table1.toml}",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--speed", "${SPEED:-1}"]
+  auv2:
+    <<: *node
+    command: ["node", "auv", "--id", "2", "${SCENARIO:-configs/table1.toml}",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--speed", "${SPEED:-1}"]
+  auv3:
+    <<: *node
+    command: ["node", "auv", "--id", "3", "${SCENARIO:-configs/table1.toml}",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--speed", "${SPEED:-1}"]
+  auv4:
+    <<: *node
+    command: ["node", "auv", "--id", "4", "${SCENARIO:-configs/table1.toml}",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--speed", "${SPEED:-1}"]
+  auv5:
+    <<: *node
+    command: ["node", "auv", "--id", "5", "${SCENARIO:-configs/table1.toml}",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--speed", "${SPEED:-1}"]
+
+volumes:
+  recordings:
