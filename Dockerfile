@@ -26,7 +26,8 @@ RUN pip install --no-deps . \
  && mkdir -p /app/recordings && chown swarm /app/recordings
 
 USER swarm
-# 7447: Zenoh (router); 9876: Rerun gRPC and 9090: Rerun web viewer (world, --rerun web).
-EXPOSE 7447 9876 9090
+# 7447: Zenoh router; 7448: Zenoh node listeners; 9876: Rerun gRPC and 9090: Rerun web
+# viewer (world, --rerun web).
+EXPOSE 7447 7448 9876 9090
 ENTRYPOINT ["swarm"]
 CMD ["--help"]

@@ -1,5 +1,6 @@
 # A router, the world and five AUVs, each in its own container, talking over Zenoh
-# through the router (the multi-host layout on one Docker network).
+# through the router (the multi-host layout on one Docker network): every node connects
+# to the router and listens on its own address, so peers meet through it.
 # Docker is NOT needed for the default: `swarm launch` runs the same swarm locally.
 #
 #   docker compose up --build --exit-code-from world   # run the mission; stops all at its end
@@ -40,6 +41,8 @@ services:
       - compose
       - --connect
       - tcp/router:7447
+      - --listen        # each node also listens (own container, own address): peers
+      - tcp/0.0.0.0:7448  # learn each other through the router and link directly
       - --rerun
       - ${RERUN:-web}   # or save:/app/recordings/compose.rrd (volume below), or off
       - --speed
@@ -56,27 +59,32 @@ services:
   auv1:
     <<: *node
     command: ["node", "auv", "--id", "1", "${SCENARIO:-configs/table1.toml}",
-              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
+              "--plans",
               "--speed", "${SPEED:-1}"]
   auv2:
     <<: *node
     command: ["node", "auv", "--id", "2", "${SCENARIO:-configs/table1.toml}",
-              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
+              "--plans",
               "--speed", "${SPEED:-1}"]
   auv3:
     <<: *node
     command: ["node", "auv", "--id", "3", "${SCENARIO:-configs/table1.toml}",
-              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
+              "--plans",
               "--speed", "${SPEED:-1}"]
   auv4:
     <<: *node
     command: ["node", "auv", "--id", "4", "${SCENARIO:-configs/table1.toml}",
-              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
+              "--plans",
               "--speed", "${SPEED:-1}"]
   auv5:
     <<: *node
     command: ["node", "auv", "--id", "5", "${SCENARIO:-configs/table1.toml}",
-              "--swarm", "compose", "--connect", "tcp/router:7447", "--plans",
+              "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
+              "--plans",
               "--speed", "${SPEED:-1}"]
 
 volumes:

@@ -95,7 +95,9 @@ class AuvAgent:
         )
         self.planner = Planner(planner_cfg, params.limits, chart, seed=params.seed)
         self.raft = RaftNode(params.auv_id, params.members, params.consensus, seed=params.seed)
-        self.hunt = HuntPlanner(params.hunting, params.limits, params.members)
+        self.hunt = HuntPlanner(
+            params.hunting, params.limits, params.members, (0.0, 0.0, chart.width, chart.height)
+        )
         self.obs: Observation | None = None
         self.neighbours: dict[int, _Neighbour] = {}
         self.track = TargetTrack(params.track_window_s)
@@ -224,8 +226,16 @@ class AuvAgent:
         ]
         if self.target is not None and now - self.target.t <= TARGET_STALE_S:
             tx, ty = self.target.at(now)
+            # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.
             obstacles.append(
-                ObstacleTrack(tx, ty, self.target.vx, self.target.vy, self.p.target_radius)
+                ObstacleTrack(
+                    tx,
+                    ty,
+                    self.target.vx,
+                    self.target.vy,
+                    self.p.target_radius,
+                    guide_round=False,
+                )
             )
         neighbours = []
         for nid, n in sorted(self.neighbours.items()):

@@ -145,14 +145,19 @@ def blueprint(width_m: float, height_m: float) -> rrb.Blueprint:
     )
 
 
-def new_stream(name: str, live: bool) -> rr.RecordingStream:
-    """A recording stream of our own, with a fresh recording id."""
-    # Files: few large chunks (every chunk carries its own schema, so thousands of tiny
-    # ones would double the size); live: rerun's default low-latency batching.
+def new_stream(name: str, live: bool, flush_tick_s: float | None) -> rr.RecordingStream:
+    """A recording stream of our own, with a fresh recording id.
+
+    flush_tick_s batches rows into chunks for that long: every chunk carries its own
+    schema, so files want few large chunks (thousands of tiny ones double the size),
+    while a viewer watching live wants rerun's default low latency (None).
+    """
     batcher = (
         None
-        if live
-        else rr.ChunkBatcherConfig(flush_tick=10.0, flush_num_bytes=16 << 20, flush_num_rows=4096)
+        if flush_tick_s is None
+        else rr.ChunkBatcherConfig(
+            flush_tick=flush_tick_s, flush_num_bytes=16 << 20, flush_num_rows=4096
+        )
     )
     rec = rr.RecordingStream(
         APP_ID, recording_id=f"{name}-{uuid.uuid4().hex[:12]}", batcher_config=batcher
@@ -521,7 +526,7 @@ class SimRecorder:
     def to_file(
         cls, path: str | os.PathLike[str], run: InProcessRun, period_s: float = SIM_PERIOD_S
     ) -> SimRecorder:
-        rec = new_stream(f"{run.loaded.name} sim seed {run.seed}", live=False)
+        rec = new_stream(f"{run.loaded.name} sim seed {run.seed}", live=False, flush_tick_s=10.0)
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         rec.save(path, default_blueprint=blueprint(run.world.chart.width, run.world.chart.height))
         return cls(rec, run, period_s)
@@ -670,7 +675,9 @@ class LiveRecorder:
         ValueError for an unknown mode.
         """
         bp = blueprint(world.chart.width, world.chart.height)
-        rec = new_stream(f"{scenario_name} live", live=True)
+        saving = mode.startswith("save:")
+        # a saved file still gets new chunks every second, for a viewer tailing it
+        rec = new_stream(f"{scenario_name} live", live=True, flush_tick_s=1.0 if saving else None)
         url: str | None = None
         if mode == "spawn":
             if sys.platform.startswith("linux") and not (

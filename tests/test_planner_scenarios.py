@@ -32,6 +32,7 @@ def simulate(
     goals: Sequence[tuple[float, float]],
     seconds: float,
     obstacle: tuple[float, float, float, float, float] | None = None,
+    guide_round: bool = True,
 ):
     """Run n AUVs (and optionally one constant-velocity obstacle); returns per-step arrays."""
     n = len(starts)
@@ -43,7 +44,7 @@ def simulate(
     states, obs_xy, modes = [], [], [[] for _ in range(n)]
     for k in range(int(round(seconds / DT))):
         if k % per == 0:
-            tracks = () if ob is None else (ObstacleTrack(*ob),)
+            tracks = () if ob is None else (ObstacleTrack(*ob, guide_round=guide_round),)
             for i in range(n):
                 others = [NeighbourTrack(j, *st[j, :4]) for j in range(n) if j != i]
                 plan = planners[i].plan(k * DT, *st[i], goals[i], tracks, others, final_goal=True)
@@ -109,6 +110,19 @@ def test_fast_dynamic_obstacle_crossing_keeps_clearance():
         20.0 + np.minimum(t, 4.0) ** 2 / 4.0 + 2.0 * np.maximum(t - 4.0, 0.0), None, 180.0
     )
     assert np.hypot(straight_x - obs_xy[:, 0], 60.0 - obs_xy[:, 1]).min() < keep_out
+
+
+def test_obstacle_not_guided_round_is_still_kept_clear_by_the_dwa():
+    """guide_round=False (e.g. the hunted target): no DAGRRT, yet no collision."""
+    chart = GridMap(np.zeros((120, 200), dtype=bool), 1.0)
+    cfg = PlannerConfig()
+    obstacle = (66.0, 60.0 - 1.5 * 25.0, 0.0, 1.5, 2.0)
+    states, obs_xy, planners, _ = simulate(
+        chart, cfg, [(20.0, 60.0, 0.0)], [(180.0, 60.0)], 110.0, obstacle, guide_round=False
+    )
+    gap = np.hypot(states[:, 0, 0] - obs_xy[:, 0], states[:, 0, 1] - obs_xy[:, 1])
+    assert gap.min() > obstacle[4] + cfg.body_radius_m + cfg.dynamic_margin_m
+    assert planners[0].counters["dagrrt_runs"] == 0
 
 
 def _lateral(a: np.ndarray, b: np.ndarray) -> float:

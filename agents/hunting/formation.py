@@ -109,6 +109,12 @@ class HuntingConfig:
         "The paper's earliest encounter point leaves no slack, yet an AUV has to reach a slot "
         "r_h away from it and settle there before the target arrives (our addition).",
     )
+    min_ring_auvs: int = param(
+        3,
+        min=1,
+        help="Fewest AUVs a ring may be planned with; AUVs that cannot reach the predicted "
+        "track in time are left out of it while at least this many can (our addition).",
+    )
     keep_base_point: bool = param(
         True,
         help="On periodic and deviation replans keep the previous base point while the new "

@@ -40,9 +40,18 @@ _SAME_T = 1e-9
 class HuntPlanner:
     """Leader-side planner: target history -> prediction -> base point -> points -> assignment."""
 
-    def __init__(self, config: HuntingConfig, limits: VehicleLimits, auv_ids: Iterable[int]):
+    def __init__(
+        self,
+        config: HuntingConfig,
+        limits: VehicleLimits,
+        auv_ids: Iterable[int],
+        area: tuple[float, float, float, float] | None = None,
+    ):
+        """`area` (x0, y0, x1, y1) is the mission area: the target cannot leave it, so the
+        predicted track is cut where it would."""
         self.config = config
         self.limits = limits
+        self.area = area
         self.auv_ids = tuple(sorted(set(auv_ids)))
         validate_formation(config, len(self.auv_ids))
         self._predictor = PolynomialPredictor(config.prediction)
@@ -120,29 +129,34 @@ class HuntPlanner:
         model = self._predictor.fit(ts, xs, ys, max_speed=cfg.target_max_speed or None)
         track_ts = now + np.arange(0.0, cfg.horizon_s + 0.5 * cfg.track_dt, cfg.track_dt)
         px, py = model.predict(track_ts)
-        states = np.array([auv_states[i] for i in live], dtype=float).reshape(-1, 5)
-        kept = self._kept_base(current, reason, track_ts, px, py) if current is not None else None
+        track_ts, px, py = self._clip_to_area(track_ts, px, py)
+        all_states = np.array([auv_states[i] for i in live], dtype=float).reshape(-1, 5)
+        # Deadlines earlier by the arrival margin: an AUV must be there before the target.
+        deadlines = track_ts - cfg.arrival_margin_s
+        xy = np.column_stack((px, py))
+        idx, times = encounter_points(all_states, deadlines, xy, self.limits, now)
+        reach = reach_times(all_states, px, py, self.limits)
+        feasible = (now + reach <= deadlines[None, :]).any(axis=1)
+        # AUVs that cannot reach the predicted track in time (say, one chasing an equally fast
+        # target from behind) get no slot when enough others can close the ring without them:
+        # a slot they would never fill leaves a gap (our addition; the paper plans for all).
+        part = feasible if feasible.sum() >= cfg.min_ring_auvs else np.ones_like(feasible)
+        ring_ids = tuple(i for i, ok in zip(live, part, strict=True) if ok)
+        states = all_states[part]
+        m = len(ring_ids)
+        kept = self._kept_base(current, reason, px, py, m) if current is not None else None
         if kept is not None:
             base, heading = kept
         else:
-            # Deadlines earlier by the arrival margin: an AUV must be there before the target.
-            idx, times = encounter_points(
-                states,
-                track_ts - cfg.arrival_margin_s,
-                np.column_stack((px, py)),
-                self.limits,
-                now,
-            )
-            k = base_point_index(idx, times)
+            k = base_point_index(idx[part], times[part])
             base = (float(px[k]), float(py[k]))
             heading = model.heading_at(float(track_ts[k]))
-        m = len(live)
         points = potential_points(base, heading, cfg.r_h, m)
         cols = assign(
             cfg.assignment, states, base, heading, points, self.limits, cfg.polar_best_shift
         )
         if current is not None and reason in ("deviation", "periodic"):
-            cols = self._with_hysteresis(current, live, states, base, heading, points, cols)
+            cols = self._with_hysteresis(current, ring_ids, states, base, heading, points, cols)
         keep = np.unique(np.round(np.linspace(0, track_ts.size - 1, cfg.track_points)).astype(int))
         x_now, y_now = model.predict(np.array([now]))
         return TaskState(
@@ -152,19 +166,32 @@ class HuntPlanner:
             base_point=base,
             radius=float(cfg.r_h),
             points=tuple((float(a), float(b)) for a, b in points),
-            assignment=tuple((int(a), int(c)) for a, c in zip(live, cols, strict=True)),
+            assignment=tuple((int(a), int(c)) for a, c in zip(ring_ids, cols, strict=True)),
             track=tuple((float(track_ts[j]), float(px[j]), float(py[j])) for j in keep),
             live=live,
             reason=reason,
         )
 
+    def _clip_to_area(
+        self, ts: np.ndarray, px: np.ndarray, py: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cut the predicted track where it would leave the mission area (keep >= 1 point)."""
+        if self.area is None:
+            return ts, px, py
+        x0, y0, x1, y1 = self.area
+        out = (px < x0) | (px > x1) | (py < y0) | (py > y1)
+        if not out.any():
+            return ts, px, py
+        j = max(int(np.argmax(out)), 1)
+        return ts[:j], px[:j], py[:j]
+
     def _kept_base(
         self,
         current: TaskState,
         reason: str,
-        track_ts: np.ndarray,
         px: np.ndarray,
         py: np.ndarray,
+        m: int,
     ) -> tuple[tuple[float, float], float] | None:
         """The current base point and heading, if a periodic/deviation replan may keep them.
 
@@ -172,7 +199,11 @@ class HuntPlanner:
         base point at a time still ahead; otherwise the ring would wait in the wrong
         place and a new base point is due.
         """
-        if not self.config.keep_base_point or reason not in ("periodic", "deviation"):
+        if (
+            not self.config.keep_base_point
+            or reason not in ("periodic", "deviation")
+            or len(current.points) != m
+        ):
             return None
         bx, by = current.base_point
         d = np.hypot(px - bx, py - by)

@@ -246,6 +246,11 @@ class Planner:
         neighbours: Sequence[NeighbourTrack] = (),
         final_goal: bool = False,
     ) -> Plan:
+        """One control cycle: the (v, w) set-point to hold until the next call, and why.
+
+        `goal` is the global goal this cycle (potential point or target); with
+        `final_goal` the AUV slows to stop within goal_tolerance_m of it.
+        """
         cfg = self.config
         self._counters["cycles"] += 1
         goal = (float(goal[0]), float(goal[1]))
@@ -265,8 +270,10 @@ class Planner:
         self._was_stalled = stalled
 
         trap = False
+        rays = np.zeros((0, 2))
         if cfg.sampling_window:
-            trap, _, _ = self._window(x, y, phi)
+            trap, angles, ranges = self._window(x, y, phi)
+            rays = np.stack([x + ranges * np.cos(angles), y + ranges * np.sin(angles)], axis=1)
         want_search = trap or (stalled and cfg.sagrrt_on_stall)
         goal_visible = True
         if self._static_guide or (cfg.sagrrt and want_search):
@@ -306,8 +313,7 @@ class Planner:
         span = cfg.horizon_s if cfg.improved_window else cfg.control_period_s
         window = velocity_window(v, w, self.limits, span)
         v_axis, w_axis = window_axes(window, cfg.v_samples, cfg.w_samples)
-        local_dist = math.hypot(local[0] - x, local[1] - y)
-        v_des = self._desired_speed(local_dist if local == goal else dist, final_goal)
+        v_des = self._desired_speed(dist, final_goal)  # slowing is for the final goal only
         ev = self._core.evaluate(
             x,
             y,
@@ -322,71 +328,53 @@ class Planner:
             nbrs,
             avoid,
         )
-        return self._finish(ev, x, y, phi, v, w, window, trap, stalled, local, mode, avoid, d_s)
+        return self._finish(
+            ev,
+            x,
+            y,
+            phi,
+            mode,
+            window=window,
+            trap=trap,
+            rays_xy=rays,
+            stalled=stalled,
+            local_goal=local,
+            avoid_direction=avoid,
+            d_s=d_s,
+        )
 
     def _finish(
-        self,
-        ev: Evaluation,
-        x: float,
-        y: float,
-        phi: float,
-        v: float,
-        w: float,
-        window: tuple[float, float, float, float],
-        trap: bool,
-        stalled: bool,
-        local: Point,
-        mode: str,
-        avoid: float | None,
-        d_s: float | None,
+        self, ev: Evaluation, x: float, y: float, phi: float, mode: str, **fields: object
     ) -> Plan:
+        """The command from an evaluation, with PlanInfo (`fields` are PlanInfo's as-is)."""
         guidance = tuple(self._dyn_guide) + tuple(self._static_guide)
         edges = self._edges
         if not guidance:  # a tree is shown while its guidance is followed (or once, if failed)
             self._edges = np.zeros((0, 4))
-        n_ok = int(ev.admissible.sum())
-        candidates = np.stack([ev.end_x, ev.end_y], axis=1)
+        fields.update(
+            candidates_xy=np.stack([ev.end_x, ev.end_y], axis=1),
+            admissible_mask=ev.admissible,
+            guidance=guidance,
+            rrt_edges=edges,
+            admissible=int(ev.admissible.sum()),
+        )
         b = ev.best
         if b < 0:
             self._counters["fallbacks"] += 1
             if ev.evade < 0:
                 v_cmd, w_cmd = self._fallback(x, y, phi)
-                info = PlanInfo(
-                    candidates_xy=candidates,
-                    admissible_mask=ev.admissible,
-                    window=window,
-                    trap=trap,
-                    stalled=stalled,
-                    guidance=guidance,
-                    local_goal=local,
-                    rrt_edges=edges,
-                    mode="fallback",
-                    admissible=0,
-                    avoid_direction=avoid,
-                    d_s=d_s,
-                    counters=self.counters,
-                )
-                return Plan(v_cmd, w_cmd, info)
+                return Plan(
+                    v_cmd, w_cmd, PlanInfo(mode="fallback", counters=self.counters, **fields)
+                )  # type: ignore[arg-type]
             self._counters["evasions"] += 1
             b, mode = ev.evade, "evade"
-        v_cmd, w_cmd = float(ev.v_cmd[b]), float(ev.w_cmd[b])
         chosen_xy, chosen_v, chosen_w = self._core.chosen(ev, b, x, y)
         info = PlanInfo(
-            candidates_xy=candidates,
-            admissible_mask=ev.admissible,
             chosen_xy=chosen_xy,
             chosen_v=chosen_v,
             chosen_w=chosen_w,
-            window=window,
-            trap=trap,
-            stalled=stalled,
-            guidance=guidance,
-            local_goal=local,
-            rrt_edges=edges,
             mode=mode,
-            admissible=n_ok,
-            avoid_direction=avoid,
-            d_s=d_s,
             counters=self.counters,
+            **fields,  # type: ignore[arg-type]
         )
-        return Plan(v_cmd, w_cmd, info)
+        return Plan(float(ev.v_cmd[b]), float(ev.w_cmd[b]), info)

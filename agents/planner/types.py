@@ -61,6 +61,7 @@ class PlanInfo:
     chosen_w: Array = field(default_factory=lambda: np.zeros(0))  # (H,) turn rates along it
     window: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # v_lo, v_hi, w_lo, w_hi
     trap: bool = False  # F_a of the obstacle sampling window
+    rays_xy: Array = field(default_factory=lambda: _empty(2))  # (R, 2) sampling-ray end points
     stalled: bool = False  # progress towards the goal below the threshold
     guidance: tuple[tuple[float, float], ...] = ()  # remaining guidance points (static or dynamic)
     local_goal: tuple[float, float] = (0.0, 0.0)  # what the DWA steered to this cycle
