@@ -48,6 +48,7 @@ class AgentParams:
     state_period_s: float = 0.5
     hunt_period_s: float = 1.0
     standoff_m: float = 30.0
+    standoff_band_m: float = 10.0
     seed: int = 0
     publish_plan: bool = False  # send PlanView messages for a viewer
     fix_sigma_m: float = 2.0  # std of the external target fix (the sensor's spec)
@@ -96,7 +97,11 @@ class AuvAgent:
         self.planner = Planner(planner_cfg, params.limits, chart, seed=params.seed)
         self.raft = RaftNode(params.auv_id, params.members, params.consensus, seed=params.seed)
         self.hunt = HuntPlanner(
-            params.hunting, params.limits, params.members, (0.0, 0.0, chart.width, chart.height)
+            params.hunting,
+            params.limits,
+            params.members,
+            area=(0.0, 0.0, chart.width, chart.height),
+            clearance=chart.clearance_at,
         )
         self.obs: Observation | None = None
         self.neighbours: dict[int, _Neighbour] = {}
@@ -217,7 +222,7 @@ class AuvAgent:
 
     # --- planning -------------------------------------------------------------
     def _plan(self, obs: Observation, now: float) -> list[Outbound]:
-        goal, final = self._choose_goal(obs, now)
+        goal, final, goal_vel = self._choose_goal(obs, now)
         self.goal = goal
         obstacles = [
             ObstacleTrack(c.x, c.y, c.vx, c.vy, c.radius)
@@ -256,7 +261,17 @@ class AuvAgent:
             self.mode = "idle"
             return [Outbound("cmd", Command(obs.tick, 0.0, 0.0))]
         plan = self.planner.plan(
-            now, obs.x, obs.y, obs.phi, obs.v, obs.w, goal, obstacles, neighbours, final_goal=final
+            now,
+            obs.x,
+            obs.y,
+            obs.phi,
+            obs.v,
+            obs.w,
+            goal,
+            obstacles,
+            neighbours,
+            final_goal=final,
+            goal_velocity=goal_vel,
         )
         self.mode = plan.info.mode
         self.counters["plans"] += 1
@@ -279,25 +294,36 @@ class AuvAgent:
             )
         return out
 
-    def _choose_goal(self, obs: Observation, now: float) -> tuple[tuple[float, float] | None, bool]:
-        """Where this AUV wants to be, by the method's strategy; (goal, is_final)."""
+    def _choose_goal(
+        self, obs: Observation, now: float
+    ) -> tuple[tuple[float, float] | None, bool, tuple[float, float] | None]:
+        """Where this AUV wants to be, by the method's strategy: (goal, is_final, goal velocity).
+
+        The goal velocity is set for a goal that moves (a ring slot following the target).
+        """
         tgt = self.target if self.target and now - self.target.t <= TARGET_STALE_S else None
         if self.p.method.strategy == "cpppea":
             task = self.raft.task
             if task is not None and task.point_for(self.id) is not None:
                 est = tgt.as_tuple() if tgt else None
                 g = goal_for(task, self.id, est, (obs.x, obs.y), now, self.p.hunting)
-                return (float(g.x), float(g.y)), True
+                if g.moving:
+                    return (float(g.x), float(g.y)), False, (g.vx, g.vy)
+                return (float(g.x), float(g.y)), True, None
         if tgt is None:
-            return None, False
-        # Tracking hunting: steer at the target's current position, holding a standoff range.
+            return None, False, None
+        # Tracking hunting (the paper's baseline): steer at the target's current position at
+        # full speed; only once within the standoff band, hold that range on the current
+        # bearing instead of running into the target.
         tx, ty = tgt.at(now)
         dx, dy = obs.x - tx, obs.y - ty
         d = math.hypot(dx, dy)
+        if d > self.p.standoff_m + self.p.standoff_band_m:
+            return (tx, ty), False, None
         if d <= 1e-6:
-            return (tx, ty), True
-        s = min(self.p.standoff_m, d)
-        return (tx + dx / d * s, ty + dy / d * s), True
+            return (tx, ty), True, None
+        s = self.p.standoff_m
+        return (tx + dx / d * s, ty + dy / d * s), True, None
 
     # --- outputs -------------------------------------------------------------------
     def _own_state_tuple(self) -> tuple[float, float, float, float, float]:

@@ -47,7 +47,8 @@ REJOIN_TIMEOUT_S = 30.0
 
 def _cpu_ticks(pid: int) -> int | None:
     try:
-        stat = open(f"/proc/{pid}/stat").read()
+        with open(f"/proc/{pid}/stat") as f:
+            stat = f.read()
     except OSError:
         return None
     fields = stat.rsplit(")", 1)[1].split()
@@ -135,7 +136,12 @@ class LiveBench:
 
 
 async def _bench(
-    scenario: str | None, kills: int, stops: int, cpu_window_s: float, say: Callable[[str], None]
+    scenario: str | None,
+    kills: int,
+    stops: int,
+    cpu_window_s: float,
+    overrides: list[str],
+    say: Callable[[str], None],
 ) -> dict[str, Any]:
     swarm = f"bench-{secrets.token_hex(3)}"
     path = resolve_scenario(scenario)
@@ -143,6 +149,8 @@ async def _bench(
     env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), *filter(None, [env.get("PYTHONPATH")])])
     argv = [sys.executable, "-m", "swarm.cli", "launch", str(path), "--rerun", "off"]
     argv += ["--swarm", swarm, "--keep-running", "--duration", "1000000", "--quiet", "--json"]
+    for item in overrides:
+        argv += ["--set", item]
     launcher = subprocess.Popen(
         argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True, env=env
     )
@@ -196,7 +204,9 @@ async def _bench(
             else:
                 kill_ms.append((last - t) * 1000.0)
                 say(f"  kill {i + 1}: AUV{lead} SIGKILLed -> new leader in {kill_ms[-1]:.0f} ms")
-            client.publish(client.keys.control("restart"), RestartRequest(secrets.randbits(48), lead))
+            client.publish(
+                client.keys.control("restart"), RestartRequest(secrets.randbits(48), lead)
+            )
             deadline = time.monotonic() + REJOIN_TIMEOUT_S
             while time.monotonic() < deadline:
                 st = client.nodes.get(lead)
@@ -226,7 +236,7 @@ async def _bench(
                 stop_ms.append((last - t) * 1000.0)
                 say(f"  stop {i + 1}: AUV{lead} SIGSTOPped -> new leader in {stop_ms[-1]:.0f} ms")
 
-        cfg = _consensus_settings(path)
+        cfg = _consensus_settings(path, overrides)
         lat_arr = np.asarray(lat) if lat else np.zeros(0)
         return {
             "failover_sigkill_ms": {**_summary(kill_ms), "failed": kill_fail},
@@ -242,6 +252,7 @@ async def _bench(
                 "scenario": str(path),
                 "speed": 1.0,
                 "processes": 1 + len(ids),
+                "overrides": list(overrides),
                 **cfg,
             },
         }
@@ -260,10 +271,11 @@ async def _bench(
                 launcher.wait()
 
 
-def _consensus_settings(path: Any) -> dict[str, Any]:
+def _consensus_settings(path: Any, overrides: list[str]) -> dict[str, Any]:
+    from swarm.node_common import parse_overrides
     from swarm.scenario import load_scenario
 
-    c = load_scenario(path).config.consensus
+    c = load_scenario(path, parse_overrides(overrides) or None).config.consensus
     return {
         "heartbeat_s": c.heartbeat_s,
         "election_timeout_s": [c.election_timeout_min_s, c.election_timeout_max_s],
@@ -279,12 +291,13 @@ def run_live_bench(
     stops: int = 10,
     cpu_window_s: float = 10.0,
     progress: bool = True,
+    overrides: list[str] | None = None,
 ) -> dict[str, Any]:
     def say(text: str) -> None:
         if progress:
             print(text, file=sys.stderr, flush=True)
 
-    return asyncio.run(_bench(scenario, kills, stops, cpu_window_s, say))
+    return asyncio.run(_bench(scenario, kills, stops, cpu_window_s, list(overrides or []), say))
 
 
 def format_live_bench(r: dict[str, Any]) -> str:

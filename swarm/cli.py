@@ -134,6 +134,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             stops=args.stops,
             cpu_window_s=args.cpu_window,
             progress=not args.json,
+            overrides=args.set,
         )
         print(json.dumps(result) if args.json else format_live_bench(result))
         return 0
@@ -199,7 +200,9 @@ def cmd_restart(args: argparse.Namespace) -> int:
 def cmd_netem(args: argparse.Namespace) -> int:
     from swarm import ops
 
-    msg = _ops_call(ops.build_netem, args.loss, args.latency, args.jitter, args.partition, args.heal)
+    msg = _ops_call(
+        ops.build_netem, args.loss, args.latency, args.jitter, args.partition, args.heal
+    )
     name = _ops_call(ops.netem, args.swarm, msg)
     print(f"swarm {name}: network faults sent to every node")
     return 0
@@ -299,6 +302,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--cpu-window", type=float, default=10.0, help="live: seconds of CPU sampling (default 10)"
     )
     b.add_argument("--scenario", default=None, help="live: scenario (default configs/table1.toml)")
+    b.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="live: override a scenario key for the benchmarked swarm",
+    )
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
 

@@ -41,6 +41,7 @@ from typing import Any
 from swarm import registry
 from swarm.bus import Keys
 from swarm.codec import Codec
+from swarm.faults import FaultModel
 from swarm.live_messages import (
     OPERATOR_ID,
     MissionResult,
@@ -48,6 +49,8 @@ from swarm.live_messages import (
     NodeStatus,
     RestartRequest,
     WorldStatus,
+    apply_netem,
+    describe_netem,
     result_key,
     status_key,
     world_status_key,
@@ -330,8 +333,12 @@ class Launcher:
         if r.msg.nonce in self.view.seen_nonces:
             return
         self.view.seen_nonces.add(r.msg.nonce)
+        try:
+            apply_netem(FaultModel(0), r.msg)  # only valid changes are worth replaying
+        except (ValueError, TypeError):
+            return
         self.view.netem.append((r.msg.nonce, payload))
-        self.event(f"network faults changed: {_describe_netem(r.msg)}")
+        self.event(f"network faults changed: {describe_netem(r.msg)}")
 
     def _on_peer_up(self, peer: int) -> None:
         """Replay the fault changes so far to a node that (re)joined (others ignore repeats)."""
@@ -342,9 +349,9 @@ class Launcher:
     def leader(self) -> tuple[int, int] | None:
         best = None
         for aid, st in self.view.nodes.items():
-            if aid in self.bus.peers and st.role == "leader":
-                if best is None or st.term > best[1]:
-                    best = (aid, st.term)
+            live_leader = aid in self.bus.peers and st.role == "leader"
+            if live_leader and (best is None or st.term > best[1]):
+                best = (aid, st.term)
         return best
 
     def status_line(self) -> str:
@@ -520,7 +527,9 @@ class Launcher:
             for c in st.dropped:
                 dropped[c.name] = dropped.get(c.name, 0) + c.n
         lost = {
-            c.node: c.state for c in self.children.values() if c.name != "world" and c.state != "exited"
+            c.node: c.state
+            for c in self.children.values()
+            if c.name != "world" and c.state != "exited"
         }
         clean = self.exit_code != 1 and result is not None
         if clean:
@@ -537,8 +546,13 @@ class Launcher:
                 }
             )
         if self.args.json:
-            print(json.dumps(result if result is not None else {"swarm": self.swarm,
-                                                                  "stop": self.stop_reason}))
+            print(
+                json.dumps(
+                    result
+                    if result is not None
+                    else {"swarm": self.swarm, "stop": self.stop_reason}
+                )
+            )
         else:
             if result is not None:
                 print(format_result_table(result))
@@ -550,22 +564,6 @@ class Launcher:
         if self.exit_code == 0 and result is None:
             return 1
         return self.exit_code
-
-
-def _describe_netem(m: Netem) -> str:
-    parts = []
-    for name, v in (("loss", m.loss), ("latency", m.latency_s), ("jitter", m.jitter_s)):
-        if v is not None:
-            parts.append(f"{name} {v * 1000:g} ms" if name != "loss" else f"loss {v:g}")
-    if m.partition:
-        parts.append("partition " + "|".join(",".join(map(str, g)) for g in m.partition))
-    if m.heal:
-        parts.append("healed")
-    if m.crash:
-        parts.append(f"crash {list(m.crash)}")
-    if m.restart:
-        parts.append(f"restart {list(m.restart)}")
-    return ", ".join(parts) or "no change"
 
 
 def _rc_text(rc: int) -> str:
@@ -592,10 +590,8 @@ async def _terminate(children: list[Child], grace: float) -> None:
         if c.proc.poll() is None:
             _killpg(c.proc.pid, signal.SIGKILL)
     for c in children:
-        try:
+        with contextlib.suppress(Exception):
             c.rc = c.proc.wait(timeout=5.0)
-        except Exception:  # noqa: BLE001 - unkillable (D state); nothing more to do
-            pass
         if c.state == "running":
             c.state = "exited"
 

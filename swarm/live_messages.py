@@ -236,8 +236,9 @@ def netem_of_event(event: FaultEvent, nonce: int) -> Netem:
     return Netem(nonce, src=int(a.get("src", -1)), dst=int(a.get("dst", -1)), **fields)
 
 
-def link_faults(base: LinkFaults, latency_ms: float | None, jitter_ms: float | None,
-                loss: float | None) -> LinkFaults:
+def link_faults(
+    base: LinkFaults, latency_ms: float | None, jitter_ms: float | None, loss: float | None
+) -> LinkFaults:
     """The scenario's default link faults with command-line overrides (ms -> s)."""
     changes: dict[str, float] = {}
     if latency_ms is not None:
@@ -247,3 +248,24 @@ def link_faults(base: LinkFaults, latency_ms: float | None, jitter_ms: float | N
     if loss is not None:
         changes["loss"] = loss
     return dataclasses.replace(base, **changes) if changes else base
+
+
+def describe_netem(m: Netem) -> str:
+    """One line for humans: what an operator message changes."""
+    parts = []
+    if m.loss is not None:
+        parts.append(f"loss {m.loss:g}")
+    for name, v in (("latency", m.latency_s), ("jitter", m.jitter_s)):
+        if v is not None:
+            parts.append(f"{name} {v * 1000:g} ms")
+    if m.src >= 0 and m.dst >= 0:
+        parts.append(f"on link {m.src}->{m.dst}")
+    if m.partition:
+        parts.append("partition " + "|".join(",".join(map(str, g)) for g in m.partition))
+    if m.heal:
+        parts.append("healed")
+    if m.crash:
+        parts.append(f"crash {list(m.crash)}")
+    if m.restart:
+        parts.append(f"restart {list(m.restart)}")
+    return ", ".join(parts) or "no change"

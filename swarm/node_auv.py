@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import math
 import os
 import sys
@@ -181,7 +182,10 @@ class AuvNode:
     def _start_host(self) -> None:
         """The first observation: the agent joins the mission on the world's time."""
         self.host = AuvHost(
-            self.agent, _HostBus(self.bus, self.keys.obs(self.id), self), self.codec, self.keys,
+            self.agent,
+            _HostBus(self.bus, self.keys.obs(self.id), self),
+            self.codec,
+            self.keys,
             self.clock.now,
         )
 
@@ -300,18 +304,14 @@ class AuvNode:
             for t in tasks:
                 t.cancel()
             for t in tasks:
-                try:
+                with contextlib.suppress(asyncio.CancelledError):
                     await t
-                except asyncio.CancelledError:
-                    pass
         return lifetime.exit_code
 
     def close(self) -> None:
         self.bus.close()
-        try:
+        with contextlib.suppress(Exception):
             self.session.close()
-        except Exception:  # noqa: BLE001 - closing a dead session
-            pass
 
 
 async def auv_main(args: argparse.Namespace) -> int:

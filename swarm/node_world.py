@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import math
 import os
@@ -48,6 +49,7 @@ from swarm.live_messages import (
     WorldStatus,
     apply_netem,
     counts,
+    describe_netem,
     link_faults,
     netem_of_event,
     result_key,
@@ -60,7 +62,6 @@ from world.simulation import World
 
 STATUS_PERIOD_S = 0.25  # wall seconds between world status messages
 MAX_BEHIND_S = 0.5  # beyond this lag (wall s) the loop gives up catching up
-VIZ_PERIOD_S = 0.2  # wall seconds between viewer updates
 
 
 class WorldNode:
@@ -100,6 +101,7 @@ class WorldNode:
         self.host = WorldHost(self.world, self.bus, self.codec, self.keys)
         self.bus.subscribe(self.keys.control("netem"), self._on_netem)
         self.bus.on_peer_lost = self._on_peer_lost
+        self.bus.on_peer_up = self._on_peer_up
         self.ids = tuple(a.id for a in s.auvs)
         self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xF1]))
         self._failures = sorted(s.failures, key=lambda f: f.at_s)
@@ -131,11 +133,19 @@ class WorldNode:
             apply_netem(self.faults, r.msg)
         except (ValueError, TypeError):
             self.host.drops["invalid_netem"] += 1
+            return
+        self._viz_note("fault", f"network: {describe_netem(r.msg)}")
 
     def _on_peer_lost(self, peer: int) -> None:
         if peer in self.world.index:
             self.lost.add(peer)
             self.world.set_command(peer, 0.0, 0.0)  # a dead computer stops its thrusters
+            self._viz_note("failure", f"AUV{peer} process lost (liveliness token gone)")
+
+    def _on_peer_up(self, peer: int) -> None:
+        if peer in self.lost:
+            self.lost.discard(peer)
+            self._viz_note("restart", f"AUV{peer} process back")
 
     # --- publishing --------------------------------------------------------------------
     def _publish(self, key: str, msg: Any) -> None:
@@ -204,10 +214,8 @@ class WorldNode:
                 )
                 return
             self._publish(world_status_key(self.keys), self.status())
-            try:
+            with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(lifetime.stopped.wait(), 0.1)
-            except TimeoutError:
-                pass
 
     async def run(self, lifetime: Lifetime) -> int:
         await self.wait_for_auvs(lifetime)
@@ -220,17 +228,16 @@ class WorldNode:
         t0 = time.monotonic()
         self.t_wall0 = t0
         k = 0
-        next_status = next_viz = t0
+        next_status = t0
         while not lifetime.stopped.is_set():
             self._apply_failures(w.t)
             self._apply_faults(w.t)
             self.host.publish_observations()
             w.step()
             self._note_leader()
+            if self.recorder is not None:
+                self._viz_tick()  # the recorder throttles itself (sim period and wall rate)
             now = time.monotonic()
-            if now >= next_viz and self.recorder is not None:
-                next_viz = now + VIZ_PERIOD_S
-                self._viz_tick()
             if now >= next_status:
                 next_status = now + STATUS_PERIOD_S
                 self._publish(world_status_key(self.keys), self.status())
@@ -353,6 +360,7 @@ class WorldNode:
             self.nonces.add(msg.nonce)
             apply_netem(self.faults, msg)
             self.bus.publish(self.keys.control("netem"), self.codec.encode(msg, OPERATOR_ID, 0))
+            self._viz_note("fault", f"scheduled: {describe_netem(msg)}")
 
     # --- viewer hook -------------------------------------------------------------------
     def _start_viewer(self) -> None:
@@ -367,8 +375,16 @@ class WorldNode:
         try:
             self.recorder = LiveRecorder.start(mode, self.world, self.host, self.loaded.name)
         except Exception as e:  # noqa: BLE001 - a missing viewer never stops the world
-            print(f"world: cannot start the Rerun viewer ({e}); going on without it", file=sys.stderr)
+            print(
+                f"world: cannot start the Rerun viewer ({e}); going on without it", file=sys.stderr
+            )
             self.recorder = None
+
+    def _viz_note(self, kind: str, text: str) -> None:
+        if self.recorder is None or not hasattr(self.recorder, "note"):
+            return
+        with contextlib.suppress(Exception):
+            self.recorder.note(kind, text)
 
     def _viz_tick(self) -> None:
         try:
@@ -379,10 +395,8 @@ class WorldNode:
 
     def close(self) -> None:
         self.bus.close()
-        try:
+        with contextlib.suppress(Exception):
             self.session.close()
-        except Exception:  # noqa: BLE001 - closing a dead session
-            pass
 
 
 async def world_main(args: argparse.Namespace) -> int:

@@ -9,6 +9,7 @@ and either listens (status) or publishes an operator message (restart, netem).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
 import secrets
 import signal
@@ -84,10 +85,8 @@ class SwarmClient:
 
     def close(self) -> None:
         self.bus.close()
-        try:
+        with contextlib.suppress(Exception):
             self.session.close()
-        except Exception:  # noqa: BLE001
-            pass
 
 
 def snapshot(client: SwarmClient) -> dict[str, Any]:

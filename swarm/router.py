@@ -27,7 +27,9 @@ def run_router(listen: list[str], connect: list[str], multicast: bool = False) -
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
-    print(f"zenoh router {session.zid()} listening on {', '.join(eps)}", file=sys.stderr, flush=True)
+    print(
+        f"zenoh router {session.zid()} listening on {', '.join(eps)}", file=sys.stderr, flush=True
+    )
     try:
         while not done.wait(0.5):
             pass

@@ -130,7 +130,17 @@ class AgentSection:
         1.0, min=0.1, max=30.0, unit="s", help="how often the leader reconsiders the hunting plan"
     )
     standoff_m: float = param(
-        30.0, min=0.0, unit="m", help="tracking methods: slow down to hold this range to the target"
+        30.0,
+        min=0.0,
+        unit="m",
+        help="tracking methods: the range to the target an AUV holds once it is there",
+    )
+    standoff_band_m: float = param(
+        10.0,
+        min=0.0,
+        unit="m",
+        help="tracking methods: steer straight at the target until within standoff_m plus"
+        " this, then hold the standoff range on the current bearing",
     )
 
 

@@ -26,6 +26,7 @@ the process dies: far faster than missed heartbeats.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import struct
 import sys
@@ -193,7 +194,9 @@ class ZenohBus:
             else:
                 self.loop.call_later(delay, self._deliver_late, handler, key, payload, stamp)
 
-    def _deliver_late(self, handler: Handler, key: str, payload: bytes, stamp: bytes | None) -> None:
+    def _deliver_late(
+        self, handler: Handler, key: str, payload: bytes, stamp: bytes | None
+    ) -> None:
         if self.faults is not None and not self.faults.is_up(self.node_id):
             self.stats["dropped_down"] += 1
             return
@@ -275,10 +278,8 @@ class ZenohBus:
     def withdraw_token(self) -> None:
         """Stop announcing this node as alive (peers see it as lost at once)."""
         if self._token is not None:
-            try:
+            with contextlib.suppress(Exception):
                 self._token.undeclare()
-            except Exception:  # noqa: BLE001 - session already closed
-                pass
             self._token = None
 
     def close(self) -> None:
@@ -290,9 +291,7 @@ class ZenohBus:
         for obj in [*self._subs, *self._pubs.values(), self._live_sub]:
             if obj is None:
                 continue
-            try:
+            with contextlib.suppress(Exception):
                 obj.undeclare()
-            except Exception:  # noqa: BLE001 - session already closed
-                pass
         self._subs.clear()
         self._pubs.clear()

@@ -101,6 +101,13 @@ class HuntingConfig:
         "target instead of the planned point; 0 = off (our choice: off, since it makes AUVs "
         "chase the target before the ring is ready).",
     )
+    base_point: str = param(
+        "slots",
+        choices=("slots", "paper"),
+        help="'paper': the slowest AUV's earliest encounter point (5.2.2); 'slots': the "
+        "earliest track point where every AUV can reach its own potential point in time "
+        "(agents.hunting.ring; our refinement, the default)",
+    )
     arrival_margin_s: float = param(
         10.0,
         min=0.0,
@@ -114,6 +121,13 @@ class HuntingConfig:
         min=1,
         help="Fewest AUVs a ring may be planned with; AUVs that cannot reach the predicted "
         "track in time are left out of it while at least this many can (our addition).",
+    )
+    slot_clearance_m: float = param(
+        10.0,
+        min=0.0,
+        unit="m",
+        help="Potential points must have at least this clearance from static obstacles; the "
+        "base point moves on down the predicted track until they do; 0 = off (our addition).",
     )
     keep_base_point: bool = param(
         True,

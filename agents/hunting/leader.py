@@ -20,15 +20,22 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import NamedTuple
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
-from agents.hunting.assignment import assign, assignment_cost, clockwise_angle
+from agents.hunting.assignment import (
+    assign,
+    assignment_cost,
+    bottleneck_assignment,
+    clockwise_angle,
+)
 from agents.hunting.formation import HuntingConfig, potential_points, validate_formation
 from agents.hunting.intercept import base_point_index, encounter_points, reach_times
 from agents.hunting.prediction import PolynomialPredictor
+from agents.hunting.ring import earliest_ring, track_headings
 from agents.task import TaskState
 from world.kinematics import VehicleLimits
 
@@ -46,12 +53,16 @@ class HuntPlanner:
         limits: VehicleLimits,
         auv_ids: Iterable[int],
         area: tuple[float, float, float, float] | None = None,
+        clearance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     ):
         """`area` (x0, y0, x1, y1) is the mission area: the target cannot leave it, so the
-        predicted track is cut where it would."""
+        predicted track is cut where it would. `clearance(x, y)` (metres to the nearest
+        static obstacle, the chart's distance field) lets the planner keep potential
+        points in open water."""
         self.config = config
         self.limits = limits
         self.area = area
+        self.clearance = clearance
         self.auv_ids = tuple(sorted(set(auv_ids)))
         validate_formation(config, len(self.auv_ids))
         self._predictor = PolynomialPredictor(config.prediction)
@@ -131,30 +142,21 @@ class HuntPlanner:
         px, py = model.predict(track_ts)
         track_ts, px, py = self._clip_to_area(track_ts, px, py)
         all_states = np.array([auv_states[i] for i in live], dtype=float).reshape(-1, 5)
-        # Deadlines earlier by the arrival margin: an AUV must be there before the target.
-        deadlines = track_ts - cfg.arrival_margin_s
-        xy = np.column_stack((px, py))
-        idx, times = encounter_points(all_states, deadlines, xy, self.limits, now)
-        reach = reach_times(all_states, px, py, self.limits)
-        feasible = (now + reach <= deadlines[None, :]).any(axis=1)
-        # AUVs that cannot reach the predicted track in time (say, one chasing an equally fast
-        # target from behind) get no slot when enough others can close the ring without them:
-        # a slot they would never fill leaves a gap (our addition; the paper plans for all).
-        part = feasible if feasible.sum() >= cfg.min_ring_auvs else np.ones_like(feasible)
-        ring_ids = tuple(i for i, ok in zip(live, part, strict=True) if ok)
-        states = all_states[part]
-        m = len(ring_ids)
-        kept = self._kept_base(current, reason, px, py, m) if current is not None else None
-        if kept is not None:
-            base, heading = kept
+        if cfg.base_point == "slots":
+            ring_ids, states, base, heading = self._slot_ring(
+                now, reason, current, live, all_states, track_ts, px, py
+            )
         else:
-            k = base_point_index(idx[part], times[part])
-            base = (float(px[k]), float(py[k]))
-            heading = model.heading_at(float(track_ts[k]))
+            ring_ids, states, base, heading = self._paper_ring(
+                now, reason, current, live, all_states, track_ts, px, py, model
+            )
+        m = len(ring_ids)
         points = potential_points(base, heading, cfg.r_h, m)
         cols = assign(
             cfg.assignment, states, base, heading, points, self.limits, cfg.polar_best_shift
         )
+        if cfg.base_point == "slots":
+            cols = self._in_time(cols, states, points, base, track_ts, px, py, now)
         if current is not None and reason in ("deviation", "periodic"):
             cols = self._with_hysteresis(current, ring_ids, states, base, heading, points, cols)
         keep = np.unique(np.round(np.linspace(0, track_ts.size - 1, cfg.track_points)).astype(int))
@@ -171,6 +173,160 @@ class HuntPlanner:
             live=live,
             reason=reason,
         )
+
+    def _paper_ring(
+        self,
+        now: float,
+        reason: str,
+        current: TaskState | None,
+        live: tuple[int, ...],
+        all_states: np.ndarray,
+        track_ts: np.ndarray,
+        px: np.ndarray,
+        py: np.ndarray,
+        model: object,
+    ) -> tuple[tuple[int, ...], np.ndarray, tuple[float, float], float]:
+        """The paper's base point: the slowest AUV's earliest encounter point (5.2.2).
+
+        Deadlines are earlier by the arrival margin. AUVs that cannot reach the track in
+        time get no slot while enough others can close the ring without them.
+        """
+        cfg = self.config
+        deadlines = track_ts - cfg.arrival_margin_s
+        idx, times = encounter_points(
+            all_states, deadlines, np.column_stack((px, py)), self.limits, now
+        )
+        reach = reach_times(all_states, px, py, self.limits)
+        feasible = (now + reach <= deadlines[None, :]).any(axis=1)
+        part = feasible if feasible.sum() >= cfg.min_ring_auvs else np.ones_like(feasible)
+        ring_ids = tuple(i for i, ok in zip(live, part, strict=True) if ok)
+        kept = (
+            self._kept_base(current, reason, px, py, len(ring_ids)) if current is not None else None
+        )
+        if kept is not None:
+            return ring_ids, all_states[part], kept[0], kept[1]
+        k = base_point_index(idx[part], times[part])
+        k = self._open_water_index(k, track_ts, px, py, model, len(ring_ids))
+        heading = model.heading_at(float(track_ts[k]))  # type: ignore[attr-defined]
+        return ring_ids, all_states[part], (float(px[k]), float(py[k])), float(heading)
+
+    def _slot_ring(
+        self,
+        now: float,
+        reason: str,
+        current: TaskState | None,
+        live: tuple[int, ...],
+        all_states: np.ndarray,
+        track_ts: np.ndarray,
+        px: np.ndarray,
+        py: np.ndarray,
+    ) -> tuple[tuple[int, ...], np.ndarray, tuple[float, float], float]:
+        """The earliest ring every member can close in time (agents.hunting.ring).
+
+        A replan keeps the current base point while the new track still passes it and
+        the (possibly changed) members can still fill its points in time, so the ring
+        is not dragged along by prediction noise or rebuilt from scratch on a failure.
+        """
+        cfg = self.config
+        if current is not None and cfg.keep_base_point and reason != "initial":
+            kept = self._keep_ring(now, current, live, all_states, track_ts, px, py)
+            if kept is not None:
+                return kept
+        ring = earliest_ring(
+            all_states,
+            track_ts,
+            px,
+            py,
+            now,
+            cfg.r_h,
+            cfg.arrival_margin_s,
+            self.limits,
+            self.clearance,
+            cfg.slot_clearance_m,
+            cfg.min_ring_auvs,
+        )
+        if ring is None:  # nothing closes in time: the paper's point, all hands
+            heads = track_headings(px, py)
+            idx, times = encounter_points(
+                all_states, track_ts, np.column_stack((px, py)), self.limits, now
+            )
+            k = base_point_index(idx, times)
+            return live, all_states, (float(px[k]), float(py[k])), float(heads[k])
+        ids = tuple(live[i] for i in ring.members)
+        return ids, all_states[list(ring.members)], ring.base, ring.heading
+
+    def _keep_ring(
+        self,
+        now: float,
+        current: TaskState,
+        live: tuple[int, ...],
+        all_states: np.ndarray,
+        track_ts: np.ndarray,
+        px: np.ndarray,
+        py: np.ndarray,
+    ) -> tuple[tuple[int, ...], np.ndarray, tuple[float, float], float] | None:
+        cfg = self.config
+        bx, by = current.base_point
+        d = np.hypot(px - bx, py - by)
+        j = int(np.argmin(d))
+        if d[j] > cfg.deviation_m or j == 0:
+            return None
+        members = [k for k, aid in enumerate(live) if aid in dict(current.assignment)]
+        if len(members) < min(cfg.min_ring_auvs, len(live)):
+            return None
+        states = all_states[members]
+        pts = potential_points(current.base_point, current.target_heading, cfg.r_h, len(members))
+        reach = reach_times(states, pts[:, 0], pts[:, 1], self.limits)
+        slack = track_ts[j] - now - cfg.arrival_margin_s
+        already = np.hypot(
+            pts[None, :, 0] - states[:, None, 0], pts[None, :, 1] - states[:, None, 1]
+        )
+        allowed = (reach <= max(slack, 0.0)) | (already <= cfg.r_h)
+        rows, cols = linear_sum_assignment(~allowed)
+        if not allowed[rows, cols].all():
+            return None
+        ids = tuple(live[k] for k in members)
+        return ids, states, current.base_point, current.target_heading
+
+    def _in_time(
+        self,
+        cols: np.ndarray,
+        states: np.ndarray,
+        points: np.ndarray,
+        base: tuple[float, float],
+        track_ts: np.ndarray,
+        px: np.ndarray,
+        py: np.ndarray,
+        now: float,
+    ) -> np.ndarray:
+        """The configured assignment if it gets everyone there in time, else the bottleneck one."""
+        reach = reach_times(states, points[:, 0], points[:, 1], self.limits)
+        j = int(np.argmin(np.hypot(px - base[0], py - base[1])))
+        slack = track_ts[j] - now - self.config.arrival_margin_s
+        if (reach[np.arange(len(cols)), cols] <= slack).all():
+            return cols
+        best = bottleneck_assignment(reach)
+        late_now = reach[np.arange(len(cols)), cols].max()
+        return best if reach[np.arange(len(best)), best].max() < late_now else cols
+
+    def _open_water_index(
+        self, k: int, ts: np.ndarray, px: np.ndarray, py: np.ndarray, model: object, m: int
+    ) -> int:
+        """The first track index from k on whose potential points all lie in open water.
+
+        A point next to a rock cannot be held (the AUV has to keep its clearance), and
+        one inside a rock cannot be reached at all, so the ring moves on down the track
+        (later is still in time). Falls back to k when no later point qualifies.
+        """
+        need = self.config.slot_clearance_m
+        if self.clearance is None or need <= 0.0:
+            return k
+        for j in range(k, len(ts)):
+            heading = model.heading_at(float(ts[j]))  # type: ignore[attr-defined]
+            pts = potential_points((float(px[j]), float(py[j])), heading, self.config.r_h, m)
+            if (self.clearance(pts[:, 0], pts[:, 1]) >= need).all():
+                return j
+        return k
 
     def _clip_to_area(
         self, ts: np.ndarray, px: np.ndarray, py: np.ndarray

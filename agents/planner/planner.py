@@ -132,11 +132,21 @@ class Planner:
         a = np.array(rows, dtype=float)
         return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3], np.full(a.shape[0], self.config.r_d_m))
 
-    def _desired_speed(self, dist: float, final_goal: bool) -> float:
-        """Cruise at v_max; towards a final goal, no faster than a stop at it allows."""
+    def _desired_speed(
+        self, dist: float, final_goal: bool, goal_speed: float | None = None
+    ) -> float:
+        """Cruise at v_max; towards a final goal, no faster than a stop at it allows.
+
+        A moving goal (a slot of a ring that moves with the target) is caught up
+        with like a final goal, but relative to its own speed: at the goal the
+        AUV matches the goal's speed instead of stopping.
+        """
+        brake = math.sqrt(2.0 * self.limits.a_max * max(dist, 0.0))
+        if goal_speed is not None:
+            return min(self.limits.v_max, goal_speed + brake)
         if not final_goal:
             return self.limits.v_max
-        return min(self.limits.v_max, math.sqrt(2.0 * self.limits.a_max * max(dist, 0.0)))
+        return min(self.limits.v_max, brake)
 
     def _fallback(self, x: float, y: float, phi: float) -> tuple[float, float]:
         """Full deceleration and a turn towards the side with more free water."""
@@ -245,16 +255,22 @@ class Planner:
         obstacles: Sequence[ObstacleTrack] = (),
         neighbours: Sequence[NeighbourTrack] = (),
         final_goal: bool = False,
+        goal_velocity: tuple[float, float] | None = None,
     ) -> Plan:
         """One control cycle: the (v, w) set-point to hold until the next call, and why.
 
         `goal` is the global goal this cycle (potential point or target); with
-        `final_goal` the AUV slows to stop within goal_tolerance_m of it.
+        `final_goal` the AUV slows to stop within goal_tolerance_m of it. A
+        `goal_velocity` marks a moving goal: the AUV closes on it and then
+        matches its speed (never "arrives").
         """
         cfg = self.config
         self._counters["cycles"] += 1
         goal = (float(goal[0]), float(goal[1]))
         dist = math.hypot(goal[0] - x, goal[1] - y)
+        goal_speed = None if goal_velocity is None else math.hypot(*goal_velocity)
+        if goal_speed is not None:
+            final_goal = False
         if final_goal and dist <= cfg.goal_tolerance_m:
             if not self._arrived:
                 self._counters["arrivals"] += 1
@@ -313,7 +329,9 @@ class Planner:
         span = cfg.horizon_s if cfg.improved_window else cfg.control_period_s
         window = velocity_window(v, w, self.limits, span)
         v_axis, w_axis = window_axes(window, cfg.v_samples, cfg.w_samples)
-        v_des = self._desired_speed(dist, final_goal)  # slowing is for the final goal only
+        v_des = self._desired_speed(
+            dist, final_goal, goal_speed
+        )  # slowing is for the final goal only
         ev = self._core.evaluate(
             x,
             y,

@@ -1,0 +1,99 @@
+"""Live swarm: leader failover after SIGKILL, restart, and no orphans however the launcher ends.
+
+Real processes over Zenoh on free loopback ports; every test uses a unique
+swarm id and cleans up whatever it started (tests/live_swarm.py).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import time
+
+import pytest
+
+from tests.live_swarm import LiveSwarm, swarm_pids, wait_for
+
+pytestmark = pytest.mark.live
+
+SPEED = 2.0
+# SIGKILL -> the token vanishes (ms) -> a follower campaigns within peer_lost_delay_max_s
+# (2 s sim = 1 s wall at speed 2) -> PreVote + vote (ms). 6 s wall leaves room for a
+# loaded machine and one split vote.
+FAILOVER_BOUND_S = 6.0
+
+
+def test_sigkill_leader_new_leader_agreed_survivors_move_restart_and_no_orphans(tmp_path):
+    with LiveSwarm(tmp_path, "--keep-running", "--duration", "100000", speed=SPEED) as sw:
+        ids = sw.ids
+        got = sw.wait_agreed(ids, 30)
+        assert got is not None, "no leader agreed by all five AUVs"
+        old, old_term = got
+
+        # the status command shows the same picture
+        st = json.loads(sw.cli("status", "--json").stdout)
+        assert st["leader"] == old and st["term"] == old_term
+        assert set(st["nodes"]) == {str(i) for i in ids}
+        assert all(n["alive"] and n["pose"] is not None for n in st["nodes"].values())
+
+        survivors = [a for a in ids if a != old]
+        before = {a: sw.watcher.nodes()[a].pose for a in survivors}
+        old_pid = sw.watcher.nodes()[old].pid
+        t_kill = time.monotonic()
+        r = sw.cli("kill", str(old))
+        assert r.returncode == 0, r.stderr
+        new = sw.wait_agreed(survivors, FAILOVER_BOUND_S, lambda lead, term: term > old_term)
+        elapsed = time.monotonic() - t_kill
+        assert new is not None, f"survivors did not agree on a new leader in {elapsed:.1f} s"
+        assert new[0] != old and new[0] in survivors
+        assert wait_for(lambda: old not in sw.watcher.peers(), 2), "dead AUV still seen alive"
+        assert not any(p == old_pid for p in swarm_pids(sw.name))
+
+        # the survivors keep hunting: each has moved on since the kill
+        time.sleep(2.0)
+        after = {a: sw.watcher.nodes()[a].pose for a in survivors}
+        for a in survivors:
+            moved = math.hypot(after[a][0] - before[a][0], after[a][1] - before[a][1])
+            assert moved > 1.0, f"AUV{a} moved only {moved:.2f} m after the failover"
+
+        # restart: the AUV comes back as a follower of the current leader
+        r = sw.cli("restart", str(old))
+        assert r.returncode == 0, r.stderr
+        back = sw.wait_agreed(ids, 15)
+        assert back is not None and back[0] != old, "restarted AUV did not rejoin as a follower"
+        node = sw.watcher.nodes()[old]
+        assert node.restarted and node.role == "follower" and node.pid != old_pid
+
+        # the launcher itself is SIGKILLed: every child notices and exits
+        pids = sw.node_pids()[:1] + [n.pid for n in sw.watcher.nodes().values()]
+        assert sw.stop_launcher(signal.SIGKILL) == -signal.SIGKILL
+        gone = wait_for(lambda: not swarm_pids(sw.name), 10)
+        assert gone, f"orphans left: {swarm_pids(sw.name)} of {pids}"
+
+
+def test_launcher_sigterm_stops_all_and_reports(tmp_path):
+    with LiveSwarm(tmp_path, "--keep-running", "--duration", "100000", speed=SPEED) as sw:
+        assert sw.wait_agreed(sw.ids, 30) is not None
+        assert len(swarm_pids(sw.name)) == 1 + 1 + len(sw.ids)  # launcher, world, AUVs
+        time.sleep(1.0)  # the world learns the leader from the AUVs' state messages
+        rc = sw.stop_launcher(signal.SIGTERM)
+        assert rc == 143
+        assert not swarm_pids(sw.name), "children left after SIGTERM"
+        assert not (tmp_path / f"{sw.name}.json").exists(), "registry entry not removed"
+        result = json.loads(sw.out.read_text())
+        assert result["outcome"] == "interrupted"
+        assert result["leaders"], "the result records the elected leader"
+        assert result["live"]["stop"].startswith("interrupted")
+
+
+def test_mission_end_exits_zero_with_result(tmp_path):
+    with LiveSwarm(tmp_path, "--duration", "12", speed=4.0) as sw:
+        assert wait_for(lambda: sw.proc.poll() is not None, 60), "mission did not end"
+        assert sw.proc.returncode == 0, sw.err.read_text()[-2000:]
+        r = json.loads(sw.out.read_text())
+        assert r["sim_time_s"] == pytest.approx(12.0, abs=0.11)
+        assert r["outcome"] == "timeout" and r["success"] is False
+        assert r["travel_distance_m"] > 5 * 12 * 0.5  # five AUVs under way
+        assert r["leaders"] and r["leaders"][0]["term"] >= 1
+        assert wait_for(lambda: not swarm_pids(sw.name), 5), "children left after the mission"
