@@ -428,7 +428,8 @@ class Launcher:
                 self.event(f"AUV{c.node} vehicle failed (scenario); its process stopped")
             elif rc == 0:
                 c.state = "exited"
-                self.event(f"AUV{c.node} process exited")
+                if self.view.result is None:  # at the mission's end AUV nodes exit on their own
+                    self.event(f"AUV{c.node} process exited")
             else:
                 c.state = "crashed"
                 self.stop_reason = f"AUV{c.node} crashed ({_rc_text(rc)})"

@@ -41,11 +41,13 @@ from swarm.hosts import AuvHost
 from swarm.live_messages import (
     OPERATOR_ID,
     FailNotice,
+    MissionResult,
     Netem,
     NodeStatus,
     apply_netem,
     counts,
     link_faults,
+    result_key,
     status_key,
 )
 from swarm.node_common import (
@@ -54,6 +56,7 @@ from swarm.node_common import (
     load_for_node,
     node_seed,
     parse_partition,
+    zenoh_mode,
 )
 from swarm.runner import agent_params
 from swarm.zenohbus import ZenohBus, open_session
@@ -141,7 +144,7 @@ class AuvNode:
         )
         if args.partition:
             self.faults.partition(parse_partition(args.partition))
-        self.session = open_session(args.listen, args.connect)
+        self.session = open_session(args.listen, args.connect, mode=zenoh_mode(args))
         self.bus = ZenohBus(
             self.session,
             self.id,
@@ -164,6 +167,7 @@ class AuvNode:
         self.bus.subscribe(self.keys.obs(self.id), self._on_obs)
         self.bus.subscribe(self.keys.control("netem"), self._on_netem)
         self.bus.subscribe(self.keys.control("fail"), self._on_fail)
+        self.bus.subscribe(result_key(self.keys), self._on_result)
         self.bus.on_peer_lost = self._on_peer_lost
         self.bus.after_dispatch = self._check_view
 
@@ -223,6 +227,17 @@ class AuvNode:
                 file=sys.stderr,
             )
             self.lifetime.stop("vehicle failed", EXIT_VEHICLE_FAILED)
+
+    def _on_result(self, key: str, payload: bytes) -> None:
+        """The world published the mission's result: nothing is left to do."""
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        if not isinstance(r.msg, MissionResult) or r.sender != WORLD_ID:
+            self._count("mismatched")
+            return
+        if self.lifetime is not None:
+            self.lifetime.stop("mission over")
 
     def _count(self, what: str) -> None:
         if self.host is not None:

@@ -44,6 +44,13 @@ def add_node_options(p: argparse.ArgumentParser, methods: list[str]) -> None:
         metavar="EP",
         help="Zenoh endpoint to connect to (a peer or a `swarm router`); repeatable",
     )
+    p.add_argument(
+        "--mode",
+        choices=["peer", "client"],
+        default=None,
+        help="Zenoh mode (default: peer when --listen is given, else client: a node that"
+        " listens nowhere is reached through the router it connects to)",
+    )
     add_fault_options(p)
     p.add_argument(
         "--set",
@@ -161,3 +168,11 @@ class Lifetime:
         for sig in (signal.SIGTERM, signal.SIGINT):
             with contextlib.suppress(Exception):
                 self.loop.remove_signal_handler(sig)
+
+
+def zenoh_mode(args: argparse.Namespace) -> str:
+    """Peer when the node listens; client otherwise (a router routes for clients, while
+    peers that listen nowhere cannot be reached by the peers a router introduces)."""
+    if args.mode:
+        return str(args.mode)
+    return "peer" if args.listen else "client"

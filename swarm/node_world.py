@@ -55,7 +55,7 @@ from swarm.live_messages import (
     result_key,
     world_status_key,
 )
-from swarm.node_common import Lifetime, load_for_node, node_seed, parse_partition
+from swarm.node_common import Lifetime, load_for_node, node_seed, parse_partition, zenoh_mode
 from swarm.runner import world_setup
 from swarm.zenohbus import ZenohBus, open_session
 from world.simulation import World
@@ -87,7 +87,7 @@ class WorldNode:
         )
         if args.partition:
             self.faults.partition(parse_partition(args.partition))
-        self.session = open_session(args.listen, args.connect)
+        self.session = open_session(args.listen, args.connect, mode=zenoh_mode(args))
         self.bus = ZenohBus(
             self.session,
             WORLD_ID,

@@ -157,7 +157,9 @@ def test_hysteresis_prevents_flapping_under_jitter() -> None:
     flips = {}
     for method in ("optimal", "polar"):
         for hysteresis in (0.0, 0.2):
-            cfg = dataclasses.replace(HuntingConfig(), assignment=method, hysteresis=hysteresis)
+            cfg = dataclasses.replace(
+                HuntingConfig(), assignment=method, hysteresis=hysteresis, min_track_s=0.0
+            )
             hp = HuntPlanner(cfg, LIM, ids)
             rng = np.random.default_rng(5)
             task, changes = None, 0

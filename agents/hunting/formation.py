@@ -108,6 +108,20 @@ class HuntingConfig:
         "earliest track point where every AUV can reach its own potential point in time "
         "(agents.hunting.ring; our refinement, the default)",
     )
+    min_track_s: float = param(
+        4.0,
+        min=0.0,
+        unit="s",
+        help="The leader makes its first plan once the target's track spans this long; "
+        "until then AUVs track the target (our choice).",
+    )
+    planning_speed_factor: float = param(
+        0.85,
+        min=0.1,
+        max=1.0,
+        help="Reach times for the ring are computed at this fraction of the cruise speed: "
+        "straight-line times are optimistic (our choice).",
+    )
     arrival_margin_s: float = param(
         10.0,
         min=0.0,

@@ -19,6 +19,7 @@ margin, so AUVs do not swap points back and forth on noise.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping
 from typing import NamedTuple
@@ -63,6 +64,11 @@ class HuntPlanner:
         self.limits = limits
         self.area = area
         self.clearance = clearance
+        # Straight-line reach times are optimistic (obstacles, slowing at the slot): plan
+        # with a derated cruise speed.
+        self._planning_limits = dataclasses.replace(
+            limits, v_max=limits.v_max * config.planning_speed_factor
+        )
         self.auv_ids = tuple(sorted(set(auv_ids)))
         validate_formation(config, len(self.auv_ids))
         self._predictor = PolynomialPredictor(config.prediction)
@@ -129,8 +135,8 @@ class HuntPlanner:
         there is nothing to plan with (no target observation, no live AUV).
         """
         live = tuple(sorted(i for i in set(live_ids) if i in auv_states))
-        if not live or not self._t:
-            return None
+        if not live or not self._t or self._t[-1] - self._t[0] < self.config.min_track_s:
+            return None  # too short a track to tell where the target is going
         reason = self.replan_reason(now, live, current)
         if reason is None:
             return None
@@ -276,7 +282,7 @@ class HuntPlanner:
             return None
         states = all_states[members]
         pts = potential_points(current.base_point, current.target_heading, cfg.r_h, len(members))
-        reach = reach_times(states, pts[:, 0], pts[:, 1], self.limits)
+        reach = reach_times(states, pts[:, 0], pts[:, 1], self._planning_limits)
         slack = track_ts[j] - now - cfg.arrival_margin_s
         already = np.hypot(
             pts[None, :, 0] - states[:, None, 0], pts[None, :, 1] - states[:, None, 1]
@@ -300,7 +306,7 @@ class HuntPlanner:
         now: float,
     ) -> np.ndarray:
         """The configured assignment if it gets everyone there in time, else the bottleneck one."""
-        reach = reach_times(states, points[:, 0], points[:, 1], self.limits)
+        reach = reach_times(states, points[:, 0], points[:, 1], self._planning_limits)
         j = int(np.argmin(np.hypot(px - base[0], py - base[1])))
         slack = track_ts[j] - now - self.config.arrival_margin_s
         if (reach[np.arange(len(cols)), cols] <= slack).all():
