@@ -302,10 +302,8 @@ def encircled(
         return EncirclementCheck(False, TWO_PI, np.zeros(0), False, 0)
     radial = np.hypot(p[:, 0] - target_xy[0], p[:, 1] - target_xy[1]) - criteria.radius_m
     on_ring = np.abs(radial) <= criteria.radius_tol_m
-    if criteria.require_all_live and not on_ring.all():
-        ring = p[:0]
-    else:
-        ring = p[on_ring]
+    all_needed = criteria.require_all_live and not on_ring.all()
+    ring = p[:0] if all_needed else p[on_ring]
     n = int(ring.shape[0])
     if n == 0:
         return EncirclementCheck(False, TWO_PI, radial, False, 0)
