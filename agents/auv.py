@@ -49,6 +49,7 @@ class AgentParams:
     hunt_period_s: float = 1.0
     standoff_m: float = 30.0
     standoff_band_m: float = 10.0
+    await_plan_s: float = 15.0  # CPPPEA: wait this long for a plan before tracking instead
     seed: int = 0
     publish_plan: bool = False  # send PlanView messages for a viewer
     fix_sigma_m: float = 2.0  # std of the external target fix (the sensor's spec)
@@ -310,6 +311,8 @@ class AuvAgent:
                 if g.moving:
                     return (float(g.x), float(g.y)), False, (g.vx, g.vy)
                 return (float(g.x), float(g.y)), True, None
+            if now < self.p.await_plan_s:
+                return None, False, None  # hold still until the leader's first plan
         if tgt is None:
             return None, False, None
         # Tracking hunting (the paper's baseline): steer at the target's current position at

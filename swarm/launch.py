@@ -32,6 +32,7 @@ import secrets
 import shutil
 import signal
 import socket
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -156,8 +157,6 @@ class View:
 
 class Launcher:
     def __init__(self, args: argparse.Namespace) -> None:
-        import subprocess  # noqa: F401 - fail early if unavailable
-
         self.args = args
         self.scenario = resolve_scenario(args.scenario)
         overrides = parse_overrides(args.set) or None
@@ -185,6 +184,8 @@ class Launcher:
         self.stop_reason = ""
         self.exit_code = 0
         self._pipe_r, self._pipe_w = os.pipe()
+        self.session: Any = None
+        self.bus: ZenohBus | None = None
         self._last_leader: tuple[int, int] | None = None
         self._status_shown = False
         self._tty = sys.stderr.isatty()
@@ -241,8 +242,6 @@ class Launcher:
         return Child(f"auv{aid}", aid, argv, self.logdir / f"auv{aid}.log")
 
     def spawn(self, child: Child, restarted: bool = False) -> None:
-        import subprocess
-
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(
             [str(REPO_ROOT), *filter(None, [env.get("PYTHONPATH")])]
@@ -251,19 +250,43 @@ class Launcher:
         argv = [sys.executable, "-m", "swarm.cli", *child.argv]
         if restarted:
             argv.append("--restarted")
+        # The world's stdout (e.g. the Rerun web viewer's URL) is shown to the user;
+        # everything else a child says goes to its log file.
+        show = child.node == 0
         with open(child.log, "ab") as log:
             child.proc = subprocess.Popen(
                 argv,
                 stdin=subprocess.DEVNULL,
-                stdout=log,
+                stdout=subprocess.PIPE if show else log,
                 stderr=log,
                 pass_fds=(self._pipe_r,),
                 start_new_session=True,
                 env=env,
             )
+        if show:
+            fd = child.proc.stdout.fileno()
+            os.set_blocking(fd, False)
+            asyncio.get_running_loop().add_reader(fd, self._on_child_stdout, child)
         child.state = "running"
         child.stopping = False
         child.rc = None
+
+    def _on_child_stdout(self, child: Child) -> None:
+        stream = child.proc.stdout
+        try:
+            data = os.read(stream.fileno(), 65536)
+        except BlockingIOError:
+            return
+        except OSError:
+            data = b""
+        if not data:
+            asyncio.get_running_loop().remove_reader(stream.fileno())
+            return
+        with open(child.log, "ab") as log:
+            log.write(data)
+        for line in data.decode(errors="replace").splitlines():
+            if line.strip():
+                self.event(f"{child.name}: {line.strip()}")
 
     def write_registry(self) -> None:
         registry.write(
@@ -469,11 +492,11 @@ class Launcher:
 
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             loop.add_signal_handler(sig, on_signal, sig)
-        self._attach_bus(loop)
         self.children["world"] = self._world_child()
         for aid in self.ids:
             self.children[f"auv{aid}"] = self._auv_child(aid)
         try:
+            self._attach_bus(loop)
             for c in self.children.values():
                 self.spawn(c)
             self.write_registry()
@@ -505,12 +528,20 @@ class Launcher:
             self.clear_status()
             os.close(self._pipe_w)  # children see end of file and exit on their own
             await _terminate([c for c in self.children.values() if c.running()], GRACE_S)
+            world = self.children.get("world")
+            if world is not None and world.proc is not None and world.proc.stdout is not None:
+                self._on_child_stdout(world)  # the last words
+                with contextlib.suppress(Exception):
+                    loop.remove_reader(world.proc.stdout.fileno())
+                world.proc.stdout.close()
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 loop.remove_signal_handler(sig)
             registry.remove(self.swarm)
-            self.bus.close()
-            with contextlib.suppress(Exception):
-                self.session.close()
+            if self.bus is not None:
+                self.bus.close()
+            if self.session is not None:
+                with contextlib.suppress(Exception):
+                    self.session.close()
             os.close(self._pipe_r)
         return self.report()
 

@@ -16,6 +16,10 @@ sooner when the consensus node's next deadline is nearer, so elections and
 heartbeats are not quantised by world ticks. A peer's liveliness token
 vanishing is passed to the agent at once (`on_peer_lost`).
 
+End. The node exits 0 when the world publishes the mission's result (or on
+SIGTERM, or when its launcher goes), and 3 when the world reports its vehicle
+failed per the scenario.
+
 Restart. A restarted process starts a fresh `RaftNode` (term 0, no vote): it
 does not persist Raft's term and vote across processes. It rejoins as a
 follower, learns the term from the leader's next heartbeat, and PreVote plus
@@ -31,6 +35,7 @@ import math
 import os
 import sys
 import time
+import traceback
 
 from agents.auv import AuvAgent
 from agents.messages import Observation
@@ -64,6 +69,7 @@ from swarm.zenohbus import ZenohBus, open_session
 TIMER_S = 0.02  # sim seconds between timer calls (at most)
 STATUS_PERIOD_S = 0.25  # wall seconds between node status messages
 MAX_LATENCY_SAMPLES = 256  # per status message
+MAX_CLOCK_JUMP_S = 30.0  # sim seconds an observation may be ahead of the node's clock
 
 
 class SimClock:
@@ -80,13 +86,21 @@ class SimClock:
     def synced(self) -> bool:
         return self._base_t is not None
 
-    def observe(self, t: float) -> None:
-        """An observation stamped with sim time t has just arrived."""
+    def observe(self, t: float) -> bool:
+        """An observation stamped with sim time t has just arrived; False if implausible.
+
+        Once synced, a stamp far ahead of this clock is not the world's time (the
+        world never jumps forward; it only lags) and is ignored: one forged message
+        must not push the consensus timers into the far future for good.
+        """
         first = self._base_t is None
+        if not first and t > self.now() + MAX_CLOCK_JUMP_S:
+            return False
         self._base_t = t
         self._base_mono = time.monotonic()
         if first:
             self._last = t  # nothing has used the clock yet: adopt the world's time outright
+        return True
 
     def now(self) -> float:
         mono = time.monotonic()
@@ -158,7 +172,6 @@ class AuvNode:
         self._tap_codec = Codec(args.swarm)  # decodes obs for the clock; the host counts drops
         self.host_obs_handler: Handler | None = None
         self.host: AuvHost | None = None
-        self._pre_host_drops = 0
         self.nonces: set[int] = set()
         self.seq = 0
         self._view: tuple[str, int, int | None] = ("", -1, None)
@@ -176,9 +189,9 @@ class AuvNode:
         codec = self._tap_codec if self.host is not None else self.codec
         r = codec.decode(payload)
         if r is not None and r.sender == WORLD_ID and isinstance(r.msg, Observation):
-            if r.msg.t >= 0.0:
-                self.clock.observe(r.msg.t)
-            if self.host is None:
+            if r.msg.t < 0.0 or not self.clock.observe(r.msg.t):
+                self._count("clock_jump")
+            if self.host is None and self.clock.synced:
                 self._start_host()
         if self.host is not None and self.host_obs_handler is not None:
             self.host_obs_handler(key, payload)
@@ -293,7 +306,12 @@ class AuvNode:
         while True:
             host = self.host
             if host is not None:
-                host.on_timer()
+                try:
+                    host.on_timer()
+                except Exception:  # noqa: BLE001 - count and go on, like a bad message
+                    self.bus.stats["handler_error"] += 1
+                    if self.bus.stats["handler_error"] == 1:
+                        traceback.print_exc(file=sys.stderr)
                 self._check_view()
             step = TIMER_S
             if host is not None:

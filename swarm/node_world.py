@@ -115,6 +115,7 @@ class WorldNode:
         self.behind_s = 0.0
         self.behind_max_s = 0.0
         self.late_ticks = 0
+        self._warned_behind = False
         self.recorder: Any = None
         self.t_wall0 = time.monotonic()
 
@@ -253,6 +254,13 @@ class WorldNode:
                 self.behind_max_s = max(self.behind_max_s, self.behind_s)
                 self.late_ticks += 1
                 if self.behind_s > MAX_BEHIND_S:
+                    if not self._warned_behind:
+                        self._warned_behind = True
+                        print(
+                            f"world: {self.behind_s:.2f} s behind the wall-clock pace at speed "
+                            f"{self.speed:g} (the machine is too slow); pacing from now on",
+                            file=sys.stderr,
+                        )
                     t0, k = time.monotonic(), 0  # give up the lost time, do not race to catch up
                 await asyncio.sleep(0)  # let commands and states in
         return self._finish(lifetime)

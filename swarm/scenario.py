@@ -135,6 +135,13 @@ class AgentSection:
         unit="m",
         help="tracking methods: the range to the target an AUV holds once it is there",
     )
+    await_plan_s: float = param(
+        15.0,
+        min=0.0,
+        unit="s",
+        help="CPPPEA methods: an AUV with no plan from a leader yet holds still this long"
+        " after the start, then tracks the target until a plan arrives",
+    )
     standoff_band_m: float = param(
         10.0,
         min=0.0,

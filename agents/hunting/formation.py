@@ -143,6 +143,13 @@ class HuntingConfig:
         help="Potential points must have at least this clearance from static obstacles; the "
         "base point moves on down the predicted track until they do; 0 = off (our addition).",
     )
+    keep_tolerance_m: float = param(
+        15.0,
+        min=0.0,
+        unit="m",
+        help="A replan keeps the base point while the new predicted track passes within this "
+        "distance of it (our choice: half of r_h).",
+    )
     keep_base_point: bool = param(
         True,
         help="On periodic and deviation replans keep the previous base point while the new "

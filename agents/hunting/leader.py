@@ -25,7 +25,6 @@ from collections.abc import Callable, Iterable, Mapping
 from typing import NamedTuple
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from agents.hunting.assignment import (
     assign,
@@ -235,7 +234,7 @@ class HuntPlanner:
         """
         cfg = self.config
         if current is not None and cfg.keep_base_point and reason != "initial":
-            kept = self._keep_ring(now, current, live, all_states, track_ts, px, py)
+            kept = self._keep_ring(now, reason, current, live, all_states, track_ts, px, py)
             if kept is not None:
                 return kept
         ring = earliest_ring(
@@ -264,6 +263,7 @@ class HuntPlanner:
     def _keep_ring(
         self,
         now: float,
+        reason: str,
         current: TaskState,
         live: tuple[int, ...],
         all_states: np.ndarray,
@@ -271,28 +271,30 @@ class HuntPlanner:
         px: np.ndarray,
         py: np.ndarray,
     ) -> tuple[tuple[int, ...], np.ndarray, tuple[float, float], float] | None:
+        """The current ring's base point, if the target is still predicted to pass it.
+
+        Whether the members are in time is not re-judged: a ring moved elsewhere would
+        not make them faster, and moving it sends every AUV on a new course. The ring's
+        members are the current ones still alive (after a failure the points are
+        rebuilt for them round the same base point). A periodic replan judges by the
+        current plan's own track, which the target has not left (else it would be a
+        deviation replan): a fresh fit extrapolates a swerve round a rock and would
+        drag the ring about.
+        """
         cfg = self.config
         bx, by = current.base_point
+        if reason == "periodic" and current.track:
+            tr = np.asarray(current.track, float)
+            px, py, track_ts = tr[:, 1], tr[:, 2], tr[:, 0]
         d = np.hypot(px - bx, py - by)
         j = int(np.argmin(d))
-        if d[j] > cfg.deviation_m or j == 0:
+        if d[j] > cfg.keep_tolerance_m or track_ts[j] <= now:
             return None
         members = [k for k, aid in enumerate(live) if aid in dict(current.assignment)]
         if len(members) < min(cfg.min_ring_auvs, len(live)):
             return None
-        states = all_states[members]
-        pts = potential_points(current.base_point, current.target_heading, cfg.r_h, len(members))
-        reach = reach_times(states, pts[:, 0], pts[:, 1], self._planning_limits)
-        slack = track_ts[j] - now - cfg.arrival_margin_s
-        already = np.hypot(
-            pts[None, :, 0] - states[:, None, 0], pts[None, :, 1] - states[:, None, 1]
-        )
-        allowed = (reach <= max(slack, 0.0)) | (already <= cfg.r_h)
-        rows, cols = linear_sum_assignment(~allowed)
-        if not allowed[rows, cols].all():
-            return None
         ids = tuple(live[k] for k in members)
-        return ids, states, current.base_point, current.target_heading
+        return ids, all_states[members], current.base_point, current.target_heading
 
     def _in_time(
         self,
