@@ -82,16 +82,42 @@ def limits_of(s: Scenario) -> VehicleLimits:
     return VehicleLimits(v_max=v.v_max, w_max=v.w_max, a_max=v.a_max, alpha_max=v.alpha_max)
 
 
+def initial_states(
+    s: Scenario, chart: Any, seed: int
+) -> tuple[tuple[tuple[float, float, float, float], ...], tuple[float, float, float]]:
+    """AUV (x, y, heading, speed) and target (x, y, heading), perturbed per `s.perturb`.
+
+    Perturbed positions that land in an obstacle keep the table's position.
+    """
+    p = s.perturb
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x1D]))
+    n = len(s.auvs) + 1
+    dxy = (
+        rng.normal(0.0, p.initial_position_m, (n, 2)) if p.initial_position_m else np.zeros((n, 2))
+    )
+    dh = rng.normal(0.0, p.initial_heading_rad, n) if p.initial_heading_rad else np.zeros(n)
+    pts = [(a.x, a.y, a.heading) for a in s.auvs] + [(s.target.x, s.target.y, s.target.heading)]
+    out = []
+    for (x, y, h), (ex, ey), eh in zip(pts, dxy, dh, strict=True):
+        nx, ny = x + float(ex), y + float(ey)
+        if not bool(chart.inside(nx, ny)) or bool(chart.is_occupied(nx, ny)):
+            nx, ny = x, y
+        out.append((nx, ny, h + float(eh)))
+    auvs = tuple((x, y, h, a.speed) for (x, y, h), a in zip(out[:-1], s.auvs, strict=True))
+    return auvs, out[-1]
+
+
 def world_setup(loaded: LoadedScenario, seed: int) -> WorldSetup:
     s = loaded.config
     t = s.target
+    auvs, (tx, ty, th) = initial_states(s, loaded.chart, seed)
     return WorldSetup(
         chart=loaded.chart,
         dt=s.world.dt_s,
         auv_ids=tuple(a.id for a in s.auvs),
-        auv_init=tuple((a.x, a.y, a.heading, a.speed) for a in s.auvs),
+        auv_init=auvs,
         limits=limits_of(s),
-        target=TargetSetup(t.x, t.y, t.heading, t.speed, t.max_speed, t.goal, t.behaviour),
+        target=TargetSetup(tx, ty, th, t.speed, t.max_speed, t.goal, t.behaviour),
         obstacles=s.obstacles,
         sonar=s.sensing.sonar,
         criteria=s.success,

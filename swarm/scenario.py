@@ -152,6 +152,25 @@ class AgentSection:
 
 
 @dataclass(frozen=True)
+class PerturbSection:
+    initial_position_m: float = param(
+        0.0,
+        min=0.0,
+        max=50.0,
+        unit="m",
+        help="std of a random offset (per axis, from the seed) added to every AUV's and the"
+        " target's initial position; 0 = the table's positions exactly",
+    )
+    initial_heading_rad: float = param(
+        0.0,
+        min=0.0,
+        max=1.0,
+        unit="rad",
+        help="std of a random offset (from the seed) added to every initial bow angle",
+    )
+
+
+@dataclass(frozen=True)
 class FailureSpec:
     at_s: float = param(0.0, min=0.0, unit="s", help="when the AUV fails")
     who: str = param(
@@ -192,6 +211,7 @@ class Scenario:
     hunting: HuntingConfig = field(default_factory=HuntingConfig)
     network: LinkFaults = field(default_factory=LinkFaults)
     failures: tuple[FailureSpec, ...] = param((), help="scheduled AUV failures")
+    perturb: PerturbSection = field(default_factory=PerturbSection)
 
 
 @dataclass(frozen=True, eq=False)

@@ -32,10 +32,15 @@ def test_straight_line_is_exact_for_both_predictors() -> None:
         assert model.heading_at(100.0) == pytest.approx(np.arctan2(-0.6, 0.8))
 
 
+# The predictor's capability with the paper's freedom of degree (up to a cubic); the
+# project's default caps the degree at 2 for steadier base points in the hunt.
+CUBIC = PredictionConfig(max_degree=3, degree_tolerance=0.1)
+
+
 def test_noise_free_turn_chooses_a_curved_fit_and_beats_constant_velocity() -> None:
     t = np.arange(0.0, 100.0)
     x, y = _circle(t)
-    poly = PolynomialPredictor().fit(t, x, y)
+    poly = PolynomialPredictor(CUBIC).fit(t, x, y)
     cv = ConstantVelocityPredictor().fit(t, x, y)
     assert min(poly.degree) >= 2
     tq = np.array([109.0, 129.0])
@@ -109,7 +114,7 @@ def test_only_the_window_is_used() -> None:
 
 @pytest.fixture(scope="module")
 def rmse() -> dict:
-    return compare_predictors(seed=0)
+    return compare_predictors(seed=0, cfg=PredictionEvalConfig(prediction=CUBIC))
 
 
 def test_polynomial_beats_or_matches_cv_on_turning_paths(rmse: dict) -> None:

@@ -250,7 +250,11 @@ class EncirclementCriteria:
         " gap of at least 144 deg)",
     )
     hold_s: float = param(
-        3.0, min=0.0, unit="s", help="the test must hold this long without a break"
+        5.0,
+        min=0.0,
+        unit="s",
+        help="the test must hold this long without a break (a ring, not a moment when the"
+        " target passes between pursuers)",
     )
     min_auvs: int = param(3, min=1, help="fewest ring AUVs that can form an encirclement")
     require_all_live: bool = param(

@@ -16,10 +16,12 @@ We keep etcd's 100 ms heartbeat but not its 1000 ms election timeout:
   on loss-free links with up to 0.6 s delay): 18 % of elections split with
   [1, 2) s against 6 % here, and the slowest recovery after a heal fell from
   7.6 s to 6.9 s; failover p50 rose from 2.2 s to 2.4 s.
-- peer_lost_delay_max_s = 2.0 s. A liveliness hint (the transport saw the
+- peer_lost_delay_max_s = 0.3 s. A liveliness hint (the transport saw the
   leader's process vanish) replaces the minimum timeout, whose job is to be
-  sure the leader is gone, but keeps the same random spread, or every
-  follower would stand at the same instant.
+  sure the leader is gone, but keeps a random spread, or every follower would
+  stand at the same instant. 0.3 s is wide against a loopback or LAN round trip
+  (a few ms), so a split vote is rare, and it keeps a killed leader's failover
+  near 100 ms live (`swarm bench live`); a split costs one election timeout.
 
 Failover (typically 2-4 s with the hint on such links) is short against a hunt
 of hundreds of seconds.
@@ -66,13 +68,13 @@ class ConsensusConfig:
         " three times the worst one-way delay, keeps split votes rare (our choice)",
     )
     peer_lost_delay_max_s: float = param(
-        2.0,
+        0.3,
         min=0.0,
         max=60.0,
         unit="s",
         help="after the transport reports the leader's liveliness token gone, campaign after a"
-        " random delay in [0, this) instead of a full timeout; 0 means at once. Same spread"
-        " as the election timeout, so followers do not all stand together (our choice)",
+        " random delay in [0, this) instead of a full timeout; 0 means at once. The spread"
+        " keeps followers from all standing together (our choice; see the module doc)",
     )
     vote_retry_s: float = param(
         0.25,

@@ -86,7 +86,7 @@ class HuntingConfig:
         "by more than this fraction (our choice).",
     )
     close_in_m: float = param(
-        30.0,
+        0.0,
         min=0.0,
         unit="m",
         help="Once the target is within this distance of the base point (or past it along the "
@@ -109,11 +109,11 @@ class HuntingConfig:
         "(agents.hunting.ring; our refinement, the default)",
     )
     min_track_s: float = param(
-        4.0,
+        12.0,
         min=0.0,
         unit="s",
-        help="The leader makes its first plan once the target's track spans this long; "
-        "until then AUVs track the target (our choice).",
+        help="The leader makes its first plan once the target's track spans this long, so the "
+        "first ring is not laid on a guess from a few noisy fixes (our choice).",
     )
     planning_speed_factor: float = param(
         0.85,
@@ -148,7 +148,7 @@ class HuntingConfig:
         min=0.0,
         unit="m",
         help="A replan keeps the base point while the new predicted track passes within this "
-        "distance of it (our choice: half of r_h).",
+        "distance of it, ahead of the target (our choice: r_h / 2).",
     )
     keep_base_point: bool = param(
         True,

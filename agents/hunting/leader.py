@@ -234,7 +234,7 @@ class HuntPlanner:
         """
         cfg = self.config
         if current is not None and cfg.keep_base_point and reason != "initial":
-            kept = self._keep_ring(now, reason, current, live, all_states, track_ts, px, py)
+            kept = self._keep_ring(now, current, live, all_states, track_ts, px, py)
             if kept is not None:
                 return kept
         ring = earliest_ring(
@@ -263,7 +263,6 @@ class HuntPlanner:
     def _keep_ring(
         self,
         now: float,
-        reason: str,
         current: TaskState,
         live: tuple[int, ...],
         all_states: np.ndarray,
@@ -276,21 +275,19 @@ class HuntPlanner:
         Whether the members are in time is not re-judged: a ring moved elsewhere would
         not make them faster, and moving it sends every AUV on a new course. The ring's
         members are the current ones still alive (after a failure the points are
-        rebuilt for them round the same base point). A periodic replan judges by the
-        current plan's own track, which the target has not left (else it would be a
-        deviation replan): a fresh fit extrapolates a swerve round a rock and would
-        drag the ring about.
+        rebuilt for them round the same base point). The tolerance can be generous:
+        once the target passes the base point the ring re-centres on the target
+        (`goal_for`), so a target passing off-centre only shifts the AUVs sideways.
         """
         cfg = self.config
         bx, by = current.base_point
-        if reason == "periodic" and current.track:
-            tr = np.asarray(current.track, float)
-            px, py, track_ts = tr[:, 1], tr[:, 2], tr[:, 0]
         d = np.hypot(px - bx, py - by)
         j = int(np.argmin(d))
         if d[j] > cfg.keep_tolerance_m or track_ts[j] <= now:
             return None
-        members = [k for k, aid in enumerate(live) if aid in dict(current.assignment)]
+        # Members: the current ones still alive, and any AUV that joined since.
+        assigned = dict(current.assignment)
+        members = [k for k, aid in enumerate(live) if aid in assigned or aid not in current.live]
         if len(members) < min(cfg.min_ring_auvs, len(live)):
             return None
         ids = tuple(live[k] for k in members)

@@ -52,11 +52,12 @@ class PredictionConfig:
         1, min=0, max=8, help="Lowest polynomial degree tried (1 = straight line; our choice)."
     )
     max_degree: int = param(
-        3,
+        2,
         min=0,
         max=8,
         help="Highest polynomial degree tried; the paper raises the degree until the error "
-        "stops falling, we cap it (our choice).",
+        "stops falling, we cap it (our choice: 2; a cubic chases a target's swerve round a "
+        "rock and throws the base point about).",
     )
     window_fractions: tuple[float, ...] = param(
         (1.0, 0.5, 0.25),
@@ -84,11 +85,12 @@ class PredictionConfig:
         help="Spacing of the held-out splits as a fraction of the held-out span (our choice).",
     )
     degree_tolerance: float = param(
-        0.1,
+        0.5,
         min=0.0,
         max=1.0,
         help="A higher degree is chosen only if it lowers the held-out RMSE by more than "
-        "this fraction of the best lower degree's (prefer simple models; our choice).",
+        "this fraction of the best lower degree's (prefer simple models; our choice: a target "
+        "heading for a goal moves straight between swerves).",
     )
     min_samples: int = param(
         6,
