@@ -122,8 +122,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.what == "planner":
         from swarm.bench_planner import format_planner_bench, run_planner_bench
 
-        result = run_planner_bench(repeats=args.repeats, seed=args.seed)
+        repeats = 200 if args.repeats is None else args.repeats
+        result = run_planner_bench(repeats=repeats, seed=args.seed)
         print(json.dumps(result) if args.json else format_planner_bench(result))
+        return 0
+    if args.what == "sim":
+        from swarm.bench_sim import format_sim_bench, run_sim_bench
+
+        try:
+            auvs = [int(a) for a in args.auvs.split(",") if a.strip()]
+        except ValueError:
+            raise UserError(f"--auvs: expected numbers like 5,10,20,50, got {args.auvs!r}") from None
+        result = run_sim_bench(
+            auvs=auvs,
+            repeats=3 if args.repeats is None else args.repeats,
+            scale_until_s=args.until,
+            progress=not args.json and sys.stderr.isatty(),
+        )
+        print(json.dumps(result) if args.json else format_sim_bench(result))
         return 0
     if args.what == "live":
         from swarm.bench_live import format_live_bench, run_live_bench
@@ -286,15 +302,33 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_chaos)
 
     b = sub.add_parser(
-        "bench", help="benchmarks (planner, live)", description="Measure the project's hot paths."
+        "bench", help="benchmarks (planner, live, sim)", description="Measure the project's hot paths."
     )
     b.add_argument(
         "what",
-        choices=["planner", "live"],
+        choices=["planner", "live", "sim"],
         help="planner: DWA cycle, SAGRRT and DAGRRT times; live: failover, latency and CPU of "
-        "a live swarm",
+        "a live swarm; sim: in-process real-time factor of each scenario and of 5-50 AUVs",
     )
-    b.add_argument("--repeats", type=int, default=200, help="planner: cycles to time (default 200)")
+    b.add_argument(
+        "--repeats",
+        type=int,
+        default=None,
+        help="planner: cycles to time (default 200); sim: runs per figure, median (default 3)",
+    )
+    b.add_argument(
+        "--auvs",
+        default="5,10,20,50",
+        metavar="N,N,...",
+        help="sim: swarm sizes of the scaled table-1 scenario (default 5,10,20,50)",
+    )
+    b.add_argument(
+        "--until",
+        type=float,
+        default=60.0,
+        metavar="SECONDS",
+        help="sim: simulated seconds of each scaled run (default 60)",
+    )
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--kills", type=int, default=10, help="live: SIGKILL failovers (default 10)")
     b.add_argument("--stops", type=int, default=10, help="live: SIGSTOP failovers (default 10)")

@@ -99,7 +99,7 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
             def dec_var(v: Any) -> tuple:
                 if type(v) is not list or len(v) > MAX_SEQUENCE:
                     raise WireError("expected a bounded list")
-                return tuple(dec(x) for x in v)
+                return tuple([dec(x) for x in v])
 
             return (lambda v: [enc(x) for x in v]), dec_var
         pairs = [_compile(a) for a in args]
@@ -107,11 +107,28 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
         def enc_fixed(v: Any) -> list:
             return [e(x) for (e, _), x in zip(pairs, v, strict=True)]
 
-        def dec_fixed(v: Any) -> tuple:
-            if type(v) is not list or len(v) != len(pairs):
-                raise WireError(f"expected a list of {len(pairs)}")
-            return tuple(d(x) for (_, d), x in zip(pairs, v, strict=True))
+        decs = tuple(d for _, d in pairs)
+        arity = len(decs)
 
+        def dec_fixed(v: Any) -> tuple:
+            if type(v) is not list or len(v) != arity:
+                raise WireError(f"expected a list of {arity}")
+            return tuple([d(x) for d, x in zip(decs, v, strict=False)])
+
+        if all(a is float for a in args):
+            # All-float tuples (positions, track points) are most of the wire: msgpack
+            # gives back floats, so one pass of type checks replaces a call per item.
+            isfinite = math.isfinite
+
+            def dec_floats(v: Any) -> tuple:
+                if type(v) is not list or len(v) != arity:
+                    raise WireError(f"expected a list of {arity}")
+                for x in v:
+                    if type(x) is not float or not isfinite(x):
+                        return dec_fixed(v)  # ints to convert, or an error to raise
+                return tuple(v)
+
+            return enc_fixed, dec_floats
         return enc_fixed, dec_fixed
     if dataclasses.is_dataclass(tp):
         return _compile_dataclass(tp)
@@ -137,19 +154,68 @@ def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
     def enc(obj: Any) -> list:
         return [e(getattr(obj, n)) for (e, _), n in zip(convs, names, strict=True)]
 
+    decs = tuple(d for _, d in convs)
+    n_fields = len(decs)
+
     def dec(v: Any) -> Any:
-        if type(v) is not list or not (required <= len(v) <= len(convs)):
+        if type(v) is not list or not (required <= len(v) <= n_fields):
             raise WireError(f"{cls.__name__}: wrong field count")
-        return cls(*(d(x) for (_, d), x in zip(convs, v, strict=False)))
+        return cls(*[d(x) for d, x in zip(decs, v, strict=False)])
 
     _COMPILED[cls] = (enc, dec)
     return enc, dec
 
 
+class DecodeCache:
+    """What each payload decoded to, shared by the codecs of one process.
+
+    The in-memory bus hands the same payload object to every receiver of a
+    publication; with a shared cache the envelope is parsed and validated once
+    and every receiver gets the same (immutable) message. Drops are still
+    counted by each receiving codec. Codecs may share a cache only if they
+    decode alike (same swarm, same kinds). Entries are kept first in, first out
+    up to `max_entries`; an evicted payload is simply decoded again.
+    """
+
+    def __init__(self, max_entries: int = 8192) -> None:
+        self.max_entries = max_entries
+        self._entries: dict[bytes, tuple[str | None, Received | None]] = {}
+        self._signature: tuple[str, tuple[tuple[str, type], ...]] | None = None
+        self.hits = 0
+        self.misses = 0
+
+    def bind(self, swarm: str, kinds: dict[str, type]) -> None:
+        """Check (or set) what the sharing codecs decode like."""
+        sig = (swarm, tuple(sorted(kinds.items())))
+        if self._signature is None:
+            self._signature = sig
+        elif sig != self._signature:
+            raise ValueError("codecs sharing a DecodeCache must have the same swarm and kinds")
+
+    def get(self, data: bytes) -> tuple[str | None, Received | None] | None:
+        hit = self._entries.get(data)
+        if hit is None:
+            self.misses += 1
+        else:
+            self.hits += 1
+        return hit
+
+    def put(self, data: bytes, outcome: tuple[str | None, Received | None]) -> None:
+        entries = self._entries
+        if len(entries) >= self.max_entries:
+            del entries[next(iter(entries))]
+        entries[data] = outcome
+
+
 class Codec:
     """Encodes and decodes envelopes for one swarm; counts what it drops."""
 
-    def __init__(self, swarm: str, message_types: Iterable[type] | None = None) -> None:
+    def __init__(
+        self,
+        swarm: str,
+        message_types: Iterable[type] | None = None,
+        cache: DecodeCache | None = None,
+    ) -> None:
         self.swarm = swarm
         self.kinds: dict[str, type] = {}
         for cls in message_types if message_types is not None else default_message_types():
@@ -159,6 +225,9 @@ class Codec:
             self.kinds[kind] = cls
             _compile_dataclass(cls)
         self.dropped: Counter[str] = Counter()
+        self.cache = cache
+        if cache is not None:
+            cache.bind(swarm, self.kinds)
 
     def encode(self, msg: Any, sender: int, seq: int) -> bytes:
         enc, _ = _COMPILED[type(msg)]
@@ -169,37 +238,44 @@ class Codec:
 
     def decode(self, data: bytes) -> Received | None:
         """Decode one envelope, or count why not and return None."""
+        cache = self.cache
+        if cache is None or type(data) is not bytes:
+            reason, received = self._decode(data)
+        else:
+            hit = cache.get(data)
+            if hit is None:
+                hit = self._decode(data)
+                cache.put(data, hit)
+            reason, received = hit
+        if reason is not None:
+            self.dropped[reason] += 1
+        return received
+
+    def _decode(self, data: bytes) -> tuple[str | None, Received | None]:
+        """(why it was dropped, None) or (None, the decoded envelope)."""
         if len(data) > MAX_PAYLOAD_BYTES:
-            self.dropped["oversized"] += 1
-            return None
+            return "oversized", None
         try:
             env = msgpack.unpackb(data, raw=False, strict_map_key=True, use_list=True)
         except Exception:  # noqa: BLE001 - any parse failure is just malformed input
-            self.dropped["malformed"] += 1
-            return None
+            return "malformed", None
         if type(env) is not list or len(env) != 6:
-            self.dropped["malformed"] += 1
-            return None
+            return "malformed", None
         version, kind, swarm, sender, seq, body = env
         if version != SCHEMA_VERSION:
-            self.dropped["version"] += 1
-            return None
+            return "version", None
         if swarm != self.swarm:
-            self.dropped["foreign"] += 1
-            return None
+            return "foreign", None
         cls = self.kinds.get(kind) if type(kind) is str else None
         if cls is None:
-            self.dropped["unknown_kind"] += 1
-            return None
+            return "unknown_kind", None
         if type(sender) is not int or type(seq) is not int:
-            self.dropped["malformed"] += 1
-            return None
+            return "malformed", None
         try:
             msg = _COMPILED[cls][1](body)
         except (WireError, TypeError, ValueError):
-            self.dropped["invalid"] += 1
-            return None
-        return Received(kind, sender, seq, msg)
+            return "invalid", None
+        return None, Received(kind, sender, seq, msg)
 
     @property
     def dropped_total(self) -> int:

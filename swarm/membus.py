@@ -12,31 +12,30 @@ from __future__ import annotations
 
 import heapq
 from collections import Counter
-from dataclasses import dataclass, field
 
 from swarm.bus import WORLD_ID, Handler, key_matches
 from swarm.faults import FaultModel
 
 
-@dataclass(order=True)
-class _Delivery:
-    t: float
-    seq: int
-    dst: int = field(compare=False)
-    key: str = field(compare=False)
-    payload: bytes = field(compare=False)
-
-
 class MemoryHub:
-    """Routes publications between the nodes of one process on a virtual clock."""
+    """Routes publications between the nodes of one process on a virtual clock.
+
+    Routing is cached: the receivers of a key (at publication) and the handlers of a
+    (node, key) pair (at delivery) are computed once and kept until the next
+    subscription, so a swarm of N nodes does not rescan every subscription for
+    every one of its O(N^2) deliveries. Queue entries are plain tuples
+    (t, seq, dst, key, payload); seq is unique, so ties never compare further.
+    """
 
     def __init__(self, faults: FaultModel | None = None) -> None:
         self.now = 0.0
         self.faults = faults
         self._subs: list[tuple[int, str, Handler]] = []
-        self._queue: list[_Delivery] = []
+        self._queue: list[tuple[float, int, int, str, bytes]] = []
         self._seq = 0
         self._match_cache: dict[tuple[str, str], bool] = {}
+        self._dst_cache: dict[tuple[int, str], list[int]] = {}
+        self._handler_cache: dict[tuple[int, str], list[Handler]] = {}
         self.stats: Counter[str] = Counter()
 
     def bus(self, node_id: int) -> MemoryBus:
@@ -44,6 +43,8 @@ class MemoryHub:
 
     def _subscribe(self, node: int, expr: str, handler: Handler) -> None:
         self._subs.append((node, expr, handler))
+        self._dst_cache.clear()
+        self._handler_cache.clear()
 
     def _matches(self, expr: str, key: str) -> bool:
         ck = (expr, key)
@@ -52,41 +53,62 @@ class MemoryHub:
             hit = self._match_cache[ck] = key_matches(expr, key)
         return hit
 
+    def _receivers(self, src: int, key: str) -> list[int]:
+        """Sorted ids of the nodes other than src subscribed to key."""
+        ck = (src, key)
+        dsts = self._dst_cache.get(ck)
+        if dsts is None:
+            dsts = self._dst_cache[ck] = sorted(
+                {node for node, expr, _ in self._subs if node != src and self._matches(expr, key)}
+            )
+        return dsts
+
+    def _handlers(self, dst: int, key: str) -> list[Handler]:
+        """dst's handlers for key, in subscription order."""
+        ck = (dst, key)
+        hs = self._handler_cache.get(ck)
+        if hs is None:
+            hs = self._handler_cache[ck] = [
+                h for node, expr, h in self._subs if node == dst and self._matches(expr, key)
+            ]
+        return hs
+
     def _publish(self, src: int, key: str, payload: bytes) -> None:
         faults = self.faults
         if faults is not None and not faults.is_up(src):
             self.stats["dropped_src_down"] += 1
             return
         self.stats["published"] += 1
-        dsts = sorted(
-            {node for node, expr, _ in self._subs if node != src and self._matches(expr, key)}
-        )
-        for dst in dsts:
+        now = self.now
+        queue = self._queue
+        push = heapq.heappush
+        for dst in self._receivers(src, key):
             if faults is None or src == WORLD_ID or dst == WORLD_ID:
-                times = [self.now]
-            else:
-                times = faults.deliveries(src, dst, self.now)
-                if not times:
-                    self.stats["dropped_fault"] += 1
+                self._seq += 1
+                push(queue, (now, self._seq, dst, key, payload))
+                continue
+            times = faults.deliveries(src, dst, now)
+            if not times:
+                self.stats["dropped_fault"] += 1
             for t in times:
                 self._seq += 1
-                heapq.heappush(
-                    self._queue, _Delivery(max(t, self.now), self._seq, dst, key, payload)
-                )
+                push(queue, (t if t > now else now, self._seq, dst, key, payload))
 
     def run_until(self, t: float) -> int:
         """Deliver everything due at or before t, in order; returns how many."""
         n = 0
         faults = self.faults
-        while self._queue and self._queue[0].t <= t:
-            d = heapq.heappop(self._queue)
-            self.now = d.t
-            if faults is not None and not faults.is_up(d.dst):
+        queue = self._queue
+        pop = heapq.heappop
+        handlers = self._handlers
+        while queue and queue[0][0] <= t:
+            dt, _, dst, key, payload = pop(queue)
+            self.now = dt
+            if faults is not None and not faults.is_up(dst):
                 self.stats["dropped_dst_down"] += 1
                 continue
-            for node, expr, handler in self._subs:
-                if node == d.dst and self._matches(expr, d.key):
-                    handler(d.key, d.payload)
+            for handler in handlers(dst, key):
+                handler(key, payload)
             n += 1
         self.now = max(self.now, t)
         self.stats["delivered"] += n

@@ -27,7 +27,7 @@ import numpy as np
 from agents.auv import AgentParams, AuvAgent
 from agents.methods import get_method
 from swarm.bus import WORLD_ID, Keys
-from swarm.codec import Codec
+from swarm.codec import Codec, DecodeCache
 from swarm.faults import FaultModel
 from swarm.hosts import AuvHost, WorldHost
 from swarm.membus import MemoryHub
@@ -187,14 +187,22 @@ class InProcessRun:
         self.fault_schedule = loaded.faults
         self.hub = MemoryHub(self.faults)
         self.world = World(world_setup(loaded, self.seed))
-        self.world_host = WorldHost(self.world, self.hub.bus(WORLD_ID), Codec(swarm_id), self.keys)
+        # One decode per publication, shared by its receivers (each still counts its drops).
+        self.decode_cache = DecodeCache()
+        self.world_host = WorldHost(
+            self.world, self.hub.bus(WORLD_ID), Codec(swarm_id, cache=self.decode_cache), self.keys
+        )
         self.hosts: dict[int, AuvHost] = {}
         for a in s.auvs:
             agent = AuvAgent(
                 agent_params(s, a.id, self.method, self.seed, publish_plans), loaded.chart
             )
             self.hosts[a.id] = AuvHost(
-                agent, self.hub.bus(a.id), Codec(swarm_id), self.keys, self._clock
+                agent,
+                self.hub.bus(a.id),
+                Codec(swarm_id, cache=self.decode_cache),
+                self.keys,
+                self._clock,
             )
         self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xF1]))
         self._failures = sorted(s.failures, key=lambda f: f.at_s)
