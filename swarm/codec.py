@@ -103,9 +103,10 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
 
             return (lambda v: [enc(x) for x in v]), dec_var
         pairs = [_compile(a) for a in args]
+        encs = tuple(e for e, _ in pairs)
 
         def enc_fixed(v: Any) -> list:
-            return [e(x) for (e, _), x in zip(pairs, v, strict=True)]
+            return [e(x) for e, x in zip(encs, v, strict=True)]
 
         decs = tuple(d for _, d in pairs)
         arity = len(decs)
@@ -120,6 +121,12 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
             # gives back floats, so one pass of type checks replaces a call per item.
             isfinite = math.isfinite
 
+            def enc_floats(v: Any) -> list:
+                out = list(map(float, v))
+                if len(out) != arity:
+                    raise ValueError(f"expected {arity} values, got {len(out)}")
+                return out
+
             def dec_floats(v: Any) -> tuple:
                 if type(v) is not list or len(v) != arity:
                     raise WireError(f"expected a list of {arity}")
@@ -128,7 +135,7 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
                         return dec_fixed(v)  # ints to convert, or an error to raise
                 return tuple(v)
 
-            return enc_fixed, dec_floats
+            return enc_floats, dec_floats
         return enc_fixed, dec_fixed
     if dataclasses.is_dataclass(tp):
         return _compile_dataclass(tp)
@@ -151,8 +158,26 @@ def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
         if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
     )
 
-    def enc(obj: Any) -> list:
-        return [e(getattr(obj, n)) for (e, _), n in zip(convs, names, strict=True)]
+    encs = tuple((e, n) for (e, _), n in zip(convs, names, strict=True))
+
+    def enc_fields(obj: Any) -> list:
+        return [e(getattr(obj, n)) for e, n in encs]
+
+    enc: Converter = enc_fields
+    params = getattr(cls, "__dataclass_params__", None)
+    if params is not None and params.frozen:
+        # A frozen message is often sent many times (the task state in every heartbeat):
+        # remember the last one encoded. Holding it keeps its id from being reused.
+        last: list[Any] = [None, None]
+
+        def enc_memo(obj: Any) -> list:
+            if obj is last[0]:
+                return last[1]
+            out = enc_fields(obj)
+            last[0], last[1] = obj, out
+            return out
+
+        enc = enc_memo
 
     decs = tuple(d for _, d in convs)
     n_fields = len(decs)

@@ -123,6 +123,12 @@ class AuvHost:
         self.seq = 0
         self.drops: Counter[str] = Counter()
         self.sent: Counter[str] = Counter()
+        self._keys = {
+            "cmd": keys.cmd(self.id),
+            "state": keys.state(self.id),
+            "plan": keys.plan(self.id),
+            "raft": keys.raft("all", self.id),
+        }
         bus.subscribe(keys.obs(self.id), self._on_obs)
         bus.subscribe(keys.state("*"), self._on_peer_msg)
         bus.subscribe(keys.raft(self.id, "*"), self._on_peer_msg)
@@ -161,17 +167,12 @@ class AuvHost:
         self.send(self.agent.on_peer_lost(peer, self.clock()))
 
     def send(self, outs: list[Outbound]) -> None:
-        k = self.keys
+        keys = self._keys
         for o in outs:
             self.seq += 1
-            if o.channel == "cmd":
-                key = k.cmd(self.id)
-            elif o.channel == "state":
-                key = k.state(self.id)
-            elif o.channel == "plan":
-                key = k.plan(self.id)
-            else:
-                key = k.raft("all" if o.to is None else o.to, self.id)
+            key = keys.get(o.channel)
+            if key is None or o.channel == "raft":
+                key = keys["raft"] if o.to is None else self.keys.raft(o.to, self.id)
             self.sent[o.channel] += 1
             self.bus.publish(key, self.codec.encode(o.msg, self.id, self.seq))
 

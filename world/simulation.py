@@ -188,37 +188,31 @@ class World:
         nav = self.rng.normal(0.0, s.nav_noise_m, (2, n)) if s.nav_noise_m > 0 else np.zeros((2, n))
         tvx = float(self.tv[0] * np.cos(self.tphi[0]))
         tvy = float(self.tv[0] * np.sin(self.tphi[0]))
+        target_r = s.metrics.target_radius_m
+        obstacle_rows = [
+            ("obstacle", k, float(ox.vx[k]), float(ox.vy[k]), float(ox.radius[k]))
+            for k in range(nobs)
+        ]
+        # Plain-float lists once per tick, not numpy scalars per AUV (same values).
+        vis, sx, sy = seen.visible.tolist(), seen.x.tolist(), seen.y.tolist()
+        xs, ys = (self.x + nav[0]).tolist(), (self.y + nav[1]).tolist()
+        phis, vs, ws, failed = self.phi.tolist(), self.v.tolist(), self.w.tolist(), self.failed
         out = []
         for i, aid in enumerate(self.ids):
             contacts = []
-            for j in np.flatnonzero(seen.visible[i]):
-                cx, cy = float(seen.x[i, j]), float(seen.y[i, j])
+            row = vis[i]
+            for j, hit in enumerate(row):
+                if not hit:
+                    continue
+                cx, cy = sx[i][j], sy[i][j]
                 if j == 0:
-                    contacts.append(("target", 0, cx, cy, tvx, tvy, s.metrics.target_radius_m))
+                    contacts.append(("target", 0, cx, cy, tvx, tvy, target_r))
                 else:
-                    k = j - 1
-                    contacts.append(
-                        (
-                            "obstacle",
-                            int(k),
-                            cx,
-                            cy,
-                            float(ox.vx[k]),
-                            float(ox.vy[k]),
-                            float(ox.radius[k]),
-                        )
-                    )
+                    kind, k, vx, vy, r = obstacle_rows[j - 1]
+                    contacts.append((kind, k, cx, cy, vx, vy, r))
             out.append(
                 Sensed(
-                    aid,
-                    float(self.x[i] + nav[0, i]),
-                    float(self.y[i] + nav[1, i]),
-                    float(self.phi[i]),
-                    float(self.v[i]),
-                    float(self.w[i]),
-                    tuple(contacts),
-                    fix,
-                    bool(self.failed[i]),
+                    aid, xs[i], ys[i], phis[i], vs[i], ws[i], tuple(contacts), fix, bool(failed[i])
                 )
             )
         return out

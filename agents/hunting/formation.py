@@ -137,7 +137,7 @@ class HuntingConfig:
         "track in time are left out of it while at least this many can (our addition).",
     )
     slot_clearance_m: float = param(
-        10.0,
+        5.0,
         min=0.0,
         unit="m",
         help="Potential points must have at least this clearance from static obstacles; the "
