@@ -68,8 +68,12 @@ def run_sim_bench(
     scale_until_s: float = 60.0,
     method: str = "proposed",
     progress: bool = False,
+    scenario_until_s: float | None = None,
 ) -> dict[str, Any]:
-    """The benchmark's JSON: {"scenarios": {name: {...}}, "scale": [{"auvs": n, ...}]}."""
+    """The benchmark's JSON: {"scenarios": {name: {...}}, "scale": [{"auvs": n, ...}]}.
+
+    Scenarios run to their end unless `scenario_until_s` caps them.
+    """
 
     def say(text: str) -> None:
         if progress:
@@ -85,7 +89,7 @@ def run_sim_bench(
     for name in scenarios:
         say(f"{name} ...")
         loaded = load_scenario(CONFIGS / f"{name}.toml")
-        out["scenarios"][name] = measure(loaded, method, None, None, repeats)
+        out["scenarios"][name] = measure(loaded, method, None, scenario_until_s, repeats)
         say(f"{name}: {out['scenarios'][name]['realtime_factor']}x")
     for n in auvs:
         say(f"{n} AUVs ...")

@@ -132,7 +132,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         try:
             auvs = [int(a) for a in args.auvs.split(",") if a.strip()]
         except ValueError:
-            raise UserError(f"--auvs: expected numbers like 5,10,20,50, got {args.auvs!r}") from None
+            raise UserError(
+                f"--auvs: expected numbers like 5,10,20,50, got {args.auvs!r}"
+            ) from None
         result = run_sim_bench(
             auvs=auvs,
             repeats=3 if args.repeats is None else args.repeats,
@@ -155,6 +157,39 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(result) if args.json else format_live_bench(result))
         return 0
     raise UserError(f"unknown benchmark {args.what!r}")
+
+
+def cmd_experiments(args: argparse.Namespace) -> int:
+    from swarm.experiments import EXPERIMENTS, PAPER_TABLES, run_campaign
+
+    known = sorted({s for s, _ in PAPER_TABLES.values()})
+    scenarios = [s for a in args.scenarios for s in a.split(",") if s]
+    for s in scenarios:
+        if s not in known:
+            raise UserError(f"--scenarios: unknown scenario {s!r}; choose from {', '.join(known)}")
+    experiments = [e for a in args.experiments for e in a.split(",") if e] or list(EXPERIMENTS)
+    for e in experiments:
+        if e not in EXPERIMENTS:
+            raise UserError(
+                f"--experiments: unknown experiment {e!r}; choose from {', '.join(EXPERIMENTS)}"
+            )
+    if args.runs < 1 or (args.jobs is not None and args.jobs < 1):
+        raise UserError("--runs and --jobs must be at least 1")
+    try:
+        camp = run_campaign(
+            args.out,
+            runs=args.runs,
+            workers=args.jobs,
+            scenarios=scenarios or None,
+            experiments=experiments,
+            quick=args.quick,
+            until_s=args.until,
+            progress=not args.no_progress,
+        )
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {len(camp.files)} files to {camp.out_dir} (report: {camp.out_dir / 'report.md'})")
+    return 0
 
 
 # --- live swarm ------------------------------------------------------------------------
@@ -302,7 +337,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_chaos)
 
     b = sub.add_parser(
-        "bench", help="benchmarks (planner, live, sim)", description="Measure the project's hot paths."
+        "bench",
+        help="benchmarks (planner, live, sim)",
+        description="Measure the project's hot paths.",
     )
     b.add_argument(
         "what",
@@ -345,6 +382,46 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
+
+    x = sub.add_parser(
+        "experiments",
+        help="Monte-Carlo runs of the paper's comparisons and beyond: report.md, runs.jsonl, PNGs",
+        description="Run every paper scenario with the methods the paper compares there over N "
+        "seeds (noise and small initial-state perturbations), plus message loss/latency, swarm "
+        "size and assignment sweeps on table 1, in parallel worker processes. Writes "
+        "DIR/report.md, DIR/runs.jsonl and PNG figures. Deterministic per seed.",
+    )
+    x.add_argument("--runs", type=int, default=10, help="seeds per configuration (default 10)")
+    x.add_argument(
+        "--jobs", type=int, default=None, help="worker processes (default: the number of CPUs)"
+    )
+    x.add_argument("--out", default="experiments", help="output directory (default experiments/)")
+    x.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=[],
+        metavar="NAME",
+        help="only these scenarios (table1 table3 table5 table7); the sweeps run on table1",
+    )
+    x.add_argument(
+        "--experiments",
+        nargs="+",
+        default=[],
+        metavar="NAME",
+        help="only these experiments: paper loss latency scale assignment (default all)",
+    )
+    x.add_argument(
+        "--quick", action="store_true", help="a smaller grid: 2 loss, 2 latency, 2 swarm sizes"
+    )
+    x.add_argument(
+        "--until",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="cap every run at this much simulated time (default: the scenario's duration)",
+    )
+    x.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    x.set_defaults(func=cmd_experiments)
 
     _add_live_parsers(sub, list(METHODS))
 

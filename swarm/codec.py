@@ -179,16 +179,66 @@ def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
 
         enc = enc_memo
 
-    decs = tuple(d for _, d in convs)
-    n_fields = len(decs)
-
-    def dec(v: Any) -> Any:
-        if type(v) is not list or not (required <= len(v) <= n_fields):
-            raise WireError(f"{cls.__name__}: wrong field count")
-        return cls(*[d(x) for d, x in zip(decs, v, strict=False)])
-
+    dec = _generate_decoder(cls, [hints[n] for n in names], [d for _, d in convs], required)
     _COMPILED[cls] = (enc, dec)
     return enc, dec
+
+
+def _generate_decoder(
+    cls: type, types_: list[Any], decs: list[Converter], required: int
+) -> Converter:
+    """The decoder of one dataclass as generated Python: the checks of `_int`, `_float`,
+    `_bool` and `_str` inlined field by field, other fields through their converters.
+
+    The same checks and the same constructor call (only the fields present, in order)
+    as looping over the converters, without a function call per primitive field.
+    """
+    n_fields = len(decs)
+    ns: dict[str, Any] = {
+        "cls": cls,
+        "WireError": WireError,
+        "isfinite": math.isfinite,
+        "MAX_STRING": MAX_STRING,
+        "_float": _float,
+        "_int": _int,
+        "_bool": _bool,
+    }
+    lines = [
+        "def dec(v):",
+        f"    if type(v) is not list or not ({required} <= len(v) <= {n_fields}):",
+        f"        raise WireError({cls.__name__ + ': wrong field count'!r})",
+        "    n = len(v)",
+    ]
+    args: list[str] = []
+    for i, (tp, d) in enumerate(zip(types_, decs, strict=True)):
+        if i >= required:
+            lines.append(f"    if n == {i}:")
+            lines.append(f"        return cls({', '.join(args)})")
+        a = f"a{i}"
+        lines.append(f"    {a} = v[{i}]")
+        if tp is float:
+            lines += [
+                f"    if type({a}) is not float:",
+                f"        {a} = _float({a})",
+                f"    elif not isfinite({a}):",
+                "        raise WireError('non-finite float')",
+            ]
+        elif tp is int:
+            lines += [f"    if type({a}) is not int:", f"        _int({a})"]
+        elif tp is bool:
+            lines += [f"    if type({a}) is not bool:", f"        _bool({a})"]
+        elif tp is str:
+            lines += [
+                f"    if type({a}) is not str or len({a}) > MAX_STRING:",
+                "        raise WireError('expected a short string')",
+            ]
+        else:
+            ns[f"d{i}"] = d
+            lines.append(f"    {a} = d{i}({a})")
+        args.append(a)
+    lines.append(f"    return cls({', '.join(args)})")
+    exec("\n".join(lines), ns)  # noqa: S102 - code built above from field types only
+    return ns["dec"]
 
 
 class DecodeCache:

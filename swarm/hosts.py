@@ -129,6 +129,7 @@ class AuvHost:
             "plan": keys.plan(self.id),
             "raft": keys.raft("all", self.id),
         }
+        self._claimed: dict[str, str] = {}  # key -> the sender id it names
         bus.subscribe(keys.obs(self.id), self._on_obs)
         bus.subscribe(keys.state("*"), self._on_peer_msg)
         bus.subscribe(keys.raft(self.id, "*"), self._on_peer_msg)
@@ -147,8 +148,10 @@ class AuvHost:
         r = self.codec.decode(payload)
         if r is None:
             return
-        parts = key.split("/")
-        claimed = parts[3] if parts[2] == "auv" else parts[-1]
+        claimed = self._claimed.get(key)
+        if claimed is None:
+            parts = key.split("/")
+            claimed = self._claimed[key] = parts[3] if parts[2] == "auv" else parts[-1]
         if claimed != str(r.sender) or r.sender == self.id:
             if r.sender != self.id:
                 self.drops["mismatched"] += 1

@@ -1,0 +1,65 @@
+"""The paper's comparisons, scenario by scenario, over several seeds (not one lucky run).
+
+Each seed changes the target-fix noise, obstacle noise and election timing. What
+our reading of the paper does and does not reproduce is in the closing notes and
+the experiments report; these tests pin what holds across seeds.
+"""
+
+from __future__ import annotations
+
+import statistics
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from swarm.runner import InProcessRun
+from swarm.scenario import load_scenario
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+SEEDS = (1, 2, 3, 4, 5)
+
+
+@cache
+def run(scenario: str, method: str, seed: int) -> tuple[dict, InProcessRun]:
+    r = InProcessRun(load_scenario(CONFIGS / f"{scenario}.toml"), method, seed)
+    return r.run().to_json(), r
+
+
+def test_table1_proposed_succeeds_cheaper_than_tracking():
+    prop = [run("table1", "proposed", s)[0] for s in SEEDS]
+    track = [run("table1", "tracking", s)[0] for s in SEEDS]
+    assert all(r["success"] for r in prop)
+    # Straight to the ring instead of pursuit curves: less travel in every seed...
+    for p, t in zip(prop, track, strict=True):
+        assert p["travel_distance_m"] < t["travel_distance_m"]
+    # ...and less turning in the typical seed (a few seeds have an AUV circling by a rock).
+    assert statistics.median(r["turning_cost_rad"] for r in prop) < statistics.median(
+        r["turning_cost_rad"] for r in track
+    )
+
+
+def test_table3_equal_speed_proposed_succeeds_and_travels_less():
+    for s in SEEDS:
+        p, _ = run("table3", "proposed", s)
+        t, _ = run("table3", "tracking", s)
+        assert p["success"], s
+        assert p["travel_distance_m"] < t["travel_distance_m"], s
+
+
+@pytest.mark.parametrize("seed", SEEDS[:3])
+def test_table7_traditional_dwa_gets_trapped_and_proposed_does_not(seed):
+    d, drun = run("table7", "dwa-tracking", seed)
+    p, _ = run("table7", "proposed", seed)
+    assert not d["success"]
+    # The traditional DWA stagnates in the concave traps: stalls detected, and AUVs end the
+    # mission far from the target.
+    assert d["planner"]["stalls"] > 0
+    w = drun.world
+    far = [
+        aid for i, aid in enumerate(w.ids)
+        if ((w.x[i] - w.target_xy[0]) ** 2 + (w.y[i] - w.target_xy[1]) ** 2) ** 0.5 > 80.0
+    ]
+    assert len(far) >= 2
+    assert p["success"] and p["collisions"] == 0
+    assert p["planner"]["sagrrt_runs"] > 0  # the improved planner searched its way out
