@@ -61,10 +61,15 @@ def format_result_table(r: dict[str, Any]) -> str:
 
 # --- subcommands -----------------------------------------------------------------------
 def cmd_sim(args: argparse.Namespace) -> int:
+    from swarm.node_common import parse_overrides
     from swarm.runner import InProcessRun
     from swarm.scenario import load_scenario
 
-    loaded = load_scenario(args.scenario)
+    try:
+        overrides = parse_overrides(args.set)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    loaded = load_scenario(args.scenario, overrides=overrides or None)
     try:
         run = InProcessRun(loaded, args.method, args.seed, args.until, publish_plans=bool(args.rrd))
     except ValueError as e:
@@ -160,7 +165,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_experiments(args: argparse.Namespace) -> int:
-    from swarm.experiments import EXPERIMENTS, PAPER_TABLES, run_campaign
+    from swarm.experiments import EXPERIMENTS, PAPER_TABLES, CampaignError, run_campaign
 
     known = sorted({s for s, _ in PAPER_TABLES.values()})
     scenarios = [s for a in args.scenarios for s in a.split(",") if s]
@@ -186,7 +191,7 @@ def cmd_experiments(args: argparse.Namespace) -> int:
             until_s=args.until,
             progress=not args.no_progress,
         )
-    except ValueError as e:
+    except CampaignError as e:
         raise UserError(str(e)) from None
     print(f"wrote {len(camp.files)} files to {camp.out_dir} (report: {camp.out_dir / 'report.md'})")
     return 0
@@ -316,6 +321,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="stop after this much simulated time (default: world.duration_s)",
     )
     s.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set target.max_speed=1.029 --set network.loss=0.2"
+        " (TOML values; repeatable)",
+    )
     s.add_argument(
         "--rrd",
         metavar="PATH",
