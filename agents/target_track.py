@@ -11,6 +11,7 @@ velocity (hence a heading) that is steady even with metres of fix noise.
 
 from __future__ import annotations
 
+import itertools
 from collections import deque
 from dataclasses import dataclass
 
@@ -44,6 +45,9 @@ class TargetTrack:
         self._seen: set[tuple[float, float, float]] = set()
         self._cache: TargetEstimate | None = None
         self._dirty = False
+        # Newest sample time: a running max equals the max over the window, since the
+        # newest sample is never the one dropped for being older than newest - window.
+        self._newest: float | None = None
 
     def add(self, t: float, x: float, y: float, sigma: float) -> None:
         """Add one position measurement with standard deviation `sigma` (m)."""
@@ -53,7 +57,9 @@ class TargetTrack:
         self._seen.add(key)
         self._samples.append((t, x, y, 1.0 / max(sigma, 0.05) ** 2))
         self._dirty = True
-        newest = max(s[0] for s in self._samples)
+        if self._newest is None or t > self._newest:
+            self._newest = t
+        newest = self._newest
         while self._samples and self._samples[0][0] < newest - self.window_s:
             old = self._samples.popleft()
             self._seen.discard(old[:3])
@@ -70,7 +76,8 @@ class TargetTrack:
         if not self._samples:
             self._cache = None
             return None
-        a = np.array(self._samples)
+        n = len(self._samples)
+        a = np.fromiter(itertools.chain.from_iterable(self._samples), float, 4 * n).reshape(n, 4)
         t, x, y, w = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
         t_ref = float(t.max())
         dt = t - t_ref

@@ -10,7 +10,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
+
+# The simulator's linear algebra is on small matrices, where OpenBLAS worker threads only
+# add synchronisation (A/B on this 2-core machine: a few per cent faster in-process with one
+# thread, results bit-identical), and `swarm experiments` parallelises with processes, which
+# BLAS threads would oversubscribe. Set before numpy is first imported; an explicit setting
+# in the environment wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from collections.abc import Sequence
 from typing import Any
 

@@ -106,10 +106,7 @@ def write_outputs(camp: Campaign) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     files = [write_runs(camp, out / "runs.jsonl")]
     sections: list[str] = [_header(camp)]
-    paper, figs = _paper_section(camp)
-    files += figs
-    sections.append(paper)
-    for fn in (_loss_latency_section, _scale_section, _assignment_section):
+    for fn in (_paper_section, _loss_latency_section, _scale_section, _assignment_section):
         text, figs = fn(camp)
         if text:
             sections.append(text)
@@ -242,13 +239,15 @@ def _paper_section(camp: Campaign) -> tuple[str, list[Path]]:
                 all_methods,
                 bars,
                 camp.out_dir / name,
-                f"Encirclement success by method ({camp.runs} seeds each, 95% Wilson intervals)",
+                f"Encirclement success by method\n({camp.runs} seeds each, 95% Wilson intervals)",
                 "success rate (%)",
                 xlabel="paper table (scenario)",
-                ylim=(0, 115),
+                ylim=(0, 100),
             )
         )
         parts.append(f"### Success rate by method\n\n![success by method]({name})")
+    if len(parts) == 1:
+        return "", []
     return "\n\n".join(parts), files
 
 
@@ -355,7 +354,10 @@ def _scale_section(camp: Campaign) -> tuple[str, list[Path]]:
         fo = formation_overrides(int(n), base.hunting, base.success.radius_m)
         r_h = fo.get("hunting", {}).get("r_h", base.hunting.r_h)
         per_auv = spread([r["travel_distance_m"] / n for r in runs])
-        rows.append([f"{int(n)}", f"{r_h:g} m", *_metric_cells(runs), fmt_spread(per_auv)])
+        sim = sum(r["sim_time_s"] for r in runs)
+        wall = sum(r["wall_time_s"] for r in runs)
+        speed = f"{sim / wall:.0f}x" if wall > 0 else "-"
+        rows.append([f"{int(n)}", f"{r_h:g} m", *_metric_cells(runs), fmt_spread(per_auv), speed])
     parts = [
         "## Beyond the paper: number of AUVs (table1, proposed)",
         "Scaled scenarios (`swarm.scaling`): the N AUVs are spread evenly on the arc the "
@@ -368,7 +370,13 @@ def _scale_section(camp: Campaign) -> tuple[str, list[Path]]:
         "minimal circle is the ring and its capacity floor(2 pi r_h / (2 r_p + beta1 d_s)) "
         ">= N.",
         table(
-            ["AUVs", "r_h", *METRIC_HEADER, "travel distance per AUV (m)"],
+            [
+                "AUVs",
+                "r_h",
+                *METRIC_HEADER,
+                "travel distance per AUV (m)",
+                "sim speed (x real time, in the pool)",
+            ],
             rows,
         ),
     ]
@@ -453,10 +461,10 @@ def _assignment_section(camp: Campaign) -> tuple[str, list[Path]]:
         ["polar", "optimal"],
         bars,
         camp.out_dir / name,
-        "Polar-angle vs optimal assignment: encirclement success (95% Wilson intervals)",
+        "Polar-angle vs optimal assignment\nencirclement success (95% Wilson intervals)",
         "success rate (%)",
         xlabel="scenario",
-        ylim=(0, 115),
+        ylim=(0, 100),
         legend_title="assignment",
     )
     files = [f]
@@ -469,7 +477,7 @@ def _assignment_section(camp: Campaign) -> tuple[str, list[Path]]:
                 ["polar", "optimal"],
                 caps,
                 camp.out_dir / name2,
-                "Polar-angle vs optimal assignment: capture time (mean ± std, encircled runs)",
+                "Polar-angle vs optimal assignment\ncapture time (mean ± std, encircled runs)",
                 "capture time (s)",
                 xlabel="scenario",
                 legend_title="assignment",

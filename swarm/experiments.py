@@ -61,6 +61,10 @@ PAPER_RESULTS: dict[tuple[str, str], tuple[bool, float, float]] = {
 EXPERIMENTS = ("paper", "loss", "latency", "scale", "assignment")
 
 
+class CampaignError(ValueError):
+    """A campaign that cannot be run as asked (the CLI prints it as a usage error)."""
+
+
 @dataclass(frozen=True)
 class Grid:
     """The swept values of the experiments beyond the paper."""
@@ -305,7 +309,7 @@ def run_campaign(
     grid = QUICK_GRID if quick else FULL_GRID
     entries = plan_entries(runs, scenarios, experiments, grid, until_s=until_s)
     if not entries:
-        raise ValueError("nothing to run: no experiment uses the chosen scenarios")
+        raise CampaignError("nothing to run: no experiment uses the chosen scenarios")
     workers = workers or os.cpu_count() or 1
     trace_jobs = {_run_key(e.job) for e in entries if e.job.trace}
     jobs = [

@@ -142,9 +142,13 @@ def plot_grouped_bars(
     ylim: tuple[float, float] | None = None,
     legend_title: str = "method",
 ) -> Path:
-    """Bars grouped by `groups` (x), one colour per series, interval whiskers and notes."""
+    """Bars grouped by `groups` (x), one colour per series, interval whiskers and notes.
+
+    Each group shows only the series it has, centred on its tick.
+    """
     fig, ax = plt.subplots(figsize=(max(6.0, 1.9 * len(groups) + 2.0), 4.6), dpi=110)
-    width = 0.8 / max(1, len(series))
+    per_group = [[s for s in series if (g, s) in bars] for g in groups]
+    width = 0.8 / max(1, max((len(p) for p in per_group), default=1))
     x0 = np.arange(len(groups), dtype=float)
     for k, name in enumerate(series):
         xs, vals, err_lo, err_hi, notes = [], [], [], [], []
@@ -152,10 +156,12 @@ def plot_grouped_bars(
             b = bars.get((g, name))
             if b is None:
                 continue
-            xs.append(x0[g_i] + (k - (len(series) - 1) / 2) * width)
+            here = per_group[g_i]
+            xs.append(x0[g_i] + (here.index(name) - (len(here) - 1) / 2) * width)
             vals.append(b.value)
-            err_lo.append(b.value - b.lo if b.lo is not None else 0.0)
-            err_hi.append(b.hi - b.value if b.hi is not None else 0.0)
+            # Clipped at 0: an interval bound may miss its value by a rounding error.
+            err_lo.append(max(0.0, b.value - b.lo) if b.lo is not None else 0.0)
+            err_hi.append(max(0.0, b.hi - b.value) if b.hi is not None else 0.0)
             notes.append(b.note)
         if not xs:
             continue
@@ -179,7 +185,9 @@ def plot_grouped_bars(
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     lo, hi = ax.get_ylim() if ylim is None else ylim
-    ax.set_ylim(lo, hi + 0.18 * (hi - lo))  # headroom for the legend row above the bars
+    if ylim is not None:
+        ax.set_yticks(np.linspace(lo, hi, 6))
+    ax.set_ylim(lo, hi + 0.22 * (hi - lo))  # headroom for the notes and the legend row
     ax.legend(
         title=legend_title,
         fontsize=8,
@@ -229,8 +237,8 @@ def plot_panels(panels: Sequence[Panel], path: str | Path, title: str, ncols: in
             x = np.asarray(s.x, float)
             y = np.asarray(s.y, float)
             if s.lo is not None and s.hi is not None:
-                lo = y - np.asarray(s.lo, float)
-                hi = np.asarray(s.hi, float) - y
+                lo = np.maximum(y - np.asarray(s.lo, float), 0.0)
+                hi = np.maximum(np.asarray(s.hi, float) - y, 0.0)
                 ax.errorbar(
                     x, y, yerr=[lo, hi], fmt="o-", color=s.colour, capsize=4, lw=1.4, label=s.label
                 )

@@ -49,16 +49,19 @@ def load_lines(out: Path) -> list[dict[str, Any]]:
 
 
 def report_tables(text: str) -> dict[str, list[list[str]]]:
-    """Section heading -> the rows (cells) of the table under it."""
+    """Section heading -> the body rows (cells) of the tables under it (headers dropped)."""
     tables: dict[str, list[list[str]]] = {}
     heading = ""
-    for line in text.splitlines():
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
         if line.startswith("#"):
             heading = line.lstrip("#").strip()
-        elif line.startswith("| ") and not line.startswith("|---"):
-            cells = [c.strip() for c in line.strip().strip("|").split("|")]
-            tables.setdefault(heading, []).append(cells)
-    return {h: rows[1:] for h, rows in tables.items()}  # drop the header rows
+        elif line.startswith("| "):
+            is_header = i + 1 < len(lines) and lines[i + 1].startswith("|---")
+            if not is_header:
+                cells = [c.strip() for c in line.strip().strip("|").split("|")]
+                tables.setdefault(heading, []).append(cells)
+    return tables
 
 
 RATE = re.compile(r"^(\d+)/(\d+) \((\d+)%; 95% CI (\d+)-(\d+)%\)$")
@@ -206,4 +209,4 @@ def test_formation_grows_with_the_swarm_by_the_capacity_formula() -> None:
     assert r_h == math.ceil(12 * 2 * math.pi * 30.0 / 8 / (2 * math.pi))  # 45 m
     assert o["success"]["radius_m"] == pytest.approx(r_h)
     cap = capacity(h.r_p, h.r_d, h.d_s, h.beta1, o["hunting"]["beta2"])
-    assert 12 <= cap
+    assert cap >= 12

@@ -30,6 +30,21 @@ def test_sigkill_leader_new_leader_agreed_survivors_move_restart_and_no_orphans(
         got = sw.wait_agreed(ids, 30)
         assert got is not None, "no leader agreed by all five AUVs"
         old, old_term = got
+        # CPPPEA AUVs hold still until the leader's first plan (12 s of target track): kill
+        # the leader only once the hunt is under way, so "keep moving" means something.
+        start = {a: sw.watcher.nodes()[a].pose for a in ids}
+
+        def all_moving() -> bool:
+            now = sw.watcher.nodes()
+            return all(
+                math.hypot(now[a].pose[0] - start[a][0], now[a].pose[1] - start[a][1]) > 2.0
+                for a in ids
+            )
+
+        assert wait_for(all_moving, 40), "the AUVs never started hunting"
+        got = sw.wait_agreed(ids, 30)
+        assert got is not None, "no leader agreed by all five AUVs"
+        old, old_term = got
 
         # the status command shows the same picture
         st = json.loads(sw.cli("status", "--json").stdout)
@@ -88,11 +103,12 @@ def test_launcher_sigterm_stops_all_and_reports(tmp_path):
 
 
 def test_mission_end_exits_zero_with_result(tmp_path):
-    with LiveSwarm(tmp_path, "--duration", "12", speed=4.0) as sw:
+    # 20 s: CPPPEA AUVs hold still until the leader's first plan (12 s of target track).
+    with LiveSwarm(tmp_path, "--duration", "20", speed=4.0) as sw:
         assert wait_for(lambda: sw.proc.poll() is not None, 60), "mission did not end"
         assert sw.proc.returncode == 0, sw.err.read_text()[-2000:]
         r = json.loads(sw.out.read_text())
-        assert r["sim_time_s"] == pytest.approx(12.0, abs=0.11)
+        assert r["sim_time_s"] == pytest.approx(20.0, abs=0.11)
         assert r["outcome"] == "timeout" and r["success"] is False
         assert r["travel_distance_m"] > 1.0  # commands reached the world: the AUVs moved
         assert r["leaders"] and r["leaders"][0]["term"] >= 1

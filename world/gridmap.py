@@ -131,6 +131,10 @@ class GridMap:
         px = x0[..., None] + (x1 - x0)[..., None] * t
         py = y0[..., None] + (y1 - y0)[..., None] * t
         clr = self.clearance_at(px, py)
+        if margin >= 0.0:
+            # Obstacle cells and points outside the map have clearance exactly 0, so the
+            # clearance test already covers occupancy (one lookup instead of two).
+            return ~(clr <= margin).any(axis=-1)
         occ = self.is_occupied(px, py)
         return ~(occ | (clr <= margin)).any(axis=-1)
 
