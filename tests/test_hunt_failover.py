@@ -1,4 +1,4 @@
-"""Consensus in the hunt (Table 5): a new leader re-plans among the live AUVs; without it, nothing."""
+"""Consensus in the hunt (Table 5): a new leader re-plans among the live AUVs; without, no one."""
 
 from __future__ import annotations
 

@@ -57,7 +57,8 @@ def test_table7_traditional_dwa_gets_trapped_and_proposed_does_not(seed):
     assert d["planner"]["stalls"] > 0
     w = drun.world
     far = [
-        aid for i, aid in enumerate(w.ids)
+        aid
+        for i, aid in enumerate(w.ids)
         if ((w.x[i] - w.target_xy[0]) ** 2 + (w.y[i] - w.target_xy[1]) ** 2) ** 0.5 > 80.0
     ]
     assert len(far) >= 2
