@@ -107,7 +107,6 @@ class AuvAgent:
         self.obs: Observation | None = None
         self.neighbours: dict[int, _Neighbour] = {}
         self.track = TargetTrack(params.track_window_s)
-        self.target: TargetEstimate | None = None
         self._contact: tuple[float, float, float, float, float] | None = None
         self._last_plan_t = -math.inf
         self._last_state_t = -math.inf
@@ -138,7 +137,6 @@ class AuvAgent:
                 if msg.target is not None:  # a neighbour's own sonar contact of the target
                     t, x, y, _, _ = msg.target
                     self._measure(t, x, y, self.p.contact_sigma_m)
-                    self.target = self.track.estimate()
             return []
         if self.raft_active(now):
             out = self.raft.receive(msg, now)
@@ -171,6 +169,11 @@ class AuvAgent:
         if not self.raft_active(now):
             return []
         return [Outbound("raft", e.msg, e.to) for e in self.raft.peer_lost(peer, now)]
+
+    @property
+    def target(self) -> TargetEstimate | None:
+        """The current target estimate (fitted lazily: only when something asks for it)."""
+        return self.track.estimate()
 
     # --- consensus --------------------------------------------------------------
     def raft_active(self, now: float) -> bool:
@@ -215,7 +218,6 @@ class AuvAgent:
                 self._measure(obs.t, c.x, c.y, self.p.contact_sigma_m)
         if obs.target_fix is not None:
             self._measure(*obs.target_fix, self.p.fix_sigma_m)
-        self.target = self.track.estimate()
 
     def _measure(self, t: float, x: float, y: float, sigma: float) -> None:
         self.track.add(t, x, y, sigma)
