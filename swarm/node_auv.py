@@ -61,6 +61,7 @@ from swarm.node_common import (
     load_for_node,
     node_seed,
     parse_partition,
+    run_node,
     zenoh_mode,
 )
 from swarm.runner import agent_params
@@ -347,19 +348,8 @@ class AuvNode:
             self.session.close()
 
 
-async def auv_main(args: argparse.Namespace) -> int:
-    loop = asyncio.get_running_loop()
-    lifetime = Lifetime(loop, args.parent_fd)
-    node = AuvNode(args, loop)
-    try:
-        return await node.run(lifetime)
-    finally:
-        node.close()
-        lifetime.close()
-
-
 def run_auv_node(args: argparse.Namespace) -> int:
-    return asyncio.run(auv_main(args))
+    return run_node(AuvNode, args)
 
 
 __all__ = ["OPERATOR_ID", "AuvNode", "SimClock", "run_auv_node"]

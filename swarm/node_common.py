@@ -176,3 +176,23 @@ def zenoh_mode(args: argparse.Namespace) -> str:
     if args.mode:
         return str(args.mode)
     return "peer" if args.listen else "client"
+
+
+def run_node(make: Any, args: argparse.Namespace) -> int:
+    """Run one node (`make(args, loop)` -> object with async run(lifetime) and close()).
+
+    The node lives in its own event loop until its lifetime ends (mission over, a
+    signal, or the launcher's pipe closing), and always closes its Zenoh session.
+    """
+
+    async def main() -> int:
+        loop = asyncio.get_running_loop()
+        lifetime = Lifetime(loop, args.parent_fd)
+        node = make(args, loop)
+        try:
+            return await node.run(lifetime)
+        finally:
+            node.close()
+            lifetime.close()
+
+    return asyncio.run(main())

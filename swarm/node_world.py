@@ -55,7 +55,14 @@ from swarm.live_messages import (
     result_key,
     world_status_key,
 )
-from swarm.node_common import Lifetime, load_for_node, node_seed, parse_partition, zenoh_mode
+from swarm.node_common import (
+    Lifetime,
+    load_for_node,
+    node_seed,
+    parse_partition,
+    run_node,
+    zenoh_mode,
+)
 from swarm.runner import world_setup
 from swarm.zenohbus import ZenohBus, open_session
 from world.simulation import World
@@ -407,16 +414,5 @@ class WorldNode:
             self.session.close()
 
 
-async def world_main(args: argparse.Namespace) -> int:
-    loop = asyncio.get_running_loop()
-    lifetime = Lifetime(loop, args.parent_fd)
-    node = WorldNode(args, loop)
-    try:
-        return await node.run(lifetime)
-    finally:
-        node.close()
-        lifetime.close()
-
-
 def run_world_node(args: argparse.Namespace) -> int:
-    return asyncio.run(world_main(args))
+    return run_node(WorldNode, args)
