@@ -11,7 +11,7 @@ the target, dynamic obstacles, the other AUVs — only from messages.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from agents.consensus import ConsensusConfig, Heartbeat, RaftNode
@@ -70,18 +70,6 @@ class Outbound:
 class _Neighbour:
     state: AuvState
     heard: float
-
-
-@dataclass
-class AgentStatus:
-    role: str
-    term: int
-    leader: int | None
-    has_quorum: bool
-    goal: tuple[float, float] | None
-    mode: str
-    task_version: int
-    counters: dict[str, int] = field(default_factory=dict)
 
 
 class AuvAgent:
@@ -351,18 +339,6 @@ class AuvAgent:
             leader=self.raft.leader_id if self.raft.leader_id is not None else -1,
             target=tgt,
             goal=self.goal,
-        )
-
-    def status(self) -> AgentStatus:
-        return AgentStatus(
-            role=self.raft.role,
-            term=self.raft.term,
-            leader=self.raft.leader_id,
-            has_quorum=self.raft.has_quorum,
-            goal=self.goal,
-            mode=self.mode,
-            task_version=self.raft.task_version,
-            counters={**self.counters, **self.planner.counters},
         )
 
 

@@ -186,55 +186,45 @@ async def _bench(
         cpu = await bench.cpu(cpu_window_s)
         collect["on"] = False
 
-        kill_ms: list[float] = []
-        kill_fail = 0
-        for i in range(kills):
+        async def failover(i: int, sig: signal.Signals, verb: str) -> float | None:
+            """Signal the agreed leader; ms until the others agree on a new one, or None."""
             got = await bench.wait_agreed(ids, REJOIN_TIMEOUT_S)
             if got is None:
-                raise RuntimeError("the swarm did not settle between kills")
-            lead, term = got
-            pid = client.nodes[lead].pid
-            survivors = [a for a in ids if a != lead]
-            t = time.monotonic()
-            os.kill(pid, signal.SIGKILL)
-            last = await bench.failover(survivors, lead, term)
-            if last is None:
-                kill_fail += 1
-                say(f"  kill {i + 1}: AUV{lead}: no new leader within {FAILOVER_TIMEOUT_S:g} s")
-            else:
-                kill_ms.append((last - t) * 1000.0)
-                say(f"  kill {i + 1}: AUV{lead} SIGKILLed -> new leader in {kill_ms[-1]:.0f} ms")
-            client.publish(
-                client.keys.control("restart"), RestartRequest(secrets.randbits(48), lead)
-            )
-            deadline = time.monotonic() + REJOIN_TIMEOUT_S
-            while time.monotonic() < deadline:
-                st = client.nodes.get(lead)
-                if st is not None and st.pid != pid and lead in client.bus.peers:
-                    break
-                await asyncio.sleep(0.05)
-
-        stop_ms: list[float] = []
-        stop_fail = 0
-        for i in range(stops):
-            got = await bench.wait_agreed(ids, REJOIN_TIMEOUT_S)
-            if got is None:
-                raise RuntimeError("the swarm did not settle between stops")
+                raise RuntimeError(f"the swarm did not settle between {verb} runs")
             lead, term = got
             pid = client.nodes[lead].pid
             others = [a for a in ids if a != lead]
             t = time.monotonic()
-            os.kill(pid, signal.SIGSTOP)
-            stopped.add(pid)
+            os.kill(pid, sig)
+            if sig == signal.SIGSTOP:
+                stopped.add(pid)
             last = await bench.failover(others, lead, term)
-            os.kill(pid, signal.SIGCONT)
-            stopped.discard(pid)
-            if last is None:
-                stop_fail += 1
-                say(f"  stop {i + 1}: AUV{lead}: no new leader within {FAILOVER_TIMEOUT_S:g} s")
+            if sig == signal.SIGSTOP:
+                os.kill(pid, signal.SIGCONT)
+                stopped.discard(pid)
+            ms = None if last is None else (last - t) * 1000.0
+            if ms is None:
+                say(f"  {verb} {i + 1}: AUV{lead}: no new leader within {FAILOVER_TIMEOUT_S:g} s")
             else:
-                stop_ms.append((last - t) * 1000.0)
-                say(f"  stop {i + 1}: AUV{lead} SIGSTOPped -> new leader in {stop_ms[-1]:.0f} ms")
+                say(f"  {verb} {i + 1}: AUV{lead} {sig.name} -> new leader in {ms:.0f} ms")
+            if sig == signal.SIGKILL:  # bring the killed AUV back before the next round
+                client.publish(
+                    client.keys.control("restart"), RestartRequest(secrets.randbits(48), lead)
+                )
+                deadline = time.monotonic() + REJOIN_TIMEOUT_S
+                while time.monotonic() < deadline:
+                    st = client.nodes.get(lead)
+                    if st is not None and st.pid != pid and lead in client.bus.peers:
+                        break
+                    await asyncio.sleep(0.05)
+            return ms
+
+        kills_got = [await failover(i, signal.SIGKILL, "kill") for i in range(kills)]
+        stops_got = [await failover(i, signal.SIGSTOP, "stop") for i in range(stops)]
+        kill_ms = [m for m in kills_got if m is not None]
+        stop_ms = [m for m in stops_got if m is not None]
+        kill_fail = len(kills_got) - len(kill_ms)
+        stop_fail = len(stops_got) - len(stop_ms)
 
         cfg = _consensus_settings(path, overrides)
         lat_arr = np.asarray(lat) if lat else np.zeros(0)

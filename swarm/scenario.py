@@ -9,7 +9,6 @@ file it names (relative to the scenario file).
 
 from __future__ import annotations
 
-import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -302,7 +301,3 @@ def _check_positions(s: Scenario, chart: GridMap, file: str) -> None:
     check("target.goal", *s.target.goal)
     for i, o in enumerate(s.obstacles):
         check(f"obstacles[{i}]", o.x, o.y)
-
-
-def replace_section(s: Scenario, **changes: Any) -> Scenario:
-    return dataclasses.replace(s, **changes)

@@ -16,7 +16,6 @@ from numpy.typing import NDArray
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits, step
 from world.metrics import (
-    EncirclementCheck,
     EncirclementCriteria,
     EncirclementTracker,
     MetricsAccumulator,
@@ -147,10 +146,6 @@ class World:
 
     def encirclement_error_m(self) -> float:
         return distance_to_encirclement(self.target_xy, self.live_xy(), self.setup.criteria)
-
-    @property
-    def last_check(self) -> EncirclementCheck | None:
-        return self.tracker.last
 
     def _obstacles_xyr(self) -> Array:
         return self.obstacles.xy_r() if len(self.obstacles) else np.zeros((0, 3))

@@ -24,6 +24,7 @@ the far future away. Before the first sample the same linear rule applies.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -327,21 +328,7 @@ def _build_model(
     ax, ay = model._poly_velocity(ahead)
     over = np.nonzero(np.hypot(ax, ay) > cap)[0]
     t_hi = float(ahead[-1]) if over.size == 0 else float(ahead[max(over[0] - 1, 0)])
-    return TrackModel(
-        t_mu=t_mu,
-        t_sd=t_sd,
-        x_mu=x_mu,
-        x_sd=x_sd,
-        y_mu=y_mu,
-        y_sd=y_sd,
-        cx=cx,
-        cy=cy,
-        t_lo=float(t[0]),
-        t_last=float(t[-1]),
-        t_hi=t_hi,
-        v_cap=cap,
-        fallback_heading=chord,
-    )
+    return dataclasses.replace(model, t_hi=t_hi, v_cap=cap)
 
 
 def _window(t: Array, x: Array, y: Array, span_s: float) -> tuple[Array, Array, Array]:
