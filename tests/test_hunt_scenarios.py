@@ -33,8 +33,8 @@ def test_table1_proposed_succeeds_cheaper_than_tracking():
     # Straight to the ring instead of pursuit curves: less travel in every seed...
     for p, t in zip(prop, track, strict=True):
         assert p["travel_distance_m"] < t["travel_distance_m"]
-    # ...and less turning in the typical seed (a few seeds have an AUV circling by a rock).
-    assert statistics.median(r["turning_cost_rad"] for r in prop) < statistics.median(
+    # ...and less turning on average (single seeds can have one AUV detour round a rock).
+    assert statistics.mean(r["turning_cost_rad"] for r in prop) < statistics.mean(
         r["turning_cost_rad"] for r in track
     )
 

@@ -79,7 +79,12 @@ class PlannerConfig:
         "prediction error (they turn; their state is a message old) (our choice)",
     )
     clearance_cap_m: float = param(
-        8.0, min=0.1, unit="m", help="static clearance above this scores the same (our choice)"
+        15.0,
+        min=0.1,
+        unit="m",
+        help="static clearance above this scores the same (our choice: at 8 m an AUV heading "
+        "for a point behind a rock came too close to round it and could be pinned at its edge, "
+        "turning on the spot; 15 m starts the detour earlier)",
     )
     dynamic_cap_m: float = param(
         15.0, min=0.1, unit="m", help="dynamic clearance above this scores the same (our choice)"
