@@ -422,7 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=[],
         metavar="NAME",
-        help="only these scenarios (table1 table3 table5 table7); the sweeps run on table1",
+        help="only these scenarios (table1 table3 table5 table5_2kn table7); sweeps use table1",
     )
     x.add_argument(
         "--experiments",

@@ -44,6 +44,8 @@ PAPER_TABLES: dict[str, tuple[str, tuple[str, ...]]] = {
     "Table 2": ("table1", ("tracking", "proposed")),
     "Table 4": ("table3", ("tracking", "proposed")),
     "Table 6": ("table5", ("no-consensus", "proposed")),
+    # Not in the paper: Table 5 with a 2 kn target (configs/table5_2kn.toml says why).
+    "Table 6, 2 kn target": ("table5_2kn", ("no-consensus", "proposed")),
     "Table 8": ("table7", ("dwa-tracking", "proposed")),
 }
 # The paper's single runs: (success, travel distance of all AUVs in m, turning cost in rad).

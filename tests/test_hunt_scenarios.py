@@ -47,6 +47,17 @@ def test_table3_equal_speed_proposed_succeeds_and_travels_less():
         assert p["travel_distance_m"] < t["travel_distance_m"], s
 
 
+def test_table5_with_2kn_target_reelection_succeeds_and_old_plan_fails():
+    # At 4 kn (configs/table5.toml) the survivors can seldom reach any ring; at 2 kn they
+    # can, and only re-electing and reassigning closes it: the dead leader's plan leaves
+    # its ring with two empty points (a gap of at least 144 deg).
+    prop = [run("table5_2kn", "proposed", s)[0] for s in SEEDS]
+    stale = [run("table5_2kn", "no-consensus", s)[0] for s in SEEDS]
+    assert all(len(r["failed_auvs"]) == 2 for r in prop + stale)
+    assert sum(r["success"] for r in prop) >= 4
+    assert not any(r["success"] for r in stale)
+
+
 @pytest.mark.parametrize("seed", SEEDS[:3])
 def test_table7_traditional_dwa_gets_trapped_and_proposed_does_not(seed):
     d, drun = run("table7", "dwa-tracking", seed)

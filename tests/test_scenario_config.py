@@ -12,7 +12,7 @@ from swarm.config import ConfigError
 from swarm.scenario import load_scenario
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
-SCENARIOS = ["table1", "table3", "table5", "table7"]
+SCENARIOS = ["table1", "table3", "table5", "table5_2kn", "table7"]
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
