@@ -306,8 +306,10 @@ class AuvAgent:
         if tgt is None:
             return None, False, None
         # Tracking hunting (the paper's baseline): steer at the target's current position at
-        # full speed; only once within the standoff band, hold that range on the current
-        # bearing instead of running into the target.
+        # full speed; within the standoff band, close to the standoff range on the current
+        # bearing instead of running into the target; inside it, hold station. A tracker
+        # steers at the target and never runs from it: a target that comes closer passes
+        # it, and then it is a pursuer behind (which is why tracking fails at equal speed).
         tx, ty = tgt.at(now)
         dx, dy = obs.x - tx, obs.y - ty
         d = math.hypot(dx, dy)
@@ -316,6 +318,8 @@ class AuvAgent:
         if d <= 1e-6:
             return (tx, ty), True, None
         s = self.p.standoff_m
+        if d < s:
+            return (obs.x, obs.y), True, None
         return (tx + dx / d * s, ty + dy / d * s), True, None
 
     # --- outputs -------------------------------------------------------------------

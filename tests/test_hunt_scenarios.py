@@ -39,10 +39,12 @@ def test_table1_proposed_succeeds_cheaper_than_tracking():
     )
 
 
-def test_table3_equal_speed_proposed_succeeds_and_travels_less():
+def test_table3_equal_speed_tracking_fails_and_proposed_succeeds():
     for s in SEEDS:
         p, _ = run("table3", "proposed", s)
         t, _ = run("table3", "tracking", s)
+        # Trackers the target has passed are pursuers behind it at equal speed: no ring.
+        assert not t["success"], s
         assert p["success"], s
         assert p["travel_distance_m"] < t["travel_distance_m"], s
 
