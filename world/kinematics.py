@@ -75,6 +75,17 @@ def step(
     return x1, y1, np.asarray(phi1, float), v1, w1
 
 
+def ramp(start: float, target: Array, max_change: Array) -> Array:
+    """Speed (or turn rate) after each step when ramping from `start` to each target.
+
+    `target` (S,) holds already bounded set-points, `max_change` (1, H) the largest
+    change reachable after each step (rate limit * dt * step number): (S, H).
+    `rollout` is built on it, and so is any caller that needs only the profiles.
+    """
+    d = target[:, None] - start
+    return start + np.sign(d) * np.minimum(np.abs(d), max_change)
+
+
 def rollout(
     x: float,
     y: float,
@@ -94,13 +105,11 @@ def rollout(
     would do step after step. Returns arrays of shape (S, steps) with the
     state after each step (x, y, phi, v, w).
     """
-    v_cmd = np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max)[:, None]
-    w_cmd = np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max)[:, None]
     k = np.arange(1, steps + 1, dtype=float)[None, :]
-    dv = v_cmd - v
-    dw = w_cmd - w
-    vs = v + np.sign(dv) * np.minimum(np.abs(dv), limits.a_max * dt * k)
-    ws = w + np.sign(dw) * np.minimum(np.abs(dw), limits.alpha_max * dt * k)
+    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), limits.a_max * dt * k)
+    ws = ramp(
+        w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), limits.alpha_max * dt * k
+    )
     phis_raw = phi + np.cumsum(ws * dt, axis=1)
     xs = x + np.cumsum(vs * np.cos(phis_raw) * dt, axis=1)
     ys = y + np.cumsum(vs * np.sin(phis_raw) * dt, axis=1)

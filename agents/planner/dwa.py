@@ -3,9 +3,9 @@
 Samples form an n_v x n_w grid of set-points (v, w). Under the shared model
 (`world.kinematics`) speed ramps towards v independently of w, and turn rate
 towards w independently of v, so the speed profiles depend on the v index only
-and the heading profiles on the w index only. `world.kinematics.rollout` is
-therefore called on the n_v speeds and n_w turn rates (one call, ~21 rows),
-and the positions of all S = n_v * n_w samples follow from the model's own
+and the heading profiles on the w index only. The profiles are therefore
+computed, with `world.kinematics.rollout`'s own `ramp`, on the n_v speeds and
+the n_w turn rates alone, and the positions of all S = n_v * n_w samples follow from the model's own
 position update, x_k = x + sum_{j<=k} v_j cos(phi_j) dt, as one outer product
 and one triangular matrix product over (H, S). This is the same model to
 rounding (a test compares it with a full `rollout`), at a fraction of the cost
@@ -35,7 +35,8 @@ from numpy.typing import NDArray
 from agents.planner import scoring
 from agents.planner.config import PlannerConfig
 from agents.planner.field import ClearanceLookup
-from world.kinematics import VehicleLimits, rollout
+from world.geometry import wrap_angle
+from world.kinematics import VehicleLimits, ramp
 
 Array = NDArray[np.float64]
 
@@ -132,6 +133,13 @@ class DwaCore:
         self.nv, self.nw = config.v_samples, config.w_samples
         self.samples = s = self.nv * self.nw
         self.t = config.dt * np.arange(1, h + 1, dtype=float)  # (H,)
+        # Sample k = i * n_w + j: its speed and turn-rate indices (one gather each per cycle).
+        self._vi = np.repeat(np.arange(self.nv), self.nw)
+        self._wi = np.tile(np.arange(self.nw), self.nv)
+        k = np.arange(1, h + 1, dtype=float)[None, :]
+        # Largest speed / turn-rate change after each step, as `rollout` computes it.
+        self._dv_max = limits.a_max * config.dt * k
+        self._dw_max = limits.alpha_max * config.dt * k
         self._cum = (np.tril(np.ones((h, h))) * config.dt).astype(np.float32)  # running sum * dt
         self.static_min = config.body_radius_m + config.static_margin_m
         probe_step = 0.5 * resolution
@@ -154,14 +162,16 @@ class DwaCore:
     def profiles(
         self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array, w_axis: Array
     ) -> tuple[Array, Array, Array]:
-        """Speed (n_v, H), heading and turn-rate (n_w, H) profiles from the shared model."""
-        m = max(v_axis.shape[0], w_axis.shape[0])
-        v_in = np.resize(v_axis, m)
-        w_in = np.resize(w_axis, m)
-        _, _, phis, vs, ws = rollout(
-            x, y, phi, v, w, v_in, w_in, self.limits, self.cfg.dt, self.steps
-        )
-        return vs[: v_axis.shape[0]], phis[: w_axis.shape[0]], ws[: w_axis.shape[0]]
+        """Speed (n_v, H), heading and turn-rate (n_w, H) profiles from the shared model.
+
+        The same operations as `world.kinematics.rollout` row by row (so the same
+        bits), without its positions, which `_positions` gets more cheaply.
+        """
+        lim = self.limits
+        vs = ramp(v, np.clip(v_axis, 0.0, lim.v_max), self._dv_max)
+        ws = ramp(w, np.clip(w_axis, -lim.w_max, lim.w_max), self._dw_max)
+        phis = wrap_angle(phi + np.cumsum(ws * self.cfg.dt, axis=1))
+        return vs, phis, ws
 
     def _positions(self, vs: Array, phis: Array) -> None:
         """Fill self._rx/_ry (H, S) with the offsets of every sample after every step."""
@@ -240,14 +250,14 @@ class DwaCore:
         cfg = self.cfg
         vs, phis, ws = self.profiles(x, y, phi, v, w, v_axis, w_axis)
         self._positions(vs, phis)
-        grid = (self.nv, self.nw)
-        v_cmd = np.broadcast_to(v_axis[:, None], grid).reshape(-1)
-        w_cmd = np.broadcast_to(w_axis[None, :], grid).reshape(-1)
+        vi, wi = self._vi, self._wi
+        v_cmd = v_axis[vi]
+        w_cmd = w_axis[wi]
         x64, y64 = np.float64(x), np.float64(y)  # float32 offsets + float64 origin -> float64
         ex = self._rx[-1] + x64
         ey = self._ry[-1] + y64
-        ephi = np.broadcast_to(phis[None, :, -1], grid).reshape(-1)
-        ev = np.broadcast_to(vs[:, -1, None], grid).reshape(-1)
+        ephi = phis[:, -1][wi]
+        ev = vs[:, -1][vi]
 
         # Open water: if the AUV's own clearance exceeds everything any sample can
         # travel plus what the clearance term and a stop can use, every sample is
