@@ -52,11 +52,15 @@ class SamplingWindow:
 
     def __call__(self, x: float, y: float, phi: float) -> tuple[bool, Array, Array]:
         angles = phi + self._offsets
-        if float(self._lookup(x, y)) > self._far:
+        if self._lookup.point(x, y) > self._far:
             return False, angles, np.full(angles.shape, self._rho)
-        px = x + np.cos(angles)[:, None] * self._s
-        py = y + np.sin(angles)[:, None] * self._s
-        hit = self._lookup(px, py) <= 0.0
+        # Same points as x + cos * s (addition commutes), without fresh lookup buffers.
+        hit = (
+            self._lookup.at_offset(
+                x, y, np.cos(angles)[:, None] * self._s, np.sin(angles)[:, None] * self._s
+            )
+            <= 0.0
+        )
         any_hit = hit.any(axis=1)
         ranges = np.where(any_hit, self._s[np.argmax(hit, axis=1)], self._rho)
         return bool(any_hit.all()), angles, ranges
