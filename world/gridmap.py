@@ -21,6 +21,7 @@ The text format (``configs/maps/*.txt``) is meant to be edited and looked at:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -78,14 +79,26 @@ class GridMap:
         return (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
 
     # --- queries -------------------------------------------------------------
+    @cached_property
+    def padded_clearance(self) -> Array:
+        """The clearance field with a ring of zeros round it, flattened (read-only).
+
+        Cell (ix, iy) is at (iy + 1) * (nx + 2) + ix + 1; indices clipped into the
+        ring read 0, as outside the map should. Shared by every lookup on this map.
+        """
+        flat = np.ascontiguousarray(np.pad(self.clearance, 1)).ravel()
+        flat.flags.writeable = False
+        return flat
+
     def clearance_at(self, x: ArrayLike, y: ArrayLike) -> Array:
         """Clearance (m) at points of any shape; 0 outside the map."""
         ix, iy = self.cell_of(x, y)
         ny, nx = self.occupied.shape
-        ok = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        out = np.zeros(np.shape(ix), dtype=float)
-        out[ok] = self.clearance[iy[ok], ix[ok]]
-        return out
+        # Clipping into the zero ring reads what masking cells outside the map would
+        # (NaN and infinities cast to the most negative int64, so they clip into it too).
+        ix = np.minimum(np.maximum(ix + 1, 0), nx + 1)
+        iy = np.minimum(np.maximum(iy + 1, 0), ny + 1)
+        return np.asarray(self.padded_clearance[iy * (nx + 2) + ix])
 
     def is_occupied(self, x: ArrayLike, y: ArrayLike) -> NDArray[np.bool_]:
         """True on obstacle cells and outside the map."""

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from world.gridmap import GridMap
-from world.kinematics import VehicleLimits, step
+from world.kinematics import VehicleLimits, step, step_one
 from world.metrics import (
     EncirclementCriteria,
     EncirclementTracker,
@@ -100,8 +100,9 @@ class World:
             alpha_max=setup.limits.alpha_max,
         )
         self.target_ctl = TargetController(ts.behaviour, self.target_limits)
-        self.tx, self.ty, self.tphi = np.array([ts.x]), np.array([ts.y]), np.array([ts.heading])
-        self.tv, self.tw = np.array([ts.speed]), np.zeros(1)
+        # The target's state in plain floats: one vehicle, stepped by `step_one`.
+        self.tx, self.ty, self.tphi = float(ts.x), float(ts.y), float(ts.heading)
+        self.tv, self.tw = float(ts.speed), 0.0
         self.obstacles = ObstacleField.from_specs(
             setup.obstacles,
             bounds=(0.0, 0.0, self.chart.width, self.chart.height),
@@ -127,11 +128,11 @@ class World:
     # --- views ---------------------------------------------------------------------
     @property
     def target_xy(self) -> tuple[float, float]:
-        return float(self.tx[0]), float(self.ty[0])
+        return self.tx, self.ty
 
     @property
     def target_heading(self) -> float:
-        return float(self.tphi[0])
+        return self.tphi
 
     @property
     def alive(self) -> NDArray[np.bool_]:
@@ -170,8 +171,8 @@ class World:
         n = len(self.ids)
         ox = self.obstacles
         nobs = len(ox)
-        px = np.concatenate([self.tx, ox.x]) if nobs else self.tx
-        py = np.concatenate([self.ty, ox.y]) if nobs else self.ty
+        px = np.concatenate([[self.tx], ox.x]) if nobs else np.array([self.tx])
+        py = np.concatenate([[self.ty], ox.y]) if nobs else np.array([self.ty])
         seen = observe(self.x, self.y, self.phi, px, py, s.sonar, self.chart, self.rng)
         fix = None
         if s.target_fix_period_s > 0 and self.t >= self._next_fix_t - 1e-9:
@@ -179,10 +180,10 @@ class World:
             noise = (
                 self.rng.normal(0.0, s.target_fix_noise_m, 2) if s.target_fix_noise_m else (0, 0)
             )
-            fix = (self.t, float(self.tx[0] + noise[0]), float(self.ty[0] + noise[1]))
+            fix = (self.t, float(self.tx + noise[0]), float(self.ty + noise[1]))
         nav = self.rng.normal(0.0, s.nav_noise_m, (2, n)) if s.nav_noise_m > 0 else np.zeros((2, n))
-        tvx = float(self.tv[0] * np.cos(self.tphi[0]))
-        tvy = float(self.tv[0] * np.sin(self.tphi[0]))
+        tvx = float(self.tv * np.cos(self.tphi))
+        tvy = float(self.tv * np.sin(self.tphi))
         target_r = s.metrics.target_radius_m
         obstacle_rows = [
             ("obstacle", k, float(ox.vx[k]), float(ox.vy[k]), float(ox.radius[k]))
@@ -219,26 +220,18 @@ class World:
         s = self.setup
         if not self.target_reached:
             tv, tw = self.target_ctl.command(
-                float(self.tx[0]),
-                float(self.ty[0]),
-                float(self.tphi[0]),
-                float(self.tv[0]),
-                float(self.tw[0]),
-                s.target.goal,
-                self.chart,
-                self._obstacles_xyr(),
-                self.rng,
-            )
-            self.tx, self.ty, self.tphi, self.tv, self.tw = step(
                 self.tx,
                 self.ty,
                 self.tphi,
                 self.tv,
                 self.tw,
-                np.array([tv]),
-                np.array([tw]),
-                self.target_limits,
-                dt,
+                s.target.goal,
+                self.chart,
+                self._obstacles_xyr(),
+                self.rng,
+            )
+            self.tx, self.ty, self.tphi, self.tv, self.tw = step_one(
+                self.tx, self.ty, self.tphi, self.tv, self.tw, tv, tw, self.target_limits, dt
             )
         if len(self.obstacles):
             self.obstacles.step(dt, self.rng)

@@ -99,6 +99,8 @@ class TargetController:
         signed = np.where(k % 2 == 1, (k + 1) // 2, -(k // 2)).astype(float)
         self._offsets = np.mod(signed * (TWO_PI / n) + np.pi, TWO_PI) - np.pi
         self._prev: float | None = None
+        self._stations_key: tuple[float, float] | None = None
+        self._stations_s: Array = np.zeros(0)
 
     def reset(self) -> None:
         self._prev = None
@@ -145,9 +147,14 @@ class TargetController:
         near_map = chart is not None and c0 <= length + cfg.clearance_m + 1.5 * chart.resolution
         # The goal direction wins whenever it is free (see module doc), so try it alone first:
         # in open water that is the whole cost of a command.
-        if (not near_map and not circles.shape[0]) or self._free_len(
-            x, y, cand[:1], length, chart if near_map else None, c0, circles
-        )[0] >= length:
+        if not circles.shape[0]:
+            goal_way_free = not near_map or self._way_clear(x, y, float(cand[0]), length, chart, c0)
+        else:
+            goal_way_free = (
+                self._free_len(x, y, cand[:1], length, chart if near_map else None, c0, circles)[0]
+                >= length
+            )
+        if goal_way_free:
             best, v_cmd = 0, self.limits.v_max
         else:
             free_len = self._free_len(x, y, cand, length, chart if near_map else None, c0, circles)
@@ -204,7 +211,7 @@ class TargetController:
     ) -> Array:
         """Distance along each candidate until the map clearance falls short (inf if never)."""
         step = chart.resolution
-        s = np.minimum(np.arange(1, int(np.ceil(length / step)) + 1, dtype=float) * step, length)
+        s = self._stations(length, step)
         clr = chart.clearance_at(x + cu[:, None] * s, y + su[:, None] * s)
         # Full margin when already clear; otherwise ramp up to it from just under the current
         # clearance (lets the target back out within +-60 deg of straight away, never closer).
@@ -212,6 +219,27 @@ class TargetController:
         bad = clr <= need
         first = np.argmax(bad, axis=1)
         return np.where(bad[np.arange(bad.shape[0]), first], s[first] - step, np.inf)
+
+    def _way_clear(
+        self, x: float, y: float, heading: float, length: float, chart: GridMap, c0: float
+    ) -> bool:
+        """Whether one heading's segment keeps the map clearance: `_static_free_len` is inf
+        (no station falls short), without the bookkeeping for many headings."""
+        step = chart.resolution
+        s = self._stations(length, step)
+        clr = chart.clearance_at(x + np.cos(heading) * s, y + np.sin(heading) * s)
+        need = np.minimum(self.config.clearance_m, c0 - 0.5 * step + 0.5 * s)
+        return not (clr <= need).any()
+
+    def _stations(self, length: float, step: float) -> Array:
+        """Distances along a segment at which the map is sampled (the last one is kept:
+        the look-ahead length only changes within lookahead_m of the goal)."""
+        key = (length, step)
+        if self._stations_key != key:
+            self._stations_key = key
+            n = int(np.ceil(length / step))
+            self._stations_s = np.minimum(np.arange(1, n + 1, dtype=float) * step, length)
+        return self._stations_s
 
     def _circles(
         self,
@@ -224,6 +252,8 @@ class TargetController:
         """(n, 3) circles to keep clear of, radius including the margin; only those in reach."""
         cfg = self.config
         ob = None
+        if obstacles_xy_r is not None and not len(obstacles_xy_r) and not cfg.avoid_auvs:
+            return _NO_CIRCLES  # the common case: nothing to copy and inflate
         if obstacles_xy_r is not None:
             ob = np.array(obstacles_xy_r, dtype=float).reshape(-1, 3)
             ob[:, 2] += cfg.obstacle_margin_m

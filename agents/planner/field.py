@@ -12,7 +12,6 @@ than the arithmetic on this machine (page faults of fresh mappings).
 from __future__ import annotations
 
 import math
-import weakref
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,29 +21,12 @@ from world.gridmap import GridMap
 Array = NDArray[np.float64]
 
 
-_PADDED: weakref.WeakKeyDictionary[GridMap, Array] = weakref.WeakKeyDictionary()
-
-
-def padded_field(chart: GridMap) -> Array:
-    """The chart's clearance padded with a ring of zeros, flat and read-only.
-
-    One copy per chart, shared by every lookup on it: a swarm's planners all read
-    the same field, and one copy instead of one per AUV keeps it in the CPU cache.
-    """
-    flat = _PADDED.get(chart)
-    if flat is None:
-        flat = np.ascontiguousarray(np.pad(chart.clearance, 1)).ravel()
-        flat.flags.writeable = False
-        _PADDED[chart] = flat
-    return flat
-
-
 class ClearanceLookup:
     """Clearance (m) at arbitrary points; 0 outside the map. Not thread-safe (own buffers)."""
 
     def __init__(self, chart: GridMap) -> None:
         ny, nx = chart.shape
-        self._flat = padded_field(chart)
+        self._flat = chart.padded_clearance  # one copy per chart, shared by all lookups
         self._res = float(chart.resolution)
         self._nx = float(nx)
         self._ny = float(ny)
