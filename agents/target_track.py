@@ -87,10 +87,16 @@ class TargetTrack:
             i = int(np.argmax(t))
             self._cache = TargetEstimate(t_ref, float(x[i]), float(y[i]))
             return self._cache
-        design = np.stack([np.ones_like(dt), dt], axis=1) * np.sqrt(w)[:, None]
-        coef, *_ = np.linalg.lstsq(
-            design, np.stack([x, y], axis=1) * np.sqrt(w)[:, None], rcond=None
-        )
+        # Weighted rows [1, dt] and [x, y] times sqrt(w), filled column by column (the same
+        # products as stacking and scaling, with one sqrt and no temporaries).
+        sq = np.sqrt(w)
+        design = np.empty((n, 2))
+        design[:, 0] = sq
+        np.multiply(dt, sq, out=design[:, 1])
+        rhs = np.empty((n, 2))
+        np.multiply(x, sq, out=rhs[:, 0])
+        np.multiply(y, sq, out=rhs[:, 1])
+        coef, *_ = np.linalg.lstsq(design, rhs, rcond=None)
         (px, py), (vx, vy) = coef
         speed = float(np.hypot(vx, vy))
         if self.max_speed is not None and speed > self.max_speed > 0:

@@ -95,6 +95,13 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
     if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
             enc, dec = _compile(args[0])
+            row_args = typing.get_args(args[0])
+            if (
+                typing.get_origin(args[0]) is tuple
+                and row_args
+                and all(a is float for a in row_args)
+            ):
+                return (lambda v: [enc(x) for x in v]), _generate_float_rows(len(row_args), dec)
 
             def dec_var(v: Any) -> tuple:
                 if type(v) is not list or len(v) > MAX_SEQUENCE:
@@ -140,6 +147,41 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
     if dataclasses.is_dataclass(tp):
         return _compile_dataclass(tp)
     raise TypeError(f"unsupported wire type {tp!r}")
+
+
+def _generate_float_rows(arity: int, dec_row: Converter) -> Converter:
+    """Decoder of a variable-length tuple of all-float rows (tracks, point lists).
+
+    These are the bulk of the larger messages. A row of `arity` finite floats is
+    accepted inline (their sum is finite only if each is); any other row goes
+    through `dec_row`, which converts ints or raises, so the result is the same as
+    decoding every row with `dec_row`, without a call per row.
+    """
+    names = ", ".join(f"a{i}" for i in range(arity))
+    lines = [
+        "def dec(v):",
+        "    if type(v) is not list or len(v) > MAX_SEQUENCE:",
+        "        raise WireError('expected a bounded list')",
+        "    out = []",
+        "    append = out.append",
+        "    for row in v:",
+        f"        if type(row) is list and len(row) == {arity}:",
+        f"            {names}, = row",
+        f"            if {' and '.join(f'type(a{i}) is float' for i in range(arity))} and isfinite("
+        f"{' + '.join(f'a{i}' for i in range(arity))}):",
+        f"                append(({names},))",
+        "                continue",
+        "        append(dec_row(row))",
+        "    return tuple(out)",
+    ]
+    ns: dict[str, Any] = {
+        "WireError": WireError,
+        "MAX_SEQUENCE": MAX_SEQUENCE,
+        "isfinite": math.isfinite,
+        "dec_row": dec_row,
+    }
+    exec("\n".join(lines), ns)  # noqa: S102 - code built above from the arity only
+    return ns["dec"]
 
 
 _COMPILED: dict[type, tuple[Converter, Converter]] = {}
