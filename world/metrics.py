@@ -144,10 +144,15 @@ class MetricsAccumulator:
 
         cfg = self.config
         iu = self._iu
-        pair_d = np.hypot(x[:, None] - x, y[:, None] - y)[iu]  # nan where either is absent
-        live = present & alive
-        live_pair = (live[:, None] & live)[iu]
-        dmin = float(np.where(live_pair, pair_d, np.inf).min(initial=np.inf))
+        i, j = iu
+        # Each pair i < j once (the same differences as the full matrix, half the work).
+        pair_d = np.hypot(x[i] - x[j], y[i] - y[j])  # nan where either is absent
+        if all_present and bool(alive.all()):
+            dmin = float(pair_d.min(initial=np.inf))
+        else:
+            live = present & alive
+            live_pair = live[i] & live[j]
+            dmin = float(np.where(live_pair, pair_d, np.inf).min(initial=np.inf))
         if dmin < self.min_separation:
             self.min_separation = dmin
             self.min_separation_t = float(t)
