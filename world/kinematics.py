@@ -14,12 +14,13 @@ what the world will integrate.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from world.geometry import wrap_angle
+from world.geometry import TWO_PI, wrap_angle
 
 Array = NDArray[np.float64]
 
@@ -75,6 +76,44 @@ def step(
     return x1, y1, np.asarray(phi1, float), v1, w1
 
 
+def ramp(start: float, target: Array, max_change: Array) -> Array:
+    """Speed (or turn rate) after each step when ramping from `start` to each target.
+
+    `target` (S,) holds already bounded set-points, `max_change` (1, H) the largest
+    change reachable after each step (rate limit * dt * step number): (S, H).
+    `rollout` is built on it, and so is any caller that needs only the profiles.
+    """
+    d = target[:, None] - start
+    return start + np.sign(d) * np.minimum(np.abs(d), max_change)
+
+
+def step_one(
+    x: float,
+    y: float,
+    phi: float,
+    v: float,
+    w: float,
+    v_cmd: float,
+    w_cmd: float,
+    limits: VehicleLimits,
+    dt: float,
+) -> tuple[float, float, float, float, float]:
+    """`step` for a single vehicle in plain floats (the target): same operations, same bits.
+
+    A one-element `step` is a dozen numpy calls; here min(max()) is np.clip's
+    comparison (NaN and signed zeros included), % is np.mod's floor modulo, and
+    math.cos/math.sin are the C library's, which numpy's float64 cos/sin call too.
+    """
+    v_cmd = min(max(v_cmd, 0.0), limits.v_max)
+    w_cmd = min(max(w_cmd, -limits.w_max), limits.w_max)
+    dv_max = limits.a_max * dt
+    dw_max = limits.alpha_max * dt
+    v1 = min(max(v + min(max(v_cmd - v, -dv_max), dv_max), 0.0), limits.v_max)
+    w1 = min(max(w + min(max(w_cmd - w, -dw_max), dw_max), -limits.w_max), limits.w_max)
+    phi1 = math.pi - (math.pi - (phi + w1 * dt)) % TWO_PI
+    return x + v1 * math.cos(phi1) * dt, y + v1 * math.sin(phi1) * dt, phi1, v1, w1
+
+
 def rollout(
     x: float,
     y: float,
@@ -94,13 +133,11 @@ def rollout(
     would do step after step. Returns arrays of shape (S, steps) with the
     state after each step (x, y, phi, v, w).
     """
-    v_cmd = np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max)[:, None]
-    w_cmd = np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max)[:, None]
     k = np.arange(1, steps + 1, dtype=float)[None, :]
-    dv = v_cmd - v
-    dw = w_cmd - w
-    vs = v + np.sign(dv) * np.minimum(np.abs(dv), limits.a_max * dt * k)
-    ws = w + np.sign(dw) * np.minimum(np.abs(dw), limits.alpha_max * dt * k)
+    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), limits.a_max * dt * k)
+    ws = ramp(
+        w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), limits.alpha_max * dt * k
+    )
     phis_raw = phi + np.cumsum(ws * dt, axis=1)
     xs = x + np.cumsum(vs * np.cos(phis_raw) * dt, axis=1)
     ys = y + np.cumsum(vs * np.sin(phis_raw) * dt, axis=1)

@@ -26,7 +26,7 @@ class ClearanceLookup:
 
     def __init__(self, chart: GridMap) -> None:
         ny, nx = chart.shape
-        self._flat = np.ascontiguousarray(np.pad(chart.clearance, 1)).ravel()
+        self._flat = chart.padded_clearance  # one copy per chart, shared by all lookups
         self._res = float(chart.resolution)
         self._nx = float(nx)
         self._ny = float(ny)
