@@ -220,6 +220,14 @@ class AuvAgent:
             for c in obs.contacts
             if c.kind == "obstacle"
         ]
+        # A failed AUV's hull is still an AUV to miss by R_d; it drifts slowly, so no
+        # DAGRRT detour round it.
+        hull_r = max(0.0, self.p.planner.r_d_m - self.p.planner.body_radius_m)
+        obstacles += [
+            ObstacleTrack(c.x, c.y, c.vx, c.vy, max(c.radius, hull_r), guide_round=False)
+            for c in obs.contacts
+            if c.kind == "hull"
+        ]
         if self.target is not None and now - self.target.t <= TARGET_STALE_S:
             tx, ty = self.target.at(now)
             # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.

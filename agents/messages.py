@@ -17,9 +17,9 @@ from typing import ClassVar
 
 @dataclass(frozen=True)
 class Contact:
-    """One object the sonar reports: a dynamic obstacle or the target."""
+    """One object the sonar reports: a dynamic obstacle, a failed AUV's hull or the target."""
 
-    kind: str  # "obstacle" | "target"
+    kind: str  # "obstacle" | "hull" (id = the failed AUV's id) | "target"
     id: int
     x: float
     y: float

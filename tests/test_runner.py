@@ -106,3 +106,23 @@ def test_cli_sim_table_output(capsys):
     assert main(["sim", str(CONFIGS / "table1.toml"), "--until", "5"]) == 0
     out = capsys.readouterr().out
     assert "travel distance" in out and "turning cost" in out and "success" in out
+
+
+def test_a_failed_auv_is_a_hull_the_others_sense_and_plan_round():
+    # AUV 1 fails 12 m ahead of AUV 2, which faces it: the sonar reports a "hull" with the
+    # failed AUV's id to AUV 2 (not to the failed AUV itself).
+    from swarm.runner import world_setup
+    from world.simulation import World
+
+    loaded = load_scenario(CONFIGS / "table1.toml")
+    w = World(world_setup(loaded, seed=1))
+    i1, i2 = w.index[1], w.index[2]
+    w.x[i2], w.y[i2], w.phi[i2] = 150.0, 150.0, 0.0
+    w.x[i1], w.y[i1] = 162.0, 150.0
+    assert not any(c[0] == "hull" for s in w.sense() for c in s.contacts)
+    w.fail(1, 0.0)
+    sensed = {s.auv_id: s for s in w.sense()}
+    hulls = [c for c in sensed[2].contacts if c[0] == "hull"]
+    assert len(hulls) == 1 and hulls[0][1] == 1
+    assert hulls[0][2] == pytest.approx(162.0, abs=2.0)
+    assert not any(c[0] == "hull" for c in sensed[1].contacts)

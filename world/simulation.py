@@ -8,6 +8,7 @@ turn its outputs into messages.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -171,8 +172,13 @@ class World:
         n = len(self.ids)
         ox = self.obstacles
         nobs = len(ox)
-        px = np.concatenate([[self.tx], ox.x]) if nobs else np.array([self.tx])
-        py = np.concatenate([[self.ty], ox.y]) if nobs else np.array([self.ty])
+        # Failed AUVs are hulls in the water: the sonar sees them like any other body.
+        hulls = np.flatnonzero(self.failed & np.isfinite(self.x)).tolist()
+        if nobs or hulls:
+            px = np.concatenate([[self.tx], ox.x, self.x[hulls]])
+            py = np.concatenate([[self.ty], ox.y, self.y[hulls]])
+        else:
+            px, py = np.array([self.tx]), np.array([self.ty])
         seen = observe(self.x, self.y, self.phi, px, py, s.sonar, self.chart, self.rng)
         fix = None
         if s.target_fix_period_s > 0 and self.t >= self._next_fix_t - 1e-9:
@@ -189,6 +195,10 @@ class World:
             ("obstacle", k, float(ox.vx[k]), float(ox.vy[k]), float(ox.radius[k]))
             for k in range(nobs)
         ]
+        hull_r = s.metrics.auv_radius_m
+        for h in hulls:
+            vx, vy = self.v[h] * math.cos(self.phi[h]), self.v[h] * math.sin(self.phi[h])
+            obstacle_rows.append(("hull", self.ids[h], float(vx), float(vy), hull_r))
         # Plain-float lists once per tick, not numpy scalars per AUV (same values).
         vis, sx, sy = seen.visible.tolist(), seen.x.tolist(), seen.y.tolist()
         xs, ys = (self.x + nav[0]).tolist(), (self.y + nav[1]).tolist()
@@ -198,7 +208,7 @@ class World:
             contacts = []
             row = vis[i]
             for j, hit in enumerate(row):
-                if not hit:
+                if not hit or (j > nobs and hulls[j - nobs - 1] == i):
                     continue
                 cx, cy = sx[i][j], sy[i][j]
                 if j == 0:
