@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.lstsq import lstsq_solution
+
 
 @dataclass(frozen=True)
 class TargetEstimate:
@@ -82,7 +84,8 @@ class TargetTrack:
         t_ref = float(t.max())
         dt = t - t_ref
         sw = w.sum()
-        spread = float(np.sum(w * (dt - np.sum(w * dt) / sw) ** 2) / sw)
+        # ndarray.sum is np.sum's reduction without its dispatch (the same bits).
+        spread = float((w * (dt - (w * dt).sum() / sw) ** 2).sum() / sw)
         if len(a) < 3 or spread < 1.0:  # too little time span to trust a velocity
             i = int(np.argmax(t))
             self._cache = TargetEstimate(t_ref, float(x[i]), float(y[i]))
@@ -96,7 +99,7 @@ class TargetTrack:
         rhs = np.empty((n, 2))
         np.multiply(x, sq, out=rhs[:, 0])
         np.multiply(y, sq, out=rhs[:, 1])
-        coef, *_ = np.linalg.lstsq(design, rhs, rcond=None)
+        coef = lstsq_solution(design, rhs)
         (px, py), (vx, vy) = coef
         speed = float(np.hypot(vx, vy))
         if self.max_speed is not None and speed > self.max_speed > 0:

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 from numpy.typing import ArrayLike, NDArray
 
+from agents.lstsq import lstsq_solution
 from world.params import param
 
 Array = NDArray[np.float64]
@@ -224,10 +225,11 @@ def _scale(z: Array) -> tuple[float, float]:
     return mu, (sd if sd > _EPS else 1.0)
 
 
-def _lstsq_poly(u: Array, z: Array, degree: int) -> Array:
-    a = np.vander(u, degree + 1, increasing=True)
-    coef, *_ = np.linalg.lstsq(a, z, rcond=None)
-    return coef
+def _lstsq_poly(u: Array, z: Array, degree: int, a: Array | None = None) -> Array:
+    """Least-squares polynomial coefficients; `a` is the design matrix if already built."""
+    if a is None:
+        a = np.vander(u, degree + 1, increasing=True)
+    return lstsq_solution(a, z)
 
 
 def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[float, int]:
@@ -254,36 +256,98 @@ def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[flo
     )
     ends = t[-1] - cfg.fold_step_fraction * hold_s * np.arange(cfg.holdout_folds)
     best, best_err = (windows[0], lo), np.inf
+    # A (window, fold) split is the same for every degree: its samples and their
+    # standardisation are worked out once (the same values each degree would compute).
+    splits: dict[tuple[float, int], _Split] = {}
     for deg in range(lo, cfg.max_degree + 1):
         for win in windows:
             sq, n = 0.0, 0
-            for t_end in ends:
-                t_cut = t_end - hold_s
-                test = (t > t_cut) & (t <= t_end)
-                train = (t <= t_cut) & (t >= t_cut - win)
-                if np.count_nonzero(train) < deg + 2 or not test.any():
+            for f, t_end in enumerate(ends):
+                sp = splits.get((win, f))
+                if sp is None:
+                    sp = splits[(win, f)] = _split(t, x, y, t_end, hold_s, win)
+                if sp.n_train < deg + 2 or sp.n_test == 0:
                     n = 0
                     break
-                tt, tx, ty = t[train], x[train], y[train]
+                tt = sp.t
                 model = _build_model(
                     tt,
-                    tx,
-                    ty,
+                    sp.x,
+                    sp.y,
                     deg,
                     deg,
                     None,
                     cfg.max_speed_factor,
                     cfg.trust_factor * float(tt[-1] - tt[0]),
+                    sp.std,
                 )
-                px, py = model.predict(t[test])
-                sq += float(np.sum((px - x[test]) ** 2 + (py - y[test]) ** 2))
-                n += int(np.count_nonzero(test))
+                px, py = model.predict(sp.test_t)
+                sq += float(np.sum((px - sp.test_x) ** 2 + (py - sp.test_y) ** 2))
+                n += sp.n_test
             if n == 0:
                 continue
             err = np.sqrt(sq / n)
             if err < best_err * (1.0 - cfg.degree_tolerance):
                 best, best_err = (win, deg), err
     return best
+
+
+@dataclass(frozen=True, eq=False)
+class _Standardised:
+    """Samples in standardised units: means, spreads, u = (t - t_mu) / t_sd, zx, zy."""
+
+    t_mu: float
+    t_sd: float
+    x_mu: float
+    x_sd: float
+    y_mu: float
+    y_sd: float
+    u: Array
+    zx: Array
+    zy: Array
+
+
+def _standardise(t: Array, x: Array, y: Array) -> _Standardised:
+    t_mu, t_sd = _scale(t)
+    x_mu, x_sd = _scale(x)
+    y_mu, y_sd = _scale(y)
+    return _Standardised(
+        t_mu, t_sd, x_mu, x_sd, y_mu, y_sd, (t - t_mu) / t_sd, (x - x_mu) / x_sd, (y - y_mu) / y_sd
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Split:
+    """One validation split of `select_fit`: training samples, held-out samples."""
+
+    t: Array
+    x: Array
+    y: Array
+    n_train: int
+    test_t: Array
+    test_x: Array
+    test_y: Array
+    n_test: int
+    std: _Standardised | None  # of the training samples (None when there are none)
+
+
+def _split(t: Array, x: Array, y: Array, t_end: float, hold_s: float, win: float) -> _Split:
+    t_cut = t_end - hold_s
+    test = (t > t_cut) & (t <= t_end)
+    train = (t <= t_cut) & (t >= t_cut - win)
+    tt, tx, ty = t[train], x[train], y[train]
+    n_train = int(np.count_nonzero(train))
+    return _Split(
+        tt,
+        tx,
+        ty,
+        n_train,
+        t[test],
+        x[test],
+        y[test],
+        int(np.count_nonzero(test)),
+        _standardise(tt, tx, ty) if n_train else None,
+    )
 
 
 def _build_model(
@@ -295,13 +359,20 @@ def _build_model(
     v_cap: float | None,
     max_speed_factor: float,
     trust_s: float,
+    std: _Standardised | None = None,
 ) -> TrackModel:
-    t_mu, t_sd = _scale(t)
-    x_mu, x_sd = _scale(x)
-    y_mu, y_sd = _scale(y)
-    u = (t - t_mu) / t_sd
-    cx = _lstsq_poly(u, (x - x_mu) / x_sd, deg_x) if t.size > 1 else np.zeros(1)
-    cy = _lstsq_poly(u, (y - y_mu) / y_sd, deg_y) if t.size > 1 else np.zeros(1)
+    """The guarded polynomial track through (t, x, y); `std` is their standardisation if known."""
+    if std is None:
+        std = _standardise(t, x, y)
+    t_mu, t_sd, x_mu, x_sd, y_mu, y_sd = std.t_mu, std.t_sd, std.x_mu, std.x_sd, std.y_mu, std.y_sd
+    u = std.u
+    if t.size > 1:
+        # One design matrix when both axes have the same degree (it depends on u only).
+        a = np.vander(u, deg_x + 1, increasing=True)
+        cx = _lstsq_poly(u, std.zx, deg_x, a)
+        cy = _lstsq_poly(u, std.zy, deg_y, a if deg_y == deg_x else None)
+    else:
+        cx, cy = np.zeros(1), np.zeros(1)
     chord = float(np.arctan2(y[-1] - y[0], x[-1] - x[0])) if t.size > 1 else 0.0
     model = TrackModel(
         t_mu=t_mu,
