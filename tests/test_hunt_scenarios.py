@@ -1,8 +1,9 @@
 """The paper's comparisons, scenario by scenario, over several seeds (not one lucky run).
 
-Each seed changes the target-fix noise, obstacle noise and election timing. What
-our reading of the paper does and does not reproduce is in the closing notes and
-the experiments report; these tests pin what holds across seeds.
+Each seed changes the target-fix noise, obstacle noise and election timing and, as in
+`swarm experiments`, perturbs the initial states (`PERTURB`): without that, seeds barely
+move a tracking run. What our reading of the paper does and does not reproduce is in
+the closing notes and the experiments report; these tests pin what holds across seeds.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from swarm.experiments import PERTURB
 from swarm.runner import InProcessRun
 from swarm.scenario import load_scenario
 
@@ -22,7 +24,7 @@ SEEDS = (1, 2, 3, 4, 5)
 
 @cache
 def run(scenario: str, method: str, seed: int) -> tuple[dict, InProcessRun]:
-    r = InProcessRun(load_scenario(CONFIGS / f"{scenario}.toml"), method, seed)
+    r = InProcessRun(load_scenario(CONFIGS / f"{scenario}.toml", PERTURB), method, seed)
     return r.run().to_json(), r
 
 

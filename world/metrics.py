@@ -255,11 +255,12 @@ class EncirclementCriteria:
         " gap of at least 144 deg)",
     )
     hold_s: float = param(
-        5.0,
+        10.0,
         min=0.0,
         unit="s",
-        help="the test must hold this long without a break (a ring, not a moment when the"
-        " target passes between pursuers)",
+        help="the test must hold this long without a break: a ring that moves with the"
+        " target, not the moment a target as fast as the AUVs walks through pursuers that"
+        " stopped in its way (at 5 s that counted in 7 of 10 perturbed Table 3 runs)",
     )
     min_auvs: int = param(3, min=1, help="fewest ring AUVs that can form an encirclement")
     require_all_live: bool = param(

@@ -270,7 +270,15 @@ class DwaCore:
         else:
             clr = self.lookup.at_offset(x, y, self._rx, self._ry)
             static_clear = clr.min(axis=0)
-            ok = static_clear >= self.static_min
+            # Squeezed against a rock, the cell-wise field reads up to a cell diagonal
+            # lower one step on: demanding the full minimum then leaves only turning on
+            # the spot, and the AUV spins there. So a sample may stay as tight as the
+            # AUV already is, less a cell diagonal, but never tighter than its hull.
+            floor = self.static_min
+            here = self.lookup.point(x, y)
+            if here < self.static_min + self._cell_diag:
+                floor = max(min(floor, here - self._cell_diag), cfg.body_radius_m)
+            ok = static_clear >= floor
             ok &= self._can_brake(ex, ey, ephi, ev, clr[-1])
         # Movers that cannot come within their score cap during the horizon add a
         # constant (saturated) term and can never collide: leave them out.

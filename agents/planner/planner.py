@@ -190,7 +190,10 @@ class Planner:
                 if self._static_guide and not self._visible(
                     x, y, self._static_guide[0], self._tight_margin
                 ):
-                    self._static_guide.clear()  # lost sight of it: plan again below
+                    # Lost sight of it (squeezed past a corner, say): plan again now; the
+                    # goal is still out of sight, and waiting for a stall costs a circle.
+                    self._static_guide.clear()
+                    want_search = True
         if self._static_guide or goal_visible or not (cfg.sagrrt and want_search):
             return
         if now - self._last_sagrrt_fail < cfg.sagrrt_retry_s:
