@@ -526,8 +526,12 @@ class Launcher:
                 task.cancel()
         finally:
             self.clear_status()
+            # The world first: it writes the result while the AUVs still answer, so an
+            # interrupted mission does not report every AUV as lost.
+            running = [c for c in self.children.values() if c.running()]
+            await _terminate([c for c in running if c.name == "world"], GRACE_S)
             os.close(self._pipe_w)  # children see end of file and exit on their own
-            await _terminate([c for c in self.children.values() if c.running()], GRACE_S)
+            await _terminate([c for c in running if c.name != "world"], GRACE_S)
             world = self.children.get("world")
             if world is not None and world.proc is not None and world.proc.stdout is not None:
                 self._on_child_stdout(world)  # the last words

@@ -100,6 +100,8 @@ def test_launcher_sigterm_stops_all_and_reports(tmp_path):
         assert result["outcome"] == "interrupted"
         assert result["leaders"], "the result records the elected leader"
         assert result["live"]["stop"].startswith("interrupted")
+        # the world is stopped before the AUVs: stopping the mission fails nobody
+        assert result["failed_auvs"] == []
 
 
 def test_mission_end_exits_zero_with_result(tmp_path):
