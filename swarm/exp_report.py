@@ -239,7 +239,8 @@ def _paper_section(camp: Campaign) -> tuple[str, list[Path]]:
                 all_methods,
                 bars,
                 camp.out_dir / name,
-                f"Encirclement success by method\n({camp.runs} seeds each, 95% Wilson intervals)",
+                f"Encirclement success by method\n({camp.runs} seed{'s' if camp.runs != 1 else ''}"
+                " each, 95% Wilson intervals)",
                 "success rate (%)",
                 xlabel="paper table (scenario)",
                 ylim=(0, 100),

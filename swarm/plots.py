@@ -187,7 +187,7 @@ def plot_grouped_bars(
     lo, hi = ax.get_ylim() if ylim is None else ylim
     if ylim is not None:
         ax.set_yticks(np.linspace(lo, hi, 6))
-    ax.set_ylim(lo, hi + 0.22 * (hi - lo))  # headroom for the notes and the legend row
+    ax.set_ylim(lo, hi + 0.32 * (hi - lo))  # headroom for the notes and the legend row
     ax.legend(
         title=legend_title,
         fontsize=8,
