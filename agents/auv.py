@@ -84,6 +84,8 @@ class AuvAgent:
             else traditional_dwa_config(params.planner)
         )
         self.planner = Planner(planner_cfg, params.limits, chart, seed=params.seed)
+        # Keep-out radius of a failed AUV's hull: its centre no closer than R_d.
+        self._hull_radius = max(0.0, params.planner.r_d_m - params.planner.body_radius_m)
         self.raft = RaftNode(params.auv_id, params.members, params.consensus, seed=params.seed)
         self.hunt = HuntPlanner(
             params.hunting,
@@ -215,19 +217,15 @@ class AuvAgent:
     def _plan(self, obs: Observation, now: float) -> list[Outbound]:
         goal, final, goal_vel = self._choose_goal(obs, now)
         self.goal = goal
-        obstacles = [
-            ObstacleTrack(c.x, c.y, c.vx, c.vy, c.radius)
-            for c in obs.contacts
-            if c.kind == "obstacle"
-        ]
-        # A failed AUV's hull is still an AUV to miss by R_d; it drifts slowly, so no
-        # DAGRRT detour round it.
-        hull_r = max(0.0, self.p.planner.r_d_m - self.p.planner.body_radius_m)
-        obstacles += [
-            ObstacleTrack(c.x, c.y, c.vx, c.vy, max(c.radius, hull_r), guide_round=False)
-            for c in obs.contacts
-            if c.kind == "hull"
-        ]
+        obstacles = []
+        for c in obs.contacts:
+            if c.kind == "obstacle":
+                obstacles.append(ObstacleTrack(c.x, c.y, c.vx, c.vy, c.radius))
+            elif c.kind == "hull":
+                # A failed AUV's hull is still an AUV to miss by R_d; it drifts slowly, so
+                # no DAGRRT detour round it.
+                r = max(c.radius, self._hull_radius)
+                obstacles.append(ObstacleTrack(c.x, c.y, c.vx, c.vy, r, guide_round=False))
         if self.target is not None and now - self.target.t <= TARGET_STALE_S:
             tx, ty = self.target.at(now)
             # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.

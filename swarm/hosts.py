@@ -53,7 +53,6 @@ class WorldHost:
         self.task_stamp: tuple[int, int] = (-1, -1)  # its (term, version)
         self.commands_received: Counter[int] = Counter()
         self.drops: Counter[str] = Counter()
-        self._obs_keys: dict[int, str] = {}  # one key string per AUV (its hash is kept)
         bus.subscribe(keys.cmd("*"), self._on_cmd)
         bus.subscribe(keys.state("*"), self._on_state)
         bus.subscribe(keys.plan("*"), self._on_plan)
@@ -66,10 +65,7 @@ class WorldHost:
                 continue  # a failed vehicle's computer no longer listens
             self.seq += 1
             msg = observation_of(s, w.tick, w.t)
-            key = self._obs_keys.get(s.auv_id)
-            if key is None:
-                key = self._obs_keys[s.auv_id] = self.keys.obs(s.auv_id)
-            self.bus.publish(key, self.codec.encode(msg, WORLD_ID, self.seq))
+            self.bus.publish(self.keys.obs(s.auv_id), self.codec.encode(msg, WORLD_ID, self.seq))
 
     def _decode(self, key: str, payload: bytes, cls: type) -> tuple[int, object] | None:
         r = self.codec.decode(payload)
@@ -134,7 +130,6 @@ class AuvHost:
             "raft": keys.raft("all", self.id),
         }
         self._claimed: dict[str, str] = {}  # key -> the sender id it names
-        self._raft_to: dict[int, str] = {}  # unicast raft keys by recipient
         bus.subscribe(keys.obs(self.id), self._on_obs)
         bus.subscribe(keys.state("*"), self._on_peer_msg)
         bus.subscribe(keys.raft(self.id, "*"), self._on_peer_msg)
@@ -180,12 +175,7 @@ class AuvHost:
             self.seq += 1
             key = keys.get(o.channel)
             if key is None or o.channel == "raft":
-                if o.to is None:
-                    key = keys["raft"]
-                else:
-                    key = self._raft_to.get(o.to)
-                    if key is None:
-                        key = self._raft_to[o.to] = self.keys.raft(o.to, self.id)
+                key = keys["raft"] if o.to is None else self.keys.raft(o.to, self.id)
             self.sent[o.channel] += 1
             self.bus.publish(key, self.codec.encode(o.msg, self.id, self.seq))
 

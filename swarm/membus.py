@@ -82,10 +82,7 @@ class MemoryHub:
         now = self.now
         queue = self._queue
         push = heapq.heappush
-        dsts = self._dst_cache.get((src, key))
-        if dsts is None:
-            dsts = self._receivers(src, key)
-        for dst in dsts:
+        for dst in self._receivers(src, key):
             if faults is None or src == WORLD_ID or dst == WORLD_ID:
                 self._seq += 1
                 push(queue, (now, self._seq, dst, key, payload))
@@ -104,17 +101,13 @@ class MemoryHub:
         queue = self._queue
         pop = heapq.heappop
         handlers = self._handlers
-        cached = self._handler_cache.get  # the same lists `_handlers` returns, looked up inline
         while queue and queue[0][0] <= t:
             dt, _, dst, key, payload = pop(queue)
             self.now = dt
             if faults is not None and not faults.is_up(dst):
                 self.stats["dropped_dst_down"] += 1
                 continue
-            hs = cached((dst, key))
-            if hs is None:
-                hs = handlers(dst, key)
-            for handler in hs:
+            for handler in handlers(dst, key):
                 handler(key, payload)
             n += 1
         self.now = max(self.now, t)

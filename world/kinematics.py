@@ -81,7 +81,7 @@ def ramp(start: float, target: Array, max_change: Array) -> Array:
 
     `target` (S,) holds already bounded set-points, `max_change` (1, H) the largest
     change reachable after each step (rate limit * dt * step number): (S, H).
-    `rollout` is built on it, and so is any caller that needs only the profiles.
+    `command_profiles` (and so `rollout`) is built on it.
     """
     d = target[:, None] - start
     return start + np.sign(d) * np.minimum(np.abs(d), max_change)
@@ -114,6 +114,29 @@ def step_one(
     return x + v1 * math.cos(phi1) * dt, y + v1 * math.sin(phi1) * dt, phi1, v1, w1
 
 
+def command_profiles(
+    phi: float,
+    v: float,
+    w: float,
+    v_cmd: Array,
+    w_cmd: Array,
+    limits: VehicleLimits,
+    dt: float,
+    steps: int,
+) -> tuple[Array, Array, Array]:
+    """Speed (S_v, steps), turn rate and unwrapped heading (S_w, steps) after each step of
+    each constant command: `rollout` without the positions, for callers that get those
+    otherwise. Speed and turn rate ramp independently, so v_cmd and w_cmd may differ in
+    length (rollout pairs them).
+    """
+    k = np.arange(1, steps + 1, dtype=float)[None, :]
+    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), limits.a_max * dt * k)
+    ws = ramp(
+        w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), limits.alpha_max * dt * k
+    )
+    return vs, ws, phi + np.cumsum(ws * dt, axis=1)
+
+
 def rollout(
     x: float,
     y: float,
@@ -133,12 +156,7 @@ def rollout(
     would do step after step. Returns arrays of shape (S, steps) with the
     state after each step (x, y, phi, v, w).
     """
-    k = np.arange(1, steps + 1, dtype=float)[None, :]
-    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), limits.a_max * dt * k)
-    ws = ramp(
-        w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), limits.alpha_max * dt * k
-    )
-    phis_raw = phi + np.cumsum(ws * dt, axis=1)
+    vs, ws, phis_raw = command_profiles(phi, v, w, v_cmd, w_cmd, limits, dt, steps)
     xs = x + np.cumsum(vs * np.cos(phis_raw) * dt, axis=1)
     ys = y + np.cumsum(vs * np.sin(phis_raw) * dt, axis=1)
     return xs, ys, np.asarray(wrap_angle(phis_raw)), vs, ws

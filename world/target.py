@@ -213,10 +213,7 @@ class TargetController:
         step = chart.resolution
         s = self._stations(length, step)
         clr = chart.clearance_at(x + cu[:, None] * s, y + su[:, None] * s)
-        # Full margin when already clear; otherwise ramp up to it from just under the current
-        # clearance (lets the target back out within +-60 deg of straight away, never closer).
-        need = np.minimum(self.config.clearance_m, c0 - 0.5 * step + 0.5 * s)
-        bad = clr <= need
+        bad = clr <= self._needed_clearance(s, step, c0)
         first = np.argmax(bad, axis=1)
         return np.where(bad[np.arange(bad.shape[0]), first], s[first] - step, np.inf)
 
@@ -228,8 +225,13 @@ class TargetController:
         step = chart.resolution
         s = self._stations(length, step)
         clr = chart.clearance_at(x + np.cos(heading) * s, y + np.sin(heading) * s)
-        need = np.minimum(self.config.clearance_m, c0 - 0.5 * step + 0.5 * s)
-        return not (clr <= need).any()
+        return not (clr <= self._needed_clearance(s, step, c0)).any()
+
+    def _needed_clearance(self, s: Array, step: float, c0: float) -> Array:
+        """Map clearance required at the stations `s`: the full margin when already clear;
+        otherwise a ramp up to it from just under the current clearance `c0` (lets the
+        target back out within +-60 deg of straight away, never closer)."""
+        return np.minimum(self.config.clearance_m, c0 - 0.5 * step + 0.5 * s)
 
     def _stations(self, length: float, step: float) -> Array:
         """Distances along a segment at which the map is sampled (the last one is kept:

@@ -323,12 +323,18 @@ class _Split:
     t: Array
     x: Array
     y: Array
-    n_train: int
     test_t: Array
     test_x: Array
     test_y: Array
-    n_test: int
     std: _Standardised | None  # of the training samples (None when there are none)
+
+    @property
+    def n_train(self) -> int:
+        return int(self.t.size)
+
+    @property
+    def n_test(self) -> int:
+        return int(self.test_t.size)
 
 
 def _split(t: Array, x: Array, y: Array, t_end: float, hold_s: float, win: float) -> _Split:
@@ -336,18 +342,8 @@ def _split(t: Array, x: Array, y: Array, t_end: float, hold_s: float, win: float
     test = (t > t_cut) & (t <= t_end)
     train = (t <= t_cut) & (t >= t_cut - win)
     tt, tx, ty = t[train], x[train], y[train]
-    n_train = int(np.count_nonzero(train))
-    return _Split(
-        tt,
-        tx,
-        ty,
-        n_train,
-        t[test],
-        x[test],
-        y[test],
-        int(np.count_nonzero(test)),
-        _standardise(tt, tx, ty) if n_train else None,
-    )
+    std = _standardise(tt, tx, ty) if tt.size else None
+    return _Split(tt, tx, ty, t[test], x[test], y[test], std)
 
 
 def _build_model(

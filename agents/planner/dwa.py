@@ -4,7 +4,7 @@ Samples form an n_v x n_w grid of set-points (v, w). Under the shared model
 (`world.kinematics`) speed ramps towards v independently of w, and turn rate
 towards w independently of v, so the speed profiles depend on the v index only
 and the heading profiles on the w index only. The profiles are therefore
-computed, with `world.kinematics.rollout`'s own `ramp`, on the n_v speeds and
+computed, with `world.kinematics.command_profiles`, on the n_v speeds and
 the n_w turn rates alone, and the positions of all S = n_v * n_w samples follow from the model's own
 position update, x_k = x + sum_{j<=k} v_j cos(phi_j) dt, as one outer product
 and one triangular matrix product over (H, S). This is the same model to
@@ -36,7 +36,7 @@ from agents.planner import scoring
 from agents.planner.config import PlannerConfig
 from agents.planner.field import ClearanceLookup
 from world.geometry import wrap_angle
-from world.kinematics import VehicleLimits, ramp
+from world.kinematics import VehicleLimits, command_profiles
 
 Array = NDArray[np.float64]
 
@@ -136,10 +136,6 @@ class DwaCore:
         # Sample k = i * n_w + j: its speed and turn-rate indices (one gather each per cycle).
         self._vi = np.repeat(np.arange(self.nv), self.nw)
         self._wi = np.tile(np.arange(self.nw), self.nv)
-        k = np.arange(1, h + 1, dtype=float)[None, :]
-        # Largest speed / turn-rate change after each step, as `rollout` computes it.
-        self._dv_max = limits.a_max * config.dt * k
-        self._dw_max = limits.alpha_max * config.dt * k
         self._cum = (np.tril(np.ones((h, h))) * config.dt).astype(np.float32)  # running sum * dt
         self.static_min = config.body_radius_m + config.static_margin_m
         probe_step = 0.5 * resolution
@@ -164,14 +160,13 @@ class DwaCore:
     ) -> tuple[Array, Array, Array]:
         """Speed (n_v, H), heading and turn-rate (n_w, H) profiles from the shared model.
 
-        The same operations as `world.kinematics.rollout` row by row (so the same
-        bits), without its positions, which `_positions` gets more cheaply.
+        `world.kinematics.rollout`'s own profiles (so the same bits), without its
+        positions, which `_positions` gets more cheaply.
         """
-        lim = self.limits
-        vs = ramp(v, np.clip(v_axis, 0.0, lim.v_max), self._dv_max)
-        ws = ramp(w, np.clip(w_axis, -lim.w_max, lim.w_max), self._dw_max)
-        phis = wrap_angle(phi + np.cumsum(ws * self.cfg.dt, axis=1))
-        return vs, phis, ws
+        vs, ws, phis_raw = command_profiles(
+            phi, v, w, v_axis, w_axis, self.limits, self.cfg.dt, self.steps
+        )
+        return vs, wrap_angle(phis_raw), ws
 
     def _positions(self, vs: Array, phis: Array) -> None:
         """Fill self._rx/_ry (H, S) with the offsets of every sample after every step."""
@@ -264,7 +259,8 @@ class DwaCore:
         # statically admissible with a saturated score: skip the (H, S) lookups.
         # (The field is 1-Lipschitz up to a cell diagonal, so this is exact.)
         reach = max(v, float(v_axis[-1])) * cfg.horizon_s
-        if self.lookup.point(x, y) >= reach + self._open_water:
+        here = self.lookup.point(x, y)
+        if here >= reach + self._open_water:
             static_clear = np.full(self.samples, self.static_min + cfg.clearance_cap_m)
             ok = np.ones(self.samples, dtype=bool)
         else:
@@ -275,7 +271,6 @@ class DwaCore:
             # the spot, and the AUV spins there. So a sample may stay as tight as the
             # AUV already is, less a cell diagonal, but never tighter than its hull.
             floor = self.static_min
-            here = self.lookup.point(x, y)
             if here < self.static_min + self._cell_diag:
                 floor = max(min(floor, here - self._cell_diag), cfg.body_radius_m)
             ok = static_clear >= floor
