@@ -403,7 +403,9 @@ class Launcher:
             print(line, file=sys.stderr, flush=True)
 
     def show_status(self) -> None:
-        if self.args.quiet:
+        # Once the world has announced the result the AUV nodes exit on their own: a status
+        # line then would read "live 0/5" as if every AUV had been lost. The result follows.
+        if self.args.quiet or self.view.result is not None:
             return
         if self._tty:
             print("\r\033[K" + self.status_line(), end="", file=sys.stderr, flush=True)

@@ -6,16 +6,18 @@ The bus tests open two Zenoh sessions in this process on free loopback ports
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import os
 import time
+from types import SimpleNamespace
 
 import pytest
 
 from swarm import registry
 from swarm.bus import WORLD_ID, Keys
 from swarm.faults import FaultEvent, FaultModel, LinkFaults
-from swarm.launch import endpoint, free_ports, resolve_scenario
+from swarm.launch import Launcher, View, endpoint, free_ports, resolve_scenario
 from swarm.live_messages import Netem, apply_netem, link_faults, netem_of_event
 from swarm.node_auv import SimClock
 from swarm.node_common import parse_overrides, parse_partition
@@ -41,6 +43,21 @@ def test_sim_clock_adopts_first_observation_then_never_runs_backwards():
     assert c.now() - t2 == pytest.approx(0.1, abs=0.06)  # 2x speed
     assert not c.observe(1e9)  # a stamp far in the future is not the world's time
     assert c.now() < 121.0
+
+
+def test_launcher_status_line_stops_once_the_result_is_in(capsys):
+    # At the mission's end the AUV nodes exit on their own; a status line then would say
+    # "live 0/5" as if the swarm had been lost just as it succeeded.
+    la = object.__new__(Launcher)  # no sockets or children: only the status printing
+    la.args = argparse.Namespace(quiet=False)
+    la.view, la.ids, la._tty, la._status_shown = View(), [1, 2, 3], False, False
+    la.bus = SimpleNamespace(peers={1, 2, 3})
+    la.show_status()
+    assert "live 3/3" in capsys.readouterr().err
+    la.bus.peers = set()
+    la.view.result = object()  # the world has announced the result
+    la.show_status()
+    assert capsys.readouterr().err == ""
 
 
 def test_parse_partition_and_overrides():
