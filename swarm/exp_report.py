@@ -163,7 +163,7 @@ def _paper_cell(scenario: str, method: str) -> str:
 
 
 def _paper_section(camp: Campaign) -> tuple[str, list[Path]]:
-    from swarm.experiments import PAPER_TABLES
+    from swarm.experiments import PAPER_TABLES, TABLE_NOTES
     from swarm.scenario import load_scenario
 
     g = groups(camp, "paper")
@@ -195,6 +195,8 @@ def _paper_section(camp: Campaign) -> tuple[str, list[Path]]:
                 rows,
             )
         )
+        if table_name in TABLE_NOTES:
+            parts.append(TABLE_NOTES[table_name])
         figs = []
         for m in present:
             e = _first_trace_entry(camp, scenario, m)

@@ -48,6 +48,17 @@ PAPER_TABLES: dict[str, tuple[str, tuple[str, ...]]] = {
     "Table 6, 2 kn target": ("table5_2kn", ("no-consensus", "proposed")),
     "Table 8": ("table7", ("dwa-tracking", "proposed")),
 }
+# What a reader of the report should know about a table that the numbers do not say.
+TABLE_NOTES: dict[str, str] = {
+    "Table 6": (
+        "In our reading of Table 5 (target as fast as the AUVs, its goal 235 m along its bow) "
+        "only AUVs 2, 3 and 4 can reach any ring before the target reaches its goal: AUV5 "
+        "starts behind it at equal speed and AUV1 too far away. Failing the leader and one "
+        "more AUV leaves a reachable ring in about 1 draw of 10, so neither method can show "
+        "what the paper's Table 6 is about. 'Table 6, 2 kn target' runs the same scenario "
+        "with a 2 kn target, where every AUV can reach a ring (configs/table5_2kn.toml)."
+    ),
+}
 # The paper's single runs: (success, travel distance of all AUVs in m, turning cost in rad).
 PAPER_RESULTS: dict[tuple[str, str], tuple[bool, float, float]] = {
     ("table1", "tracking"): (True, 1692.3, 126.7),

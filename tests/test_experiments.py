@@ -210,3 +210,16 @@ def test_formation_grows_with_the_swarm_by_the_capacity_formula() -> None:
     assert o["success"]["radius_m"] == pytest.approx(r_h)
     cap = capacity(h.r_p, h.r_d, h.d_s, h.beta1, o["hunting"]["beta2"])
     assert cap >= 12
+
+
+def test_table_note_follows_its_table(tmp_path: Path) -> None:
+    # Table 6 at 4 kn cannot show the paper's comparison; the report says so under it.
+    from swarm.experiments import TABLE_NOTES
+
+    argv = ["experiments", "--runs", "1", "--scenarios", "table5", "--experiments", "paper"]
+    argv += ["--until", "5", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]
+    assert main(argv) == 0
+    report = (tmp_path / "report.md").read_text()
+    section = report.split("### Table 6: table5 ", 1)[1].split("\n### ", 1)[0]
+    assert TABLE_NOTES["Table 6"] in section
+    assert report.count(TABLE_NOTES["Table 6"]) == 1
