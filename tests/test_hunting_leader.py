@@ -107,6 +107,41 @@ def test_deviation_triggers_replan() -> None:
     assert hp2.plan(32.0, STATES, IDS, task2) is None
 
 
+@pytest.mark.parametrize("speed, slides", [(2.0, True), (SPEED, False)])
+def test_kept_ring_slides_sideways_onto_the_track_only_for_a_fast_target(
+    speed: float, slides: bool
+) -> None:
+    # A ring laid 6 m to the side of the target's line (as a noisy early prediction
+    # leaves it): a target as fast as the AUVs could not be caught up with sideways once
+    # past, so the replan slides the ring onto its line; a slower one keeps the ring.
+    def target(t: float) -> tuple[float, float]:
+        return 450.0 + speed * t * math.cos(HEADING), 390.0 + speed * t * math.sin(HEADING)
+
+    hp = HuntPlanner(HuntingConfig(), LIM, IDS)
+    for t in range(31):
+        hp.observe_target(float(t), *target(t))
+    task = hp.plan(30.0, STATES, IDS, None)
+    nx, ny = -math.sin(HEADING), math.cos(HEADING)
+    bx, by = task.base_point[0] + 6.0 * nx, task.base_point[1] + 6.0 * ny
+    off = dataclasses.replace(
+        task,
+        base_point=(bx, by),
+        points=tuple((x + 6.0 * nx, y + 6.0 * ny) for x, y in task.points),
+    )
+    t1 = 30.0 + hp.config.period_s
+    hp.observe_target(t1, *target(t1))
+    new = hp.plan(t1, STATES, IDS, off)
+    assert new is not None and new.reason == "periodic"
+    moved = np.subtract(new.base_point, (bx, by))
+    along = moved[0] * math.cos(HEADING) + moved[1] * math.sin(HEADING)
+    across = moved[0] * nx + moved[1] * ny
+    assert along == pytest.approx(0.0, abs=1e-6)  # never along the track
+    assert across == pytest.approx(-6.0 if slides else 0.0, abs=0.5)
+    assert new.target_heading == off.target_heading
+    for p in new.points:
+        assert math.dist(p, new.base_point) == pytest.approx(30.0)
+
+
 def test_deviation_replans_are_rate_limited() -> None:
     hp = _planner(min_replan_interval_s=5.0)
     task = hp.plan(30.0, STATES, IDS, None)

@@ -278,6 +278,9 @@ class HuntPlanner:
         rebuilt for them round the same base point). The tolerance can be generous:
         once the target passes the base point the ring re-centres on the target
         (`goal_for`), so a target passing off-centre only shifts the AUVs sideways.
+        That is too late for a target as fast as the AUVs: they cannot make up a
+        sideways miss while keeping pace, so for such a target the kept ring slides
+        sideways (never along the track) onto the new track (`slide_m`).
         """
         cfg = self.config
         bx, by = current.base_point
@@ -291,7 +294,29 @@ class HuntPlanner:
         if len(members) < min(cfg.min_ring_auvs, len(live)):
             return None
         ids = tuple(live[k] for k in members)
-        return ids, all_states[members], current.base_point, current.target_heading
+        base = current.base_point
+        if cfg.slide_m > 0.0 and self._as_fast(track_ts, px, py):
+            # Slide the ring sideways onto the new track where it misses the base point by
+            # more than slide_m: along the heading nothing moves, so no AUV changes much.
+            nx, ny = -math.sin(current.target_heading), math.cos(current.target_heading)
+            side = (float(px[j]) - bx) * nx + (float(py[j]) - by) * ny
+            if abs(side) > cfg.slide_m:
+                base = (bx + side * nx, by + side * ny)
+        return ids, all_states[members], base, current.target_heading
+
+    def _as_fast(self, track_ts: np.ndarray, px: np.ndarray, py: np.ndarray) -> bool:
+        """Whether the predicted target is (nearly) as fast as the AUVs.
+
+        Such a target cannot be caught up with sideways once it is past the base point, so
+        the ring has to lie on its track before it comes; a slower one the ring, moving
+        with it, closes round wherever it passes, and sliding stationary AUVs sideways on
+        every replan would only cost turning.
+        """
+        if track_ts.size < 2:
+            return False
+        k = min(track_ts.size - 1, 5)
+        speed = math.hypot(px[k] - px[0], py[k] - py[0]) / max(track_ts[k] - track_ts[0], 1e-9)
+        return speed >= self.config.slide_speed_fraction * self.limits.v_max
 
     def _in_time(
         self,
