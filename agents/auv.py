@@ -17,7 +17,7 @@ from typing import Any
 from agents.consensus import ConsensusConfig, Heartbeat, RaftNode
 from agents.hunting.formation import HuntingConfig
 from agents.hunting.leader import HuntPlanner, goal_for
-from agents.messages import AuvState, Command, Observation, PlanView
+from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.methods import Method
 from agents.planner.config import PlannerConfig, traditional_dwa_config
 from agents.planner.planner import Planner
@@ -55,6 +55,7 @@ class AgentParams:
     fix_sigma_m: float = 2.0  # std of the external target fix (the sensor's spec)
     contact_sigma_m: float = 0.5  # std of a sonar contact position
     track_window_s: float = 10.0  # sliding window of the target's CV fit
+    hull_memory_s: float = 10.0  # avoid a hull this long after the sonar last saw it
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,7 @@ class AuvAgent:
         self.neighbours: dict[int, _Neighbour] = {}
         self.track = TargetTrack(params.track_window_s)
         self._contact: tuple[float, float, float, float, float] | None = None
+        self._hulls: dict[int, tuple[float, Contact]] = {}  # failed AUV id -> (t seen, contact)
         self._last_plan_t = -math.inf
         self._last_state_t = -math.inf
         self._last_hunt_t = -math.inf
@@ -206,6 +208,8 @@ class AuvAgent:
             if c.kind == "target":
                 self._contact = (obs.t, c.x, c.y, c.vx, c.vy)
                 self._measure(obs.t, c.x, c.y, self.p.contact_sigma_m)
+            elif c.kind == "hull":
+                self._hulls[c.id] = (obs.t, c)
         if obs.target_fix is not None:
             self._measure(*obs.target_fix, self.p.fix_sigma_m)
 
@@ -217,15 +221,12 @@ class AuvAgent:
     def _plan(self, obs: Observation, now: float) -> list[Outbound]:
         goal, final, goal_vel = self._choose_goal(obs, now)
         self.goal = goal
-        obstacles = []
-        for c in obs.contacts:
-            if c.kind == "obstacle":
-                obstacles.append(ObstacleTrack(c.x, c.y, c.vx, c.vy, c.radius))
-            elif c.kind == "hull":
-                # A failed AUV's hull is still an AUV to miss by R_d; it drifts slowly, so
-                # no DAGRRT detour round it.
-                r = max(c.radius, self._hull_radius)
-                obstacles.append(ObstacleTrack(c.x, c.y, c.vx, c.vy, r, guide_round=False))
+        obstacles = [
+            ObstacleTrack(c.x, c.y, c.vx, c.vy, c.radius)
+            for c in obs.contacts
+            if c.kind == "obstacle"
+        ]
+        obstacles += self._remembered_hulls(obs.t)
         if self.target is not None and now - self.target.t <= TARGET_STALE_S:
             tx, ty = self.target.at(now)
             # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.
@@ -289,6 +290,24 @@ class AuvAgent:
                     ),
                 )
             )
+        return out
+
+    def _remembered_hulls(self, t: float) -> list[ObstacleTrack]:
+        """Failed AUVs' hulls seen within hull_memory_s, dead-reckoned to `t`.
+
+        A hull is still an AUV to miss by R_d. It drifts slowly, so no DAGRRT detour
+        round it; and it may drift out of the sonar's window while it comes closer (an
+        AUV holding its slot does not turn to look), so it is remembered for a while.
+        """
+        out = []
+        for hid, (seen, c) in list(self._hulls.items()):
+            age = t - seen
+            if age > self.p.hull_memory_s:
+                del self._hulls[hid]
+                continue
+            r = max(c.radius, self._hull_radius)
+            x, y = c.x + c.vx * age, c.y + c.vy * age
+            out.append(ObstacleTrack(x, y, c.vx, c.vy, r, guide_round=False))
         return out
 
     def _choose_goal(

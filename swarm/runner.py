@@ -154,6 +154,7 @@ def agent_params(
         standoff_m=s.agent.standoff_m,
         standoff_band_m=s.agent.standoff_band_m,
         await_plan_s=s.agent.await_plan_s,
+        hull_memory_s=s.agent.hull_memory_s,
         seed=int(np.random.SeedSequence([seed, auv_id]).generate_state(1)[0]),
         publish_plan=publish_plan,
         fix_sigma_m=max(s.sensing.target_fix_noise_m, 0.1),

@@ -148,6 +148,14 @@ class AgentSection:
         help="tracking methods: steer straight at the target until within standoff_m plus"
         " this, then hold the standoff range on the current bearing",
     )
+    hull_memory_s: float = param(
+        10.0,
+        min=0.0,
+        unit="s",
+        help="an AUV keeps avoiding a failed AUV's hull this long after its sonar last saw"
+        " it, dead-reckoned at the velocity seen: a hull drifting out of the 120-degree"
+        " window is still there (0 = only what the sonar sees now)",
+    )
 
 
 @dataclass(frozen=True)
