@@ -14,6 +14,7 @@ what the world will integrate.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -129,12 +130,23 @@ def command_profiles(
     otherwise. Speed and turn rate ramp independently, so v_cmd and w_cmd may differ in
     length (rollout pairs them).
     """
-    k = np.arange(1, steps + 1, dtype=float)[None, :]
-    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), limits.a_max * dt * k)
-    ws = ramp(
-        w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), limits.alpha_max * dt * k
-    )
+    dv_max, dw_max = _step_changes(limits, dt, steps)
+    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), dv_max)
+    ws = ramp(w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), dw_max)
     return vs, ws, phi + np.cumsum(ws * dt, axis=1)
+
+
+@functools.lru_cache(maxsize=64)
+def _step_changes(limits: VehicleLimits, dt: float, steps: int) -> tuple[Array, Array]:
+    """Largest speed and turn-rate change after each of `steps` steps, (1, steps) each.
+
+    The same few (limits, dt, horizon) recur every planning cycle of every AUV, so they
+    are computed once (read-only: shared between callers).
+    """
+    k = np.arange(1, steps + 1, dtype=float)[None, :]
+    dv, dw = limits.a_max * dt * k, limits.alpha_max * dt * k
+    dv.flags.writeable = dw.flags.writeable = False
+    return dv, dw
 
 
 def rollout(
