@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from agents.consensus import ConsensusConfig, Heartbeat, RaftNode
+from agents.consensus import ConsensusConfig, HardState, Heartbeat, RaftNode
 from agents.hunting.formation import HuntingConfig
 from agents.hunting.leader import HuntPlanner, goal_for
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
@@ -76,7 +76,16 @@ class _Neighbour:
 class AuvAgent:
     """The composed agent; one instance per AUV, in-process or in its own process."""
 
-    def __init__(self, params: AgentParams, chart: GridMap) -> None:
+    def __init__(
+        self,
+        params: AgentParams,
+        chart: GridMap,
+        *,
+        hard_state: HardState | None = None,
+        lost_state: bool = False,
+    ) -> None:
+        """A new agent; a restarted process passes the consensus state it had persisted
+        (`hard_state`), or `lost_state` if it should have had one but it is gone."""
         self.p = params
         self.id = params.auv_id
         planner_cfg = (
@@ -87,7 +96,14 @@ class AuvAgent:
         self.planner = Planner(planner_cfg, params.limits, chart, seed=params.seed)
         # Keep-out radius of a failed AUV's hull: its centre no closer than R_d.
         self._hull_radius = max(0.0, params.planner.r_d_m - params.planner.body_radius_m)
-        self.raft = RaftNode(params.auv_id, params.members, params.consensus, seed=params.seed)
+        self.raft = RaftNode(
+            params.auv_id,
+            params.members,
+            params.consensus,
+            seed=params.seed,
+            hard_state=hard_state,
+            lost_state=lost_state,
+        )
         self.hunt = HuntPlanner(
             params.hunting,
             params.limits,

@@ -142,6 +142,7 @@ async def _bench(
     cpu_window_s: float,
     overrides: list[str],
     say: Callable[[str], None],
+    raft_state: str = "fsync",
 ) -> dict[str, Any]:
     swarm = f"bench-{secrets.token_hex(3)}"
     path = resolve_scenario(scenario)
@@ -149,6 +150,7 @@ async def _bench(
     env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), *filter(None, [env.get("PYTHONPATH")])])
     argv = [sys.executable, "-m", "swarm.cli", "launch", str(path), "--rerun", "off"]
     argv += ["--swarm", swarm, "--keep-running", "--duration", "1000000", "--quiet", "--json"]
+    argv += ["--raft-state", raft_state]
     for item in overrides:
         argv += ["--set", item]
     launcher = subprocess.Popen(
@@ -243,6 +245,7 @@ async def _bench(
                 "speed": 1.0,
                 "processes": 1 + len(ids),
                 "overrides": list(overrides),
+                "raft_state": raft_state,
                 **cfg,
             },
         }
@@ -282,12 +285,15 @@ def run_live_bench(
     cpu_window_s: float = 10.0,
     progress: bool = True,
     overrides: list[str] | None = None,
+    raft_state: str = "fsync",
 ) -> dict[str, Any]:
     def say(text: str) -> None:
         if progress:
             print(text, file=sys.stderr, flush=True)
 
-    return asyncio.run(_bench(scenario, kills, stops, cpu_window_s, list(overrides or []), say))
+    return asyncio.run(
+        _bench(scenario, kills, stops, cpu_window_s, list(overrides or []), say, raft_state)
+    )
 
 
 def format_live_bench(r: dict[str, Any]) -> str:
@@ -303,6 +309,7 @@ def format_live_bench(r: dict[str, Any]) -> str:
         f"  CPU of the processes     {r['cpu_percent']} % of one core  "
         + " ".join(f"{n} {v}" for n, v in r["cpu"]["per_process"].items()),
         f"  consensus: heartbeat {st['heartbeat_s']} s, election timeout "
-        f"{st['election_timeout_s']} s, peer-lost delay < {st['peer_lost_delay_max_s']} s",
+        f"{st['election_timeout_s']} s, peer-lost delay < {st['peer_lost_delay_max_s']} s,"
+        f" Raft state {st.get('raft_state', 'fsync')}",
     ]
     return "\n".join(lines)

@@ -11,13 +11,25 @@ reordering (latency and jitter stay). Leaders propose a new random TaskState
 every `propose_period_s` so replication is exercised. Messages stay Python
 objects (no codec): this checks the protocol, not the wire format.
 
+Restarts. A crashed node comes back as a restarted process would
+(`restart_mode`): `persisted` builds a new `RaftNode` from the hard state the
+old one last exposed, which is what a live node has on disk, since it writes
+the hard state after every call that changed it and before sending anything;
+`amnesia` builds a fresh node, with no persisted state and no wait, as live
+nodes did before they persisted it. Amnesia breaks Raft's safety, and the
+invariants below catch it; it is kept to show that they do.
+
 Invariants, checked after every event:
 - election safety: at most one leader per term, over the whole run;
+- lease safety: no two up leaders both hold a lease (`RaftNode.lease_expiry`)
+  at the same moment;
 - register safety: no two nodes ever hold different task states under the
   same (task_term, task_version) stamp;
-- durability: a new leader's stamp before it re-publishes is at least the
-  highest stamp any leader had seen acknowledged by a majority (the
-  single-register form of Raft's leader completeness);
+- durability: a new leader of term T holds, before it re-publishes, a stamp
+  at least the highest stamp of an earlier term that a leader had seen
+  acknowledged by a majority (the single-register form of Raft's leader
+  completeness; a late leader of a lower term need not know a later term's
+  plan, and is deposed by it);
 - liveness after heal: a leader acknowledged by a majority within
   `heal_bound_s` of the heal (see `heal_bound`).
 
@@ -97,6 +109,13 @@ class ChaosConfig:
     liveliness_hints: bool = param(True, help="report crashes to peers via RaftNode.peer_lost")
     heal_attempts: int = param(
         3, min=1, help="election attempts the post-heal bound allows (split votes, disruptions)"
+    )
+    restart_mode: str = param(
+        "persisted",
+        choices=("persisted", "amnesia"),
+        help="how a crashed node comes back: 'persisted' restores its hard state (term, vote,"
+        " task register) as a live node does from its state file; 'amnesia' starts it fresh,"
+        " which is unsafe and shows that the invariants catch it",
     )
 
 
@@ -204,6 +223,7 @@ def simulate(
     ids = tuple(range(1, cfg.members + 1))
     node_seed, model_seed = (int(x) for x in rng.integers(0, 2**31, 2))
     nodes = [None] + [RaftNode(i, ids, cc, seed=node_seed) for i in ids]
+    boots = [0] * (cfg.members + 1)  # restarts so far, to give each process its own stream
     peers = [()] + [tuple(j for j in ids if j != i) for i in ids]
     model = FaultModel(model_seed)
     deliveries = model.deliveries
@@ -219,7 +239,7 @@ def simulate(
     leader_of: dict[int, int] = {}
     candidate_terms: set[int] = set()
     registry: dict[tuple[int, int], object] = {(0, 0): None}
-    committed = [(0, 0)]  # highest stamp a leader saw acknowledged by a majority
+    committed: dict[int, int] = {}  # term -> highest version its leader saw majority-acked
     now = 0.0
     # Failover bookkeeping: (crash time, crashed leader's term) while waiting.
     pending: list[tuple[float, int]] = []
@@ -243,18 +263,28 @@ def simulate(
             prev = leader_of.get(term)
             if prev is None:
                 leader_of[term] = i
-                if stamp[i] < committed[0]:
+                earlier = max(((t, v) for t, v in committed.items() if t < term), default=(0, 0))
+                if stamp[i] < earlier:
                     violation(
                         f"node {i} leads term {term} from stamp {stamp[i]}, older than the"
-                        f" majority-acknowledged {committed[0]}"
+                        f" majority-acknowledged {earlier}"
                     )
             elif prev != i:
                 violation(f"two leaders in term {term}: nodes {prev} and {i}")
             acked_version = n.acked_version
-            if acked_version and (term, acked_version) > committed[0]:
-                committed[0] = (term, acked_version)
+            if acked_version > committed.get(term, 0):
+                committed[term] = acked_version
             if (pending or (now >= heal["t"] and not heal["done"])) and n.has_quorum:
                 acknowledged(i, term)
+            lease = n.lease_expiry
+            if lease > now:
+                for j in ids:
+                    other = nodes[j]
+                    if j != i and other.up and other.role == LEADER and other.lease_expiry > now:
+                        violation(
+                            f"leases overlap: node {i} (term {term}) and node {j}"
+                            f" (term {other.term}) both hold one"
+                        )
         elif role == CANDIDATE:
             candidate_terms.add(n.term)
         key = (n.task_term, n.task_version)
@@ -298,10 +328,17 @@ def simulate(
             push(heap, (now + downtime, next(seq), _RESTART, i, None))
 
     def restart(i: int) -> None:
-        if nodes[i].up:
+        old = nodes[i]
+        if old.up:
             return
         model.restart(i)
-        nodes[i].restart(now)
+        boots[i] += 1
+        seed_i = node_seed + 1_000_003 * boots[i]
+        if cfg.restart_mode == "amnesia":
+            nodes[i] = RaftNode(i, ids, cc, seed=seed_i)
+        else:
+            nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=old.hard_state)
+        stamp[i] = (-1, -1)  # the new object's register is checked again
         observe(i)
 
     for ev in schedule.events:
@@ -453,6 +490,7 @@ def run_chaos(
         "wall_time_s": round(time.perf_counter() - start, 2),
         "consensus": dataclasses.asdict(cc),
         "liveliness_hints": cfg.liveliness_hints,
+        "restart_mode": cfg.restart_mode,
     }
 
 
@@ -466,8 +504,8 @@ def format_chaos_report(result: dict) -> str:
 
     ok = "OK" if result["violations"] == 0 else "FAILED"
     lines = [
-        f"chaos: {result['schedules']} schedules, seed {result['seed']}: {ok}, "
-        f"{result['violations']} invariant violations",
+        f"chaos: {result['schedules']} schedules, seed {result['seed']}, "
+        f"{result['restart_mode']} restarts: {ok}, {result['violations']} invariant violations",
         f"  failover (leader crash -> new leader acked by a majority, {f['count']} crashes): "
         f"p50 {ms(f['p50'])}, p95 {ms(f['p95'])}, max {ms(f['max'])}",
         f"  elections: {result['elections']}, "

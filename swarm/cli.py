@@ -116,7 +116,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_chaos(args: argparse.Namespace) -> int:
-    from swarm.chaos import format_chaos_report, run_chaos
+    from swarm.chaos import ChaosConfig, format_chaos_report, run_chaos
 
     show = not args.json and sys.stderr.isatty()
 
@@ -124,7 +124,8 @@ def cmd_chaos(args: argparse.Namespace) -> int:
         if show:
             print(f"\r  {done}/{total} schedules", end="", file=sys.stderr, flush=True)
 
-    result = run_chaos(args.schedules, seed=args.seed, progress=progress)
+    chaos = ChaosConfig(restart_mode=args.restart_mode)
+    result = run_chaos(args.schedules, seed=args.seed, progress=progress, chaos=chaos)
     if show:
         print("\r" + " " * 30 + "\r", end="", file=sys.stderr)
     print(json.dumps(result) if args.json else format_chaos_report(result))
@@ -166,6 +167,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             cpu_window_s=args.cpu_window,
             progress=not args.json,
             overrides=args.set,
+            raft_state=args.raft_state,
         )
         print(json.dumps(result) if args.json else format_live_bench(result))
         return 0
@@ -354,6 +356,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--schedules", type=int, default=1000, help="number of schedules (default 1000)")
     c.add_argument("--seed", type=int, default=0, help="seed of the schedule generator")
+    c.add_argument(
+        "--restart-mode",
+        choices=["persisted", "amnesia"],
+        default="persisted",
+        help="how crashed nodes come back: 'persisted' (default) restores term, vote and task"
+        " register as a live node does from its state file; 'amnesia' starts them fresh, which"
+        " is unsafe: the invariants should catch it",
+    )
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=cmd_chaos)
 
@@ -401,6 +411,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="live: override a scenario key for the benchmarked swarm",
     )
+    from swarm.node_common import add_raft_state_option
+
+    add_raft_state_option(b)
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
 
@@ -453,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_live_parsers(sub: Any, methods: list[str]) -> None:
-    from swarm.node_common import add_fault_options, add_node_options
+    from swarm.node_common import add_fault_options, add_node_options, add_raft_state_option
 
     n = sub.add_parser(
         "node",
@@ -489,6 +502,14 @@ def _add_live_parsers(sub: Any, methods: list[str]) -> None:
     add_node_options(a, methods)
     a.add_argument("--plans", action="store_true", help="publish planner views for a viewer")
     a.add_argument("--restarted", action="store_true", help=argparse.SUPPRESS)
+    add_raft_state_option(a)
+    a.add_argument(
+        "--state-file",
+        default=None,
+        metavar="PATH",
+        help="where this AUV keeps its Raft term, vote and task register across restarts"
+        " (default: auvN.raft in the swarm's run directory)",
+    )
     a.set_defaults(func=cmd_node)
 
     la = sub.add_parser(
@@ -521,6 +542,7 @@ def _add_live_parsers(sub: Any, methods: list[str]) -> None:
         "--keep-running", action="store_true", help="run until --duration even after the end"
     )
     la.add_argument("--quiet", action="store_true", help="no status line or event lines")
+    add_raft_state_option(la)
     la.set_defaults(func=cmd_launch)
 
     def swarm_opt(p: argparse.ArgumentParser) -> None:

@@ -4,10 +4,12 @@ An envelope is the msgpack array ``[schema_version, kind, swarm, sender, seq, bo
 where body lists the message's fields in declaration order (nested messages
 as nested lists). Decoding is driven by each dataclass's type annotations,
 compiled once per class into a converter that checks every value: ints are
-ints (not bools), floats are finite, tuples have the declared arity and a
-bounded length, strings are bounded. Anything that does not fit, including
-foreign swarms, other schema versions, unknown kinds and oversized payloads,
-is dropped and counted: `decode` returns None and never raises.
+ints (not bools) of at most MAX_INT in size (terms, versions and sequence
+numbers stay exact as floats and a term + 1 still encodes), floats are
+finite, tuples have the declared arity and a bounded length, strings are
+bounded. Anything that does not fit, including foreign swarms, other schema
+versions, unknown kinds and oversized payloads, is dropped and counted:
+`decode` returns None and never raises.
 """
 
 from __future__ import annotations
@@ -23,10 +25,11 @@ from typing import Any
 
 import msgpack
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: heartbeats and their acks carry the send time (leases)
 MAX_PAYLOAD_BYTES = 256 * 1024
 MAX_SEQUENCE = 4096
 MAX_STRING = 256
+MAX_INT = 2**53  # bound on every int, both ways
 
 
 class WireError(ValueError):
@@ -49,7 +52,17 @@ Converter = Callable[[Any], Any]
 def _int(v: Any) -> int:
     if type(v) is not int:
         raise WireError(f"expected int, got {type(v).__name__}")
+    if not -MAX_INT <= v <= MAX_INT:
+        raise WireError("int out of range")
     return v
+
+
+def _int_out(v: Any) -> int:
+    """Encode side of `_int`: a message this codec would refuse is not sent."""
+    out = int(v)
+    if not -MAX_INT <= out <= MAX_INT:
+        raise ValueError(f"int {out} out of the wire's range (|x| <= 2**53)")
+    return out
 
 
 def _float(v: Any) -> float:
@@ -77,7 +90,7 @@ def _str(v: Any) -> str:
 def _compile(tp: Any) -> tuple[Converter, Converter]:
     """Return (to_wire, from_wire) converters for a type annotation."""
     if tp is int:
-        return int, _int
+        return _int_out, _int
     if tp is float:
         return float, _float
     if tp is bool:
@@ -276,7 +289,10 @@ def _generate_encoder(
     for i, (n, tp, e) in enumerate(zip(names, types_, encs, strict=True)):
         if head_only and i == len(names) - 1:
             items.append("None")
-        elif tp in (int, float, bool):
+        elif tp is int:
+            ns["_int_out"] = _int_out
+            items.append(f"_int_out(o.{n})")
+        elif tp in (float, bool):
             items.append(f"{tp.__name__}(o.{n})")
         elif tp is str:
             items.append(f"o.{n}")
@@ -305,6 +321,7 @@ def _generate_decoder(
         "WireError": WireError,
         "isfinite": math.isfinite,
         "MAX_STRING": MAX_STRING,
+        "MAX_INT": MAX_INT,
         "_float": _float,
         "_int": _int,
         "_bool": _bool,
@@ -330,7 +347,10 @@ def _generate_decoder(
                 "        raise WireError('non-finite float')",
             ]
         elif tp is int:
-            lines += [f"    if type({a}) is not int:", f"        _int({a})"]
+            lines += [
+                f"    if type({a}) is not int or not -MAX_INT <= {a} <= MAX_INT:",
+                f"        _int({a})",
+            ]
         elif tp is bool:
             lines += [f"    if type({a}) is not bool:", f"        _bool({a})"]
         elif tp is str:
@@ -421,6 +441,9 @@ class Codec:
         self._last_nested: tuple[Any, bytes] = (None, b"")  # the nested value last packed
 
     def encode(self, msg: Any, sender: int, seq: int) -> bytes:
+        """The envelope's bytes; ValueError (or TypeError) if `msg` does not fit the wire."""
+        if not 0 <= seq <= MAX_INT:
+            raise ValueError(f"sequence number {seq} out of the wire's range")
         cls = type(msg)
         tail = _TAILS.get(cls)
         if tail is not None:
@@ -479,7 +502,7 @@ class Codec:
         cls = self.kinds.get(kind) if type(kind) is str else None
         if cls is None:
             return "unknown_kind", None
-        if type(sender) is not int or type(seq) is not int:
+        if type(sender) is not int or type(seq) is not int or not 0 <= seq <= MAX_INT:
             return "malformed", None
         try:
             msg = _COMPILED[cls][1](body)
@@ -533,6 +556,7 @@ class Codec:
             or self.kinds.get(kind) is not cls
             or type(sender) is not int
             or type(seq) is not int
+            or not 0 <= seq <= MAX_INT
             or type(body) is not list
             or len(body) != _TAILS[cls].n_fields
             or body[-1] is not None
@@ -552,15 +576,9 @@ class Codec:
 def default_message_types() -> list[type]:
     """Every message kind the project sends."""
     from agents import messages as m
+    from agents.consensus import messages as cm
     from swarm.live_messages import MESSAGE_TYPES as live_types
 
     kinds: list[type] = [m.Observation, m.Command, m.AuvState, m.PlanView, *live_types]
-    try:
-        from agents.consensus import messages as cm
-    except ImportError:  # consensus layer not present in this build
-        return kinds
-    for name in getattr(cm, "__all__", dir(cm)):
-        obj = getattr(cm, name)
-        if isinstance(obj, type) and dataclasses.is_dataclass(obj) and hasattr(obj, "KIND"):
-            kinds.append(obj)
+    kinds.extend(typing.get_args(cm.Message))
     return kinds

@@ -9,11 +9,13 @@ simulation and a live run is which bus and which clock they are handed.
 
 from __future__ import annotations
 
+import sys
+import traceback
 from collections import Counter
 from collections.abc import Callable
 
 from agents.auv import AuvAgent, Outbound
-from agents.consensus import Heartbeat
+from agents.consensus import HardState, Heartbeat
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.task import TaskState
 from swarm.bus import WORLD_ID, Bus, Keys
@@ -21,6 +23,8 @@ from swarm.codec import Codec
 from world.simulation import Sensed, World
 
 Clock = Callable[[], float]
+Persist = Callable[[HardState], None]
+MAX_ERRORS_LOGGED = 3  # tracebacks printed per kind of error; the rest are only counted
 
 
 def observation_of(s: Sensed, tick: int, t: float) -> Observation:
@@ -111,9 +115,24 @@ class WorldHost:
 
 
 class AuvHost:
-    """Runs one agent on a bus: decode, dispatch with `now`, encode and publish."""
+    """Runs one agent on a bus: decode, dispatch with `now`, persist, encode and publish.
 
-    def __init__(self, agent: AuvAgent, bus: Bus, codec: Codec, keys: Keys, clock: Clock) -> None:
+    With `persist` (the live node's state file) the consensus node's hard state
+    is handed to it whenever it changed, before any message of the same call is
+    published; if persisting fails, that call's consensus messages are not sent
+    (a vote that is not on disk must not be cast). A message that cannot be
+    encoded is counted and logged, and the others still go out.
+    """
+
+    def __init__(
+        self,
+        agent: AuvAgent,
+        bus: Bus,
+        codec: Codec,
+        keys: Keys,
+        clock: Clock,
+        persist: Persist | None = None,
+    ) -> None:
         self.agent = agent
         self.id = agent.id
         self.bus = bus
@@ -130,6 +149,9 @@ class AuvHost:
             "raft": keys.raft("all", self.id),
         }
         self._claimed: dict[str, str] = {}  # key -> the sender id it names
+        self.persist = persist
+        self._persisted = agent.raft.hard_stamp  # what the store holds (restored or fresh)
+        self.errors: Counter[str] = Counter()
         bus.subscribe(keys.obs(self.id), self._on_obs)
         bus.subscribe(keys.state("*"), self._on_peer_msg)
         bus.subscribe(keys.raft(self.id, "*"), self._on_peer_msg)
@@ -170,15 +192,43 @@ class AuvHost:
         self.send(self.agent.on_peer_lost(peer, self.clock()))
 
     def send(self, outs: list[Outbound]) -> None:
+        changed = self.persist is not None and self.agent.raft.hard_stamp != self._persisted
+        if changed and not self._persist():
+            outs = [o for o in outs if o.channel != "raft"]
         keys = self._keys
         for o in outs:
             self.seq += 1
             key = keys.get(o.channel)
             if key is None or o.channel == "raft":
                 key = keys["raft"] if o.to is None else self.keys.raft(o.to, self.id)
+            try:
+                payload = self.codec.encode(o.msg, self.id, self.seq)
+            except (ValueError, TypeError, OverflowError):
+                self._error("encode_error", f"cannot encode {type(o.msg).__name__}")
+                continue
             self.sent[o.channel] += 1
-            self.bus.publish(key, self.codec.encode(o.msg, self.id, self.seq))
+            self.bus.publish(key, payload)
+
+    def _persist(self) -> bool:
+        raft = self.agent.raft
+        stamp = raft.hard_stamp
+        try:
+            self.persist(raft.hard_state)  # type: ignore[misc]
+        except (OSError, ValueError, TypeError):
+            self._error("persist_error", "cannot save the Raft state; not sending its messages")
+            return False
+        self._persisted = stamp
+        return True
+
+    def _error(self, kind: str, text: str) -> None:
+        """Count an error of this host; log the first few with their traceback."""
+        self.errors[kind] += 1
+        if self.errors[kind] <= MAX_ERRORS_LOGGED:
+            print(f"AUV{self.id}: {text} ({kind} #{self.errors[kind]}):", file=sys.stderr)
+            traceback.print_exc(file=sys.stderr)
 
     @property
     def dropped(self) -> dict[str, int]:
-        return dict(self.codec.dropped + self.drops)
+        """Everything dropped or refused, by reason: decoding, routing, consensus, errors."""
+        rejected = Counter({f"raft_{k}": v for k, v in self.agent.raft.rejected.items()})
+        return dict(self.codec.dropped + self.drops + rejected + self.errors)

@@ -57,6 +57,7 @@ from swarm.live_messages import (
     world_status_key,
 )
 from swarm.node_common import EXIT_VEHICLE_FAILED, parse_overrides, parse_partition
+from swarm.raft_store import clear_state_files, state_file_path
 from swarm.scenario import load_scenario
 from swarm.zenohbus import ZenohBus, open_session
 
@@ -175,7 +176,8 @@ class Launcher:
         self.eps = {"launcher": endpoint(ports[0]), "world": endpoint(ports[1])}
         self.auv_eps = {a: endpoint(p) for a, p in zip(self.ids, ports[2:], strict=True)}
         self.logdir = registry.runtime_dir() / self.swarm
-        self.logdir.mkdir(exist_ok=True)
+        self.logdir.mkdir(mode=0o700, exist_ok=True)
+        clear_state_files(self.logdir)  # a new launch is a new cluster: every AUV starts at term 0
         self.result_file = self.logdir / "result.json"
         self.rerun = self._rerun_mode(args.rerun)
         self.view = View()
@@ -237,6 +239,8 @@ class Launcher:
         ep = self.auv_eps[aid]
         argv = ["node", "auv", "--id", str(aid), *self._common_argv(), "--listen", ep]
         argv += self._connects(ep)
+        argv += ["--raft-state", self.args.raft_state]
+        argv += ["--state-file", str(state_file_path(self.logdir, aid))]
         if self.rerun != "off":
             argv += ["--plans"]
         return Child(f"auv{aid}", aid, argv, self.logdir / f"auv{aid}.log")

@@ -20,10 +20,14 @@ End. The node exits 0 when the world publishes the mission's result (or on
 SIGTERM, or when its launcher goes), and 3 when the world reports its vehicle
 failed per the scenario.
 
-Restart. A restarted process starts a fresh `RaftNode` (term 0, no vote): it
-does not persist Raft's term and vote across processes. It rejoins as a
-follower, learns the term from the leader's next heartbeat, and PreVote plus
-the leader lease stop it from disturbing the running leader.
+Restart. The node keeps its Raft hard state (term, vote, task register) in
+its state file (`swarm.raft_store`, by default `auvN.raft` in the swarm's run
+directory), written whenever it changes and before the messages that depend
+on it are sent. A restarted process restores it and rejoins as a follower
+with its promises intact; PreVote and the leader lease stop it from
+disturbing the running leader. If the file is missing on a restart, or
+unreadable, the node says so and starts fresh, but neither votes nor stands
+for one full election timeout (see `RaftNode`'s lost_state).
 """
 
 from __future__ import annotations
@@ -36,8 +40,10 @@ import os
 import sys
 import time
 import traceback
+from pathlib import Path
 
 from agents.auv import AuvAgent
+from agents.consensus import HardState
 from agents.messages import Observation
 from swarm.bus import WORLD_ID, Handler, Keys
 from swarm.codec import Codec
@@ -64,6 +70,8 @@ from swarm.node_common import (
     run_node,
     zenoh_mode,
 )
+from swarm.raft_store import RaftStore, StateFileError, state_file_path
+from swarm.registry import runtime_dir
 from swarm.runner import agent_params
 from swarm.zenohbus import ZenohBus, open_session
 
@@ -150,7 +158,9 @@ class AuvNode:
             raise ValueError(f"--speed: expected a positive number, got {args.speed}")
         method = args.method or s.method
         params = agent_params(s, self.id, method, self.seed, publish_plan=args.plans)
-        self.agent = AuvAgent(params, loaded.chart)
+        self.store = self._open_store(args)
+        hard_state, lost_state = self._restore(args)
+        self.agent = AuvAgent(params, loaded.chart, hard_state=hard_state, lost_state=lost_state)
         self.keys = Keys(args.swarm)
         self.clock = SimClock(self.speed)
         self.faults = FaultModel(
@@ -185,6 +195,46 @@ class AuvNode:
         self.bus.on_peer_lost = self._on_peer_lost
         self.bus.after_dispatch = self._check_view
 
+    # --- the persisted Raft state ------------------------------------------------------
+    def _open_store(self, args: argparse.Namespace) -> RaftStore | None:
+        if args.raft_state == "off":
+            return None
+        if args.state_file:
+            path = Path(args.state_file)
+        else:
+            path = state_file_path(runtime_dir() / args.swarm, self.id)
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        return RaftStore(path, args.swarm, self.id, fsync=args.raft_state == "fsync")
+
+    def _restore(self, args: argparse.Namespace) -> tuple[HardState | None, bool]:
+        """(hard state to start from, whether it was lost), saying on stderr which."""
+        say = f"AUV{self.id}:"
+        if self.store is None:
+            print(f"{say} Raft state not persisted (--raft-state off): unsafe", file=sys.stderr)
+            return None, False
+        wait = "neither voting nor standing for one election timeout"
+        try:
+            hs = self.store.load()
+        except StateFileError as e:
+            print(f"{say} {e}; starting fresh, {wait}", file=sys.stderr)
+            return None, True
+        if hs is None:
+            if args.restarted:
+                print(
+                    f"{say} restarted but no state file at {self.store.path}; starting fresh,"
+                    f" {wait}",
+                    file=sys.stderr,
+                )
+                return None, True
+            print(f"{say} first start, Raft state in {self.store.path}", file=sys.stderr)
+            return None, False
+        print(
+            f"{say} restored Raft state from {self.store.path}: term {hs.term}, vote"
+            f" {hs.voted_for}, task stamp ({hs.task_term}, {hs.task_version})",
+            file=sys.stderr,
+        )
+        return hs, False
+
     # --- inputs ------------------------------------------------------------------------
     def _on_obs(self, key: str, payload: bytes) -> None:
         codec = self._tap_codec if self.host is not None else self.codec
@@ -205,6 +255,7 @@ class AuvNode:
             self.codec,
             self.keys,
             self.clock.now,
+            persist=self.store.save if self.store is not None else None,
         )
 
     def _on_peer_lost(self, peer: int) -> None:

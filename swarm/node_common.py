@@ -74,6 +74,22 @@ def add_fault_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+RAFT_STATE_MODES = ("fsync", "off")
+
+
+def add_raft_state_option(p: argparse.ArgumentParser) -> None:
+    """`--raft-state`: how AUV nodes persist Raft's hard state (shared by node, launch, bench)."""
+    p.add_argument(
+        "--raft-state",
+        choices=RAFT_STATE_MODES,
+        default="fsync",
+        help="fsync (default): AUV nodes write term, vote and task register to their state"
+        " file, synced, before sending what depends on them, so a restarted AUV keeps its"
+        " vote; off: keep them in memory only, which is unsafe across restarts and is there"
+        " to measure what persisting costs",
+    )
+
+
 def parse_overrides(items: list[str]) -> dict[str, Any]:
     """`a.b=1` items -> nested dict for load_scenario(overrides=...)."""
     out: dict[str, Any] = {}

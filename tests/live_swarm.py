@@ -70,6 +70,26 @@ class Watcher:
             return SwarmClient(entry, asyncio.get_running_loop())
 
         self.client = asyncio.run_coroutine_threadsafe(make(), self.loop).result(15)
+        self._lock = threading.Lock()
+        self._claims: dict[int, set[int]] = {}  # term -> AUVs whose status said "leader"
+
+        async def watch_claims() -> None:
+            from swarm.live_messages import NodeStatus, status_key
+
+            def on_status(key: str, payload: bytes) -> None:
+                r = self.client.codec.decode(payload)
+                if r is not None and isinstance(r.msg, NodeStatus) and r.msg.role == "leader":
+                    with self._lock:
+                        self._claims.setdefault(r.msg.term, set()).add(r.sender)
+
+            self.client.bus.subscribe(status_key(self.client.keys, "*"), on_status)
+
+        asyncio.run_coroutine_threadsafe(watch_claims(), self.loop).result(15)
+
+    def leader_claims(self) -> dict[int, set[int]]:
+        """Every (term -> AUVs) that a node status ever named as leader of that term."""
+        with self._lock:
+            return {t: set(a) for t, a in self._claims.items()}
 
     def nodes(self) -> dict[int, Any]:
         return dict(self.client.nodes)

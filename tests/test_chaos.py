@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -83,3 +84,23 @@ def test_human_report() -> None:
     assert "OK" in text
     bad = dict(r, violations=1, violation_examples=["schedule 0: t=1s: two leaders"])
     assert "FAILED" in format_chaos_report(bad) and "two leaders" in format_chaos_report(bad)
+
+
+def test_amnesia_restarts_break_safety_and_the_harness_sees_it() -> None:
+    """Restarts that forget term and vote (live nodes before the state file) are unsafe."""
+    r = run_chaos(60, seed=11, chaos=ChaosConfig(restart_mode="amnesia"))
+    assert r["restart_mode"] == "amnesia" and r["violations"] > 0
+    kinds = " ".join(r["violation_examples"])
+    assert "two leaders in term" in kinds or "older than the majority-acknowledged" in kinds
+    persisted = run_chaos(60, seed=11)
+    assert persisted["restart_mode"] == "persisted" and persisted["violations"] == 0
+
+
+def test_detects_leases_that_overlap(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Teeth: a leader cut off from the majority that keeps leading (no CheckQuorum) and
+    believes its lease never ends overlaps the next leader's."""
+    monkeypatch.setattr(
+        RaftNode, "lease_expiry", property(lambda n: math.inf if n.role == "leader" else -1.0)
+    )
+    r = run_chaos(60, seed=11, consensus=ConsensusConfig(check_quorum=False))
+    assert any("leases overlap" in v for v in r["violation_examples"])

@@ -102,3 +102,21 @@ def test_random_bytes_never_raise(data):
 def test_random_bodies_never_raise(body, kind):
     c = Codec("s1")
     c.decode(envelope(kind, body))
+
+
+@pytest.mark.parametrize("term", [2**53 + 1, 2**64 - 1, -(2**63)])
+def test_ints_beyond_two_to_the_53_are_dropped(codec, term: int):
+    """A term of 2**64-1 once made every node adopt it and then fail to encode term + 1."""
+    body = [term, 2, 2, term, 1, None, 0.0]
+    data = msgpack.packb([SCHEMA_VERSION, "raft.heartbeat", "s1", 2, 1, body])
+    assert codec.decode(data) is None and codec.dropped["invalid"] == 1
+    seq_too_big = msgpack.packb([SCHEMA_VERSION, "raft.heartbeat", "s1", 2, 2**60, body[:1]])
+    assert codec.decode(seq_too_big) is None and codec.dropped["malformed"] == 1
+
+
+def test_ints_beyond_two_to_the_53_are_not_encoded(codec):
+    assert codec.decode(codec.encode(Heartbeat(2**53, 2, 2, 2**53, 1, None), 2, 1)) is not None
+    with pytest.raises(ValueError, match="range"):
+        codec.encode(Heartbeat(2**53 + 1, 2, 2, 1, 1, None), 2, 1)
+    with pytest.raises(ValueError, match="range"):
+        codec.encode(VoteRequest(1, 2, 0, 0), 2, 2**53 + 1)

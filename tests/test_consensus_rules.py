@@ -215,13 +215,13 @@ def test_at_most_one_vote_per_term() -> None:
 def test_vote_only_for_up_to_date_candidate(cand: tuple[int, int], granted: bool) -> None:
     n = RaftNode(1, IDS, CFG, seed=0)
     n.receive(Heartbeat(1, 5, 5, 1, 3, task(3)), 0.0)  # holds stamp (1, 3)
-    (resp,) = n.receive(VoteRequest(2, 2, *cand), LATE)
+    (resp,) = n.receive(VoteRequest(3, 2, *cand), LATE)
     assert resp.msg.granted is granted
     (pre,) = RaftNode(1, IDS, CFG).receive(PreVoteRequest(1, 2, 0, 0), LATE)
     assert pre.msg.granted  # an empty voter accepts anyone
     n2 = RaftNode(1, IDS, CFG, seed=0)
     n2.receive(Heartbeat(1, 5, 5, 1, 3, task(3)), 0.0)
-    (pv,) = n2.receive(PreVoteRequest(2, 2, *cand), LATE)
+    (pv,) = n2.receive(PreVoteRequest(3, 2, *cand), LATE)
     assert pv.msg.granted is granted
 
 
@@ -295,7 +295,8 @@ def test_new_leader_republishes_its_task_under_its_term() -> None:
     n.receive(Heartbeat(1, 2, 2, 1, 4, task(4)), 0.0)
     (hb,) = make_leader(n, now=1.0)
     assert n.term == 2 and (n.task_term, n.task_version, n.task) == (2, 1, task(4))
-    assert hb.to is None and hb.msg == Heartbeat(2, 1, 1, 2, 1, task(4))
+    sent_at = 1.0 + CFG.election_timeout_max_s  # when make_leader won
+    assert hb.to is None and hb.msg == Heartbeat(2, 1, 1, 2, 1, task(4), sent_at)
 
 
 def test_leader_broadcasts_heartbeats_with_the_task() -> None:
@@ -331,11 +332,11 @@ def test_acks_give_leader_quorum_and_acked_version() -> None:
     make_leader(n)
     n.propose(task(1), LATE)
     assert not n.has_quorum
-    n.receive(HeartbeatAck(n.term, 2, True, 2), LATE)
+    n.receive(HeartbeatAck(n.term, 2, True, 2, LATE), LATE)
     assert not n.has_quorum and n.acked_version == 0
-    n.receive(HeartbeatAck(n.term, 3, True, 1), LATE)
+    n.receive(HeartbeatAck(n.term, 3, True, 1, LATE), LATE)
     assert n.has_quorum and n.acked_version == 1
-    n.receive(HeartbeatAck(n.term, 4, True, 2), LATE)
+    n.receive(HeartbeatAck(n.term, 4, True, 2, LATE), LATE)
     assert n.acked_version == 2
 
 
@@ -343,10 +344,10 @@ def test_follower_lease_ignores_vote_requests() -> None:
     """Raft 4.2.3: soon after hearing a leader, no term bump and no vote for anyone."""
     n = follower_of(leader=2, term=3)
     assert n.receive(VoteRequest(9, 4, 9, 9), 0.5) == []
-    assert n.receive(PreVoteRequest(9, 4, 9, 9), 0.5) == []
+    assert n.receive(PreVoteRequest(9, 4, 8, 9), 0.5) == []
     assert n.term == 3 and n.voted_for is None and n.has_quorum
     later = CFG.election_timeout_min_s + 0.01
-    (resp,) = n.receive(VoteRequest(9, 4, 9, 9), later)
+    (resp,) = n.receive(VoteRequest(9, 4, 8, 9), later)
     assert resp.msg.granted and n.term == 9
 
 
@@ -403,7 +404,8 @@ def test_crash_and_restart_keep_only_persistent_state() -> None:
     n.restart(LATE + 20)
     assert (n.term, n.voted_for, n.task, n.task_version) == (2, 3, task(2), 2)
     assert (n.role, n.leader_id, n.has_quorum) == (FOLLOWER, None, False)
-    (resp,) = n.receive(VoteRequest(2, 4, 9, 9), LATE + 20)
+    after_bar = LATE + 20 + CFG.election_timeout_min_s
+    (resp,) = n.receive(VoteRequest(2, 4, 1, 9), after_bar)
     assert not resp.msg.granted  # the vote of term 2 survived the crash
 
 

@@ -6,6 +6,7 @@ and what happens when the majority is lost.
 
 from agents.consensus.config import ConsensusConfig
 from agents.consensus.messages import (
+    HardState,
     Heartbeat,
     HeartbeatAck,
     Message,
@@ -14,14 +15,16 @@ from agents.consensus.messages import (
     VoteRequest,
     VoteResponse,
 )
-from agents.consensus.node import CANDIDATE, FOLLOWER, LEADER, Envelope, RaftNode
+from agents.consensus.node import CANDIDATE, FOLLOWER, LEADER, MAX_TERM, Envelope, RaftNode
 
 __all__ = [
     "CANDIDATE",
     "FOLLOWER",
     "LEADER",
+    "MAX_TERM",
     "ConsensusConfig",
     "Envelope",
+    "HardState",
     "Heartbeat",
     "HeartbeatAck",
     "Message",

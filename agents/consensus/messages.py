@@ -6,8 +6,16 @@ stale message without knowing anything else. Log consistency is reduced to
 one register, the task state, stamped (task_term, task_version); candidates
 advertise that stamp instead of (lastLogTerm, lastLogIndex).
 
-Frozen dataclasses with codec-friendly annotations only (see notes/common.md):
-the swarm codec encodes and validates them from these annotations.
+Frozen dataclasses with codec-friendly annotations only: the swarm codec
+encodes and validates them from these annotations.
+
+Leases. A heartbeat carries the leader's clock reading when it was sent
+(`sent_at`) and the follower's acknowledgement echoes it, so the leader dates
+each acknowledgement by when the heartbeat left, not when the ack came back.
+A follower refuses votes for election_timeout_min_s after it *heard* that
+heartbeat, which is no earlier than it was sent, so the leader's own lease
+(majority-acknowledged send time + election_timeout_min_s) always ends before
+any voter of that majority can help elect someone else.
 """
 
 from __future__ import annotations
@@ -84,6 +92,7 @@ class Heartbeat:
     task_term: int
     task_version: int
     task: TaskState | None
+    sent_at: float = 0.0  # the leader's clock when sent; echoed by the ack (leases)
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,11 +104,32 @@ class HeartbeatAck:
     sender: int
     ok: bool
     task_version: int
+    sent_at: float = 0.0  # the acknowledged heartbeat's `sent_at`
+
+
+@dataclass(frozen=True, slots=True)
+class HardState:
+    """What a node must keep across a restart: etcd's HardState plus the task register.
+
+    `RaftNode.hard_state` gives it and `RaftNode(..., hard_state=...)` restores it.
+    A host writes it to stable storage whenever it changes, before it sends the
+    messages of the same call: a vote, a pre-vote grant or an acknowledgement
+    promises something about this state, and a restarted node must keep the
+    promise. Not a wire message (not in `Message`); its KIND names it in a state file.
+    """
+
+    KIND: ClassVar[str] = "raft.hard_state"
+    term: int = 0
+    voted_for: int | None = None
+    task_term: int = 0
+    task_version: int = 0
+    task: TaskState | None = None
 
 
 Message = PreVoteRequest | PreVoteResponse | VoteRequest | VoteResponse | Heartbeat | HeartbeatAck
 
 __all__ = [
+    "HardState",
     "Heartbeat",
     "HeartbeatAck",
     "Message",

@@ -49,14 +49,32 @@ CheckQuorum. Survivors keep the last agreed task state (`task`, which the
 hunting layer keeps following) and report `has_quorum` False until a majority
 is back.
 
-Crash and restart: `crash()` stops the node; `restart(now)` loses the volatile
-state (role, leader, votes, acks, timers, lease) and keeps what Raft persists:
-term, vote, and the task register (the single-register stand-in for the log).
+Crash and restart. What Raft persists is `hard_state`: term, vote and the
+task register (the single-register stand-in for the log). A host writes it to
+stable storage whenever it changes, before it sends what the same call
+returned, and a restarted process builds its node with
+`RaftNode(..., hard_state=saved)`. `crash()` and `restart(now)` do the same
+within one object (the in-process runner and the chaos harness): the volatile
+state (role, leader, votes, acks, timers, lease) is lost, the hard state kept.
+A node that comes back, either way, refuses (pre)votes for election_timeout_min_s
+as if it were in a lease: it may have acknowledged a leader just before it
+died, and that leader still counts on its lease. A node whose hard state was
+lost (`lost_state=True`: a missing or unreadable state file) neither votes nor
+campaigns for one full election_timeout_max_s, the time in which any election
+it may have voted in before has finished (Raft's rule for a node that lost its
+disk).
+
+Validation. The node trusts no message: terms at or beyond MAX_TERM (it could
+never campaign past them), heartbeats whose stamp is not of their own term or
+whose leader is not their sender, (pre)vote requests whose stamp is not older
+than the term they ask for, and negative stamps are dropped and counted in
+`rejected`; so is an acknowledgement of a version the leader never wrote.
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -64,6 +82,7 @@ import numpy as np
 
 from agents.consensus.config import ConsensusConfig
 from agents.consensus.messages import (
+    HardState,
     Heartbeat,
     HeartbeatAck,
     Message,
@@ -78,6 +97,7 @@ FOLLOWER = "follower"
 CANDIDATE = "candidate"
 LEADER = "leader"
 _NEVER = -math.inf
+MAX_TERM = 2**53  # the wire's bound on terms and versions (exact in a float64)
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,7 +128,12 @@ class RaftNode:
         members: tuple[int, ...],
         config: ConsensusConfig | None = None,
         seed: int = 0,
+        *,
+        hard_state: HardState | None = None,
+        lost_state: bool = False,
     ) -> None:
+        """A node starting for the first time, or restored from its persisted `hard_state`,
+        or (`lost_state`) one that should have had a hard state but lost it."""
         members = tuple(members)
         if len(set(members)) != len(members):
             raise ValueError(f"members must be unique, got {members}")
@@ -131,16 +156,25 @@ class RaftNode:
             HeartbeatAck: self._on_heartbeat_ack,
         }
         # Persistent state (survives restart).
-        self._term = 0
-        self._voted_for: int | None = None
-        self._task: TaskState | None = None
-        self._task_term = 0
-        self._task_version = 0
+        hs = hard_state if hard_state is not None else HardState()
+        self._term = hs.term
+        self._voted_for: int | None = hs.voted_for
+        self._task: TaskState | None = hs.task
+        self._task_term = hs.task_term
+        self._task_version = hs.task_version
         # Volatile state.
         self._up = True
         self._now = 0.0
         self.elections_started = 0  # terms this node opened as a candidate
+        self.rejected: Counter[str] = Counter()  # invalid messages dropped, by reason
         self._reset_volatile()
+        # Time after the first call during which (pre)votes are refused (see module doc).
+        if lost_state:
+            self._bar_span = self._cfg.election_timeout_max_s
+        elif hard_state is not None:
+            self._bar_span = self._cfg.election_timeout_min_s
+        else:
+            self._bar_span = 0.0
 
     # --- host interface -------------------------------------------------------------
     def tick(self, now: float) -> list[Envelope]:
@@ -173,6 +207,10 @@ class RaftNode:
         handler = self._handlers.get(type(msg))
         if handler is None or msg.sender == self._id or msg.sender not in self._peers:
             return []
+        problem = _invalid(msg)
+        if problem is not None:
+            self.rejected[problem] += 1
+            return []
         return handler(msg, now)
 
     def peer_lost(self, peer_id: int, now: float) -> list[Envelope]:
@@ -189,7 +227,7 @@ class RaftNode:
         self._leader_id = None
         self._heard_leader_at = _NEVER
         delay = self._rand() * self._cfg.peer_lost_delay_max_s
-        self._election_deadline = min(self._election_deadline, now + delay)
+        self._election_deadline = max(self._barred_until, min(self._election_deadline, now + delay))
         return self.tick(now)
 
     def propose(self, task: TaskState, now: float) -> list[Envelope]:
@@ -205,13 +243,33 @@ class RaftNode:
         self._up = False
 
     def restart(self, now: float) -> None:
-        """Come back as a follower with the persistent state only (term, vote, task register)."""
+        """Come back as a follower with the persistent state only (term, vote, task register).
+
+        As a restored node does, it refuses (pre)votes for election_timeout_min_s.
+        """
         self._up = True
         self._now = now
         self._reset_volatile()
+        self._barred_until = now + self._cfg.election_timeout_min_s
         self._arm_election(now)
 
     # --- read-only state ------------------------------------------------------------
+    @property
+    def hard_state(self) -> HardState:
+        """What to persist before sending this call's messages (see the module doc)."""
+        return HardState(
+            self._term, self._voted_for, self._task_term, self._task_version, self._task
+        )
+
+    @property
+    def hard_stamp(self) -> tuple[int, int | None, int, int]:
+        """(term, vote, task_term, task_version): changes exactly when `hard_state` does.
+
+        One stamp names one task state, so a host can compare this cheap tuple
+        instead of whole hard states to know when to persist.
+        """
+        return (self._term, self._voted_for, self._task_term, self._task_version)
+
     @property
     def node_id(self) -> int:
         return self._id
@@ -303,6 +361,21 @@ class RaftNode:
         return False
 
     @property
+    def lease_expiry(self) -> float:
+        """Leader: until when, as of the last call, it holds a lease, -inf for others.
+
+        The quorum-th latest send time among the heartbeats acknowledged (its own
+        counting as now), plus election_timeout_min_s; see `messages` for why
+        acknowledgements are dated by send time.
+        """
+        if not self._up or self._role != LEADER:
+            return _NEVER
+        times = sorted([self._now, *self._last_ack.values()], reverse=True)
+        if len(times) < self._quorum:
+            return _NEVER
+        return times[self._quorum - 1] + self._cfg.election_timeout_min_s
+
+    @property
     def acked_version(self) -> int:
         """Leader: the highest task_version of its term acknowledged by a majority."""
         if self._role != LEADER:
@@ -326,6 +399,7 @@ class RaftNode:
         self._retry_at = math.inf
         self._retries_left = 0
         self._timeout = self._cfg.election_timeout_min_s
+        self._barred_until = _NEVER
         self._armed = False
 
     def _ready(self, now: float) -> bool:
@@ -333,6 +407,9 @@ class RaftNode:
             return False
         self._now = now
         if not self._armed:
+            if self._bar_span > 0.0:
+                self._barred_until = now + self._bar_span
+                self._bar_span = 0.0
             self._arm_election(now)
         return True
 
@@ -340,7 +417,7 @@ class RaftNode:
         cfg = self._cfg
         lo, hi = cfg.election_timeout_min_s, cfg.election_timeout_max_s
         self._timeout = lo + (hi - lo) * self._rand()
-        self._election_deadline = now + self._timeout
+        self._election_deadline = max(now + self._timeout, self._barred_until)
         self._armed = True
 
     def _become_follower(self, term: int, leader: int | None, now: float) -> None:
@@ -423,12 +500,19 @@ class RaftNode:
 
     def _heartbeat(self) -> Envelope:
         hb = Heartbeat(
-            self._term, self._id, self._id, self._task_term, self._task_version, self._task
+            self._term,
+            self._id,
+            self._id,
+            self._task_term,
+            self._task_version,
+            self._task,
+            self._now,
         )
         return Envelope(None, hb)
 
     # --- helpers --------------------------------------------------------------------
     def _quorum_acked(self, now: float) -> bool:
+        """A majority acknowledged heartbeats sent within the last election_timeout_min_s."""
         window = self._cfg.election_timeout_min_s
         count = 1
         for t in self._last_ack.values():
@@ -437,7 +521,12 @@ class RaftNode:
         return count >= self._quorum
 
     def _in_lease(self, now: float) -> bool:
-        """Raft 4.2.3: a live leader is known, so (pre)vote requests are not honoured."""
+        """Raft 4.2.3: a live leader is known, so (pre)vote requests are not honoured.
+
+        Also while barred after a restart or a lost state (see the module doc).
+        """
+        if now < self._barred_until:
+            return True
         if not self._lease_on:
             return False
         if self._role == LEADER:
@@ -488,8 +577,10 @@ class RaftNode:
         if m.term < self._term:
             return [Envelope(m.sender, VoteResponse(self._term, self._id, False))]
         free = self._voted_for is None and self._leader_id is None
-        grant = (free or self._voted_for == m.sender) and self._up_to_date(
-            m.task_term, m.task_version
+        grant = (
+            (free or self._voted_for == m.sender)
+            and self._up_to_date(m.task_term, m.task_version)
+            and now >= self._barred_until
         )
         if grant:
             self._voted_for = m.sender
@@ -528,7 +619,7 @@ class RaftNode:
             self._task = m.task
             self._task_term = m.task_term
             self._task_version = m.task_version
-        ack = HeartbeatAck(self._term, self._id, True, self._task_version)
+        ack = HeartbeatAck(self._term, self._id, True, self._task_version, m.sent_at)
         return [Envelope(m.sender, ack)]
 
     def _on_heartbeat_ack(self, m: HeartbeatAck, now: float) -> list[Envelope]:
@@ -537,7 +628,26 @@ class RaftNode:
             return []
         if self._role != LEADER or m.term != self._term or not m.ok:
             return []
-        self._last_ack[m.sender] = now
+        if m.task_version > self._task_version or m.sent_at > now:
+            self.rejected["ack_from_future"] += 1  # a version or a heartbeat never sent
+            return []
+        if m.sent_at > self._last_ack.get(m.sender, _NEVER):
+            self._last_ack[m.sender] = m.sent_at
         if m.task_version > self._acked.get(m.sender, 0):
             self._acked[m.sender] = m.task_version
         return []
+
+
+def _invalid(m: Message) -> str | None:
+    """Why a message cannot come from an honest node, or None."""
+    if not 0 <= m.term < MAX_TERM:
+        return "term_out_of_range"
+    if isinstance(m, Heartbeat):
+        honest = m.task_term == m.term and m.leader_id == m.sender
+        return None if honest and 0 < m.task_version < MAX_TERM else "heartbeat_stamp"
+    if isinstance(m, (VoteRequest, PreVoteRequest)):
+        honest = 0 <= m.task_term < m.term and 0 <= m.task_version < MAX_TERM
+        return None if honest else "request_stamp"
+    if isinstance(m, HeartbeatAck) and not 0 <= m.task_version < MAX_TERM:
+        return "ack_stamp"
+    return None
