@@ -198,8 +198,6 @@ def _generate_float_rows(arity: int, dec_row: Converter) -> Converter:
 
 
 _COMPILED: dict[type, tuple[Converter, Converter]] = {}
-_TAILS: dict[type, _Tail] = {}
-MAX_TAILS = 4  # nested messages remembered for decoding (a leader change brings a new one)
 
 
 def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
@@ -233,43 +231,9 @@ def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
 
         enc = enc_memo
 
-    tail = _nested_message(types_[-1]) if names else None
-    dec = _generate_decoder(
-        cls, types_, [d for _, d in convs], required, with_tail=tail is not None
-    )
+    dec = _generate_decoder(cls, types_, [d for _, d in convs], required)
     _COMPILED[cls] = (enc, dec)
-    if tail is not None:
-        head = _generate_encoder(cls, names, types_, [e for e, _ in convs], head_only=True)
-        _TAILS[cls] = _Tail(names[-1], len(names), head, _compile_dataclass(tail)[0])
     return enc, dec
-
-
-def _nested_message(tp: Any) -> type | None:
-    """The frozen dataclass a field holds (`X` or `X | None`), else None."""
-    if typing.get_origin(tp) in (types.UnionType, typing.Union):
-        inner = [a for a in typing.get_args(tp) if a is not type(None)]
-        tp = inner[0] if len(inner) == 1 else None
-    params = getattr(tp, "__dataclass_params__", None)
-    return tp if params is not None and params.frozen else None
-
-
-@dataclass(frozen=True)
-class _Tail:
-    """How to pack a message whose last field is a nested frozen message around it.
-
-    A heartbeat carries the leader's task state, unchanged for many heartbeats in a
-    row. msgpack writes an array as its header and then each element's bytes, and
-    the body is the envelope's last element, so an envelope with that field
-    present is exactly the envelope packed with nil there, less the final nil
-    byte, followed by the nested message's own packed bytes. Those bytes can be
-    kept from one heartbeat to the next (encoding), and recognised at the end of
-    a payload (decoding) without parsing and validating the nested message again.
-    """
-
-    name: str  # the last field
-    n_fields: int
-    enc_head: Converter  # the body with None in the last field
-    enc_last: Converter  # the nested message's body
 
 
 def _generate_encoder(
@@ -277,19 +241,15 @@ def _generate_encoder(
     names: list[str],
     types_: list[Any],
     encs: list[Converter],
-    head_only: bool = False,
 ) -> Converter:
     """The body encoder of one dataclass as generated Python: the field list with
     `int`, `float` and `bool` applied inline and other fields through their
     converters, the same values as calling each field's converter in turn.
-    With `head_only` the last field is None (see `_Tail`).
     """
     ns: dict[str, Any] = {}
     items: list[str] = []
     for i, (n, tp, e) in enumerate(zip(names, types_, encs, strict=True)):
-        if head_only and i == len(names) - 1:
-            items.append("None")
-        elif tp is int:
+        if tp is int:
             ns["_int_out"] = _int_out
             items.append(f"_int_out(o.{n})")
         elif tp in (float, bool):
@@ -305,15 +265,13 @@ def _generate_encoder(
 
 
 def _generate_decoder(
-    cls: type, types_: list[Any], decs: list[Converter], required: int, with_tail: bool = False
+    cls: type, types_: list[Any], decs: list[Converter], required: int
 ) -> Converter:
     """The decoder of one dataclass as generated Python: the checks of `_int`, `_float`,
     `_bool` and `_str` inlined field by field, other fields through their converters.
 
     The same checks and the same constructor call (only the fields present, in order)
     as looping over the converters, without a function call per primitive field.
-    With `with_tail` the decoder takes an optional second argument: the already
-    decoded value of the last field (see `_Tail`), used instead of decoding it.
     """
     n_fields = len(decs)
     ns: dict[str, Any] = {
@@ -327,7 +285,7 @@ def _generate_decoder(
         "_bool": _bool,
     }
     lines = [
-        "def dec(v, tail=None):" if with_tail else "def dec(v):",
+        "def dec(v):",
         f"    if type(v) is not list or not ({required} <= len(v) <= {n_fields}):",
         f"        raise WireError({cls.__name__ + ': wrong field count'!r})",
         "    n = len(v)",
@@ -358,9 +316,6 @@ def _generate_decoder(
                 f"    if type({a}) is not str or len({a}) > MAX_STRING:",
                 "        raise WireError('expected a short string')",
             ]
-        elif with_tail and i == n_fields - 1:
-            ns[f"d{i}"] = d
-            lines.append(f"    {a} = d{i}({a}) if tail is None else tail")
         else:
             ns[f"d{i}"] = d
             lines.append(f"    {a} = d{i}({a})")
@@ -385,8 +340,6 @@ class DecodeCache:
         self.max_entries = max_entries
         self._entries: dict[bytes, tuple[str | None, Received | None]] = {}
         self._signature: tuple[str, tuple[tuple[str, type], ...]] | None = None
-        # Nested messages recognised at the end of payloads (see `_Tail`), shared too.
-        self.tails: list[tuple[bytes, type, Any]] = []
         self.hits = 0
         self.misses = 0
 
@@ -432,32 +385,15 @@ class Codec:
             _compile_dataclass(cls)
         self.dropped: Counter[str] = Counter()
         self.cache = cache
-        # (packed bytes, class, decoded value) of recent nested last-field messages.
-        self._tails: list[tuple[bytes, type, Any]] = []
         if cache is not None:
             cache.bind(swarm, self.kinds)
-            self._tails = cache.tails
         self._pack = msgpack.Packer(use_bin_type=True).pack  # the same bytes as packb
-        self._last_nested: tuple[Any, bytes] = (None, b"")  # the nested value last packed
 
     def encode(self, msg: Any, sender: int, seq: int) -> bytes:
         """The envelope's bytes; ValueError (or TypeError) if `msg` does not fit the wire."""
         if not 0 <= seq <= MAX_INT:
             raise ValueError(f"sequence number {seq} out of the wire's range")
         cls = type(msg)
-        tail = _TAILS.get(cls)
-        if tail is not None:
-            nested = getattr(msg, tail.name)
-            if nested is not None:
-                # The envelope with nil in the last field, less that nil byte, then the
-                # nested message's bytes (see `_Tail`): the bytes of packing it whole.
-                head = self._pack(
-                    [SCHEMA_VERSION, cls.KIND, self.swarm, sender, seq, tail.enc_head(msg)]
-                )
-                last = self._last_nested
-                if last[0] is not nested:
-                    last = self._last_nested = (nested, self._pack(tail.enc_last(nested)))
-                return head[:-1] + last[1]
         return self._pack(
             [SCHEMA_VERSION, cls.KIND, self.swarm, sender, seq, _COMPILED[cls][0](msg)]
         )
@@ -481,13 +417,6 @@ class Codec:
         """(why it was dropped, None) or (None, the decoded envelope)."""
         if len(data) > MAX_PAYLOAD_BYTES:
             return "oversized", None
-        n = len(data)
-        for packed, cls, value in self._tails:
-            if n > len(packed) and data.endswith(packed):
-                got = self._decode_with_tail(data[: n - len(packed)] + b"\xc0", cls, value)
-                if got is not None:
-                    return got
-                break
         try:
             env = msgpack.unpackb(data, raw=False, strict_map_key=True, use_list=True)
         except Exception:  # noqa: BLE001 - any parse failure is just malformed input
@@ -508,64 +437,6 @@ class Codec:
             msg = _COMPILED[cls][1](body)
         except (WireError, TypeError, ValueError):
             return "invalid", None
-        tail = _TAILS.get(cls)
-        if tail is not None and len(body) == tail.n_fields:
-            self._remember_tail(data, body[-1], cls, getattr(msg, tail.name))
-        return None, Received(kind, sender, seq, msg)
-
-    def _remember_tail(self, data: bytes, raw: Any, cls: type, value: Any) -> None:
-        """Keep a nested last-field message if the payload ends with its packed bytes.
-
-        Repacking what msgpack parsed gives the sender's bytes when the sender packs
-        canonically, as this codec does; if it does not, nothing is kept.
-        """
-        if value is None:
-            return
-        packed = self._pack(raw)
-        if not data.endswith(packed):
-            return
-        tails = self._tails
-        if any(p == packed and c is cls for p, c, _ in tails):
-            return
-        tails.insert(0, (packed, cls, value))
-        del tails[MAX_TAILS:]
-
-    def _decode_with_tail(
-        self, head: bytes, cls: type, value: Any
-    ) -> tuple[str | None, Received | None] | None:
-        """Decode a payload that ends with a remembered nested message's bytes.
-
-        `head` is the payload with those bytes replaced by nil. If it parses as an
-        envelope of `cls` whose last field is that nil, the nil is the last field's
-        whole encoding, so the original payload is this envelope with the
-        remembered bytes as that field, which decode to `value`: the result is what
-        decoding the whole payload gives. Anything else returns None, and the
-        payload is decoded in full.
-        """
-        try:
-            env = msgpack.unpackb(head, raw=False, strict_map_key=True, use_list=True)
-        except Exception:  # noqa: BLE001 - not this shape: decode in full
-            return None
-        if type(env) is not list or len(env) != 6:
-            return None
-        version, kind, swarm, sender, seq, body = env
-        if (
-            version != SCHEMA_VERSION
-            or swarm != self.swarm
-            or type(kind) is not str
-            or self.kinds.get(kind) is not cls
-            or type(sender) is not int
-            or type(seq) is not int
-            or not 0 <= seq <= MAX_INT
-            or type(body) is not list
-            or len(body) != _TAILS[cls].n_fields
-            or body[-1] is not None
-        ):
-            return None
-        try:
-            msg = _COMPILED[cls][1](body, value)
-        except (WireError, TypeError, ValueError):
-            return None
         return None, Received(kind, sender, seq, msg)
 
     @property
