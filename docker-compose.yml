@@ -6,7 +6,8 @@
 #   docker compose up --build --exit-code-from world   # run the mission; stops all at its end
 #   open the URL the world prints (http://localhost:9090/?url=...) for the Rerun web viewer
 #   docker compose kill auv2        # SIGKILL one AUV: watch the leader fail over
-#   docker compose start auv2       # it comes back and rejoins as a follower
+#   docker compose start auv2       # it comes back with its Raft state (term, vote, plan:
+#                                   # kept in the container) and rejoins as a follower
 #   docker compose pause auv3       # freeze one AUV (like SIGSTOP); `unpause` to resume
 #   docker compose down
 #
