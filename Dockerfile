@@ -10,7 +10,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 WORKDIR /app
 
 # Dependencies first, so code edits do not reinstall numpy/scipy/zenoh/rerun.
-# rerun-sdk is pinned: swarm/viz.py uses the 0.41 API (set_time, Scalars, serve_grpc).
+# rerun-sdk is pinned: swarm/viz/rerun_view.py uses the 0.41 API (set_time, Scalars,
+# serve_grpc).
 COPY pyproject.toml README.md ./
 RUN python -c "import tomllib; d = tomllib.load(open('pyproject.toml', 'rb')); \
 print('\n'.join(d['project']['dependencies']))" > /tmp/requirements.txt \

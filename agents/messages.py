@@ -5,7 +5,7 @@ senses (`Observation`), an AUV answers with a `Command`, and AUVs share what
 Assumption 4 of the paper lets them share (`AuvState`: own pose, role, and the
 target as they see it). Consensus messages live in agents.consensus.messages.
 
-All are frozen dataclasses with plain annotated fields so that swarm.codec can
+All are frozen dataclasses with plain annotated fields so that swarm.net.codec can
 encode and validate them generically (see that module).
 """
 

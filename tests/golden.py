@@ -22,7 +22,7 @@ SIM_UNTIL_S = 90.0  # simulated seconds per scenario run: table 5's failures are
 SIM_SEED = 3
 CHAOS_SCHEDULES = 300
 CHAOS_SEED = 11
-# Scenario -> the methods the paper compares on it (swarm.experiments.PAPER_TABLES).
+# Scenario -> the methods the paper compares on it (swarm.lab.tables.PAPER_TABLES).
 SIM_CASES: dict[str, tuple[str, ...]] = {
     "table1": ("tracking", "proposed"),
     "table3": ("tracking", "proposed"),
@@ -45,12 +45,12 @@ def case_names() -> list[str]:
 def compute(name: str) -> dict[str, Any]:
     """The result of one case as plain JSON data, without the machine-dependent fields."""
     if name == "chaos":
-        from swarm.chaos import run_chaos
+        from swarm.lab.chaos import run_chaos
 
         out = run_chaos(CHAOS_SCHEDULES, seed=CHAOS_SEED)
     else:
-        from swarm.runner import InProcessRun
-        from swarm.scenario import load_scenario
+        from swarm.mission.scenario import load_scenario
+        from swarm.sim.runner import InProcessRun
 
         scenario, method = sim_cases()[name]
         loaded = load_scenario(REPO / "configs" / f"{scenario}.toml")

@@ -60,7 +60,7 @@ class Watcher:
     """A SwarmClient on its own event-loop thread, readable from the test thread."""
 
     def __init__(self, entry: dict[str, Any]) -> None:
-        from swarm.ops import SwarmClient
+        from swarm.ops.client import SwarmClient
 
         self.loop = asyncio.new_event_loop()
         self.thread = threading.Thread(target=self.loop.run_forever, daemon=True)
@@ -74,7 +74,7 @@ class Watcher:
         self._claims: dict[int, set[int]] = {}  # term -> AUVs whose status said "leader"
 
         async def watch_claims() -> None:
-            from swarm.live_messages import NodeStatus, status_key
+            from swarm.net.messages import NodeStatus, status_key
 
             def on_status(key: str, payload: bytes) -> None:
                 r = self.client.codec.decode(payload)

@@ -8,9 +8,9 @@ import pytest
 
 from agents.auv import AuvAgent
 from agents.messages import Contact, Observation
-from swarm.experiments import CONFIGS
-from swarm.runner import agent_params
-from swarm.scenario import load_scenario
+from swarm.mission.paths import CONFIGS
+from swarm.mission.scenario import load_scenario
+from swarm.mission.wiring import agent_params
 
 
 def _agent(memory_s: float) -> AuvAgent:

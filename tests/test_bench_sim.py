@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from swarm.bench_sim import format_sim_bench, run_sim_bench
-from swarm.cli import build_parser
+from swarm.cli.main import build_parser
+from swarm.lab.bench_sim import format_sim_bench, run_sim_bench
 
 
 def test_bench_sim_reports_realtime_factors_per_scenario_and_swarm_size() -> None:

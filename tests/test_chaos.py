@@ -9,7 +9,7 @@ import pytest
 
 from agents.consensus import ConsensusConfig, RaftNode, VoteResponse
 from agents.consensus.node import Envelope
-from swarm.chaos import ChaosConfig, format_chaos_report, heal_bound, run_chaos
+from swarm.lab.chaos import ChaosConfig, format_chaos_report, heal_bound, run_chaos
 
 KEYS = {
     "schedules",

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from agents.consensus import Heartbeat, VoteRequest
 from agents.messages import AuvState, Command, Contact, Observation
 from agents.task import TaskState
-from swarm.codec import MAX_PAYLOAD_BYTES, SCHEMA_VERSION, Codec
+from swarm.net.codec import MAX_PAYLOAD_BYTES, SCHEMA_VERSION, Codec
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ import pytest
 
 from agents.consensus import messages as cm
 from agents.task import TaskState
-from swarm.codec import Codec
+from swarm.net.codec import Codec
 
 TASK = TaskState(
     t=1.5,

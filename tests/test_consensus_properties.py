@@ -17,8 +17,8 @@ from agents.consensus import (
     VoteResponse,
 )
 from agents.task import TaskState
-from swarm.chaos import ChaosConfig, ChaosSchedule, simulate
-from swarm.faults import FaultEvent
+from swarm.lab.chaos import ChaosConfig, ChaosSchedule, simulate
+from swarm.net.faults import FaultEvent
 
 IDS = (1, 2, 3, 4, 5)
 CHAOS = ChaosConfig(settle_s=1.0)

@@ -21,9 +21,9 @@ import pytest
 
 from agents.hunting.formation import HuntingConfig, capacity, validate_formation
 from swarm.cli import main
-from swarm.experiments import Job, run_job
-from swarm.scaling import formation_overrides, load_scaled
-from swarm.stats import spread, wilson_interval
+from swarm.lab.jobs import Job, run_job
+from swarm.lab.scaling import formation_overrides, load_scaled
+from swarm.lab.stats import spread, wilson_interval
 
 FIGURES = (
     "traj_table1_tracking.png",
@@ -214,7 +214,7 @@ def test_formation_grows_with_the_swarm_by_the_capacity_formula() -> None:
 
 def test_table_note_follows_its_table(tmp_path: Path) -> None:
     # Table 6 at 4 kn cannot show the paper's comparison; the report says so under it.
-    from swarm.experiments import TABLE_NOTES
+    from swarm.lab.tables import TABLE_NOTES
 
     argv = ["experiments", "--runs", "1", "--scenarios", "table5", "--experiments", "paper"]
     argv += ["--until", "5", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]

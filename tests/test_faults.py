@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm.faults import (
+from swarm.net.faults import (
     FaultEvent,
     FaultModel,
     FaultSchedule,

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from swarm.runner import InProcessRun
-from swarm.scenario import load_scenario
+from swarm.mission.scenario import load_scenario
+from swarm.sim.runner import InProcessRun
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from swarm.experiments import PERTURB
-from swarm.runner import InProcessRun
-from swarm.scenario import load_scenario
+from swarm.lab.tables import PERTURB
+from swarm.mission.scenario import load_scenario
+from swarm.sim.runner import InProcessRun
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 SEEDS = (1, 2, 3, 4, 5)

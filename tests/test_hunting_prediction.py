@@ -14,7 +14,7 @@ from agents.hunting.prediction import (
     select_fit,
 )
 from agents.hunting.prediction_eval import PredictionEvalConfig, compare_predictors
-from swarm.prediction_report import format_prediction_table, prediction_rmse_table
+from swarm.lab.prediction import format_prediction_table, prediction_rmse_table
 
 
 def _circle(t: np.ndarray, r: float = 50.0, w: float = 0.02) -> tuple[np.ndarray, np.ndarray]:

@@ -14,7 +14,7 @@ import time
 import msgpack
 import pytest
 
-from swarm.codec import SCHEMA_VERSION
+from swarm.net.codec import SCHEMA_VERSION
 from tests.live_swarm import LiveSwarm, swarm_pids, wait_for
 
 pytestmark = pytest.mark.live

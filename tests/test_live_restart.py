@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from swarm.raft_store import state_file_path
+from swarm.live.raft_store import state_file_path
 from tests.live_swarm import LiveSwarm, wait_for
 
 pytestmark = [pytest.mark.live, pytest.mark.slow]

@@ -14,14 +14,15 @@ from types import SimpleNamespace
 
 import pytest
 
-from swarm import registry
-from swarm.bus import WORLD_ID, Keys
-from swarm.faults import FaultEvent, FaultModel, LinkFaults
-from swarm.launch import Launcher, View, endpoint, free_ports, resolve_scenario
-from swarm.live_messages import Netem, apply_netem, link_faults, netem_of_event
-from swarm.node_auv import SimClock
-from swarm.node_common import parse_overrides, parse_partition
-from swarm.zenohbus import ZenohBus, open_session, src_of
+from swarm.live.auv_node import SimClock
+from swarm.live.common import parse_overrides, parse_partition
+from swarm.mission.paths import resolve_scenario
+from swarm.net.bus import WORLD_ID, Keys
+from swarm.net.faults import FaultEvent, FaultModel, LinkFaults
+from swarm.net.messages import Netem, apply_netem, link_faults, netem_of_event
+from swarm.net.zenohbus import ZenohBus, open_session, src_of
+from swarm.ops import registry
+from swarm.ops.launcher import Launcher, View, endpoint, free_ports
 
 
 def test_sim_clock_adopts_first_observation_then_never_runs_backwards():

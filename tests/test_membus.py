@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from swarm.bus import Keys, key_matches
-from swarm.faults import FaultModel, LinkFaults
-from swarm.membus import MemoryHub
+from swarm.net.bus import Keys, key_matches
+from swarm.net.faults import FaultModel, LinkFaults
+from swarm.net.membus import MemoryHub
 
 
 def test_key_expressions():

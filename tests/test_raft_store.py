@@ -11,13 +11,13 @@ from agents.auv import AuvAgent, Outbound
 from agents.consensus import HardState, Heartbeat, VoteRequest
 from agents.messages import Command
 from agents.task import TaskState
-from swarm.bus import Keys
-from swarm.codec import SCHEMA_VERSION, Codec
-from swarm.experiments import CONFIGS
-from swarm.hosts import AuvHost
-from swarm.raft_store import RaftStore, StateFileError, clear_state_files, state_file_path
-from swarm.runner import agent_params
-from swarm.scenario import load_scenario
+from swarm.live.raft_store import RaftStore, StateFileError, clear_state_files, state_file_path
+from swarm.mission.hosts import AuvHost
+from swarm.mission.paths import CONFIGS
+from swarm.mission.scenario import load_scenario
+from swarm.mission.wiring import agent_params
+from swarm.net.bus import Keys
+from swarm.net.codec import SCHEMA_VERSION, Codec
 
 STATE = HardState(term=7, voted_for=3, task_term=6, task_version=4, task=TaskState(reason="kept"))
 

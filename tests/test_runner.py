@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from swarm.cli import main
-from swarm.runner import InProcessRun, run_scenario
-from swarm.scenario import load_scenario
+from swarm.mission.scenario import load_scenario
+from swarm.sim.runner import InProcessRun, run_scenario
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 REQUIRED = {
@@ -111,7 +111,7 @@ def test_cli_sim_table_output(capsys):
 def test_a_failed_auv_is_a_hull_the_others_sense_and_plan_round():
     # AUV 1 fails 12 m ahead of AUV 2, which faces it: the sonar reports a "hull" with the
     # failed AUV's id to AUV 2 (not to the failed AUV itself).
-    from swarm.runner import world_setup
+    from swarm.mission.wiring import world_setup
     from world.simulation import World
 
     loaded = load_scenario(CONFIGS / "table1.toml")

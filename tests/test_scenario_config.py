@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from swarm.cli import main
-from swarm.config import ConfigError
-from swarm.scenario import load_scenario
+from swarm.mission.config import ConfigError
+from swarm.mission.scenario import load_scenario
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 SCENARIOS = ["table1", "table3", "table5", "table5_2kn", "table7"]

@@ -13,9 +13,9 @@ import pytest
 from rerun.chunk import RrdReader
 
 from swarm.cli import main
-from swarm.runner import InProcessRun
-from swarm.scenario import load_scenario
-from swarm.viz import ROCK, LiveRecorder, SimRecorder, Trails, ViewerUnavailable
+from swarm.mission.scenario import load_scenario
+from swarm.sim.runner import InProcessRun
+from swarm.viz.rerun_view import ROCK, LiveRecorder, SimRecorder, Trails, ViewerUnavailable
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

@@ -33,7 +33,7 @@ def charts() -> dict[str, GridMap]:
 def test_committed_files_are_the_generated_maps() -> None:
     for name in MAPS:
         assert (MAP_DIR / f"{name}.txt").read_text() == map_text(name), (
-            f"configs/maps/{name}.txt is stale: run python -m world.mapgen"
+            f"configs/maps/{name}.txt is stale: run python -m swarm.lab.mapgen"
         )
 
 

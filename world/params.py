@@ -1,7 +1,7 @@
 """Declaring config parameters once: default, range and help in one place.
 
 Every tunable constant of the project lives in a frozen dataclass whose
-fields are declared with `param(...)`. The scenario loader (swarm.config)
+fields are declared with `param(...)`. The scenario loader (swarm.mission.config)
 reads the metadata to validate TOML values (type, range, choices) and to
 report errors that name the key and what was expected; `swarm sim --help`
 and the README list them from the same source.

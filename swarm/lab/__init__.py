@@ -1,0 +1,1 @@
+"""Experiments and measurement: Monte-Carlo campaigns and report, chaos, benchmarks, maps."""

@@ -1,0 +1,168 @@
+"""One run of a campaign as a value: the job, the entry that uses it, running it, its record.
+
+A job's result depends on nothing but the job (scenario, method, seed,
+overrides, size, cut-off), so equal jobs run once and a worker's answer is
+the same in any process.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from swarm.lab.scaling import load_scaled, merge_overrides
+from swarm.lab.tables import EXPERIMENTS, FULL_GRID, PAPER_TABLES, PERTURB, Grid
+from swarm.mission.paths import CONFIGS
+from swarm.mission.scenario import load_scenario
+from swarm.mission.trace import Trace
+from swarm.sim.runner import InProcessRun
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run. `overrides` is canonical JSON so that equal jobs compare and hash equal."""
+
+    scenario: str  # the scenario file's stem (configs/<scenario>.toml)
+    method: str
+    seed: int
+    overrides: str = "{}"
+    auvs: int | None = None  # scale the scenario to this many AUVs
+    until_s: float | None = None
+    trace: bool = False  # keep the trajectories (for figures)
+
+    @property
+    def path(self) -> Path:
+        return CONFIGS / f"{self.scenario}.toml"
+
+
+@dataclass(frozen=True)
+class Entry:
+    """A job as one experiment uses it, with the swept parameter's value."""
+
+    experiment: str
+    job: Job
+    param: tuple[tuple[str, Any], ...] = ()
+
+
+def _canon(d: dict[str, Any]) -> str:
+    return json.dumps(d, sort_keys=True, separators=(",", ":"))
+
+
+def plan_entries(
+    runs: int,
+    scenarios: Sequence[str] | None = None,
+    experiments: Sequence[str] = EXPERIMENTS,
+    grid: Grid = FULL_GRID,
+    seed0: int = 1,
+    until_s: float | None = None,
+) -> list[Entry]:
+    """Every (experiment, job) of a campaign, in report order."""
+    chosen = set(scenarios) if scenarios else None
+
+    def want(name: str) -> bool:
+        return chosen is None or name in chosen
+
+    seeds = range(seed0, seed0 + runs)
+    out: list[Entry] = []
+
+    def add(exp: str, scenario: str, method: str, over: dict[str, Any], **kw: Any) -> None:
+        param = tuple(kw.pop("param", {}).items())
+        for i, s in enumerate(seeds):
+            job = Job(
+                scenario,
+                method,
+                s,
+                _canon(merge_overrides(PERTURB, over)),
+                until_s=until_s,
+                trace=kw.get("trace", False) and i == 0,
+                auvs=kw.get("auvs"),
+            )
+            out.append(Entry(exp, job, param))
+
+    if "paper" in experiments:
+        for scenario, methods in PAPER_TABLES.values():
+            if want(scenario):
+                for m in methods:
+                    add("paper", scenario, m, {}, trace=True)
+    if want("table1"):
+        if "loss" in experiments:
+            for p in grid.loss:
+                over = {"network": {"loss": p}} if p else {}
+                add("loss", "table1", "proposed", over, param={"loss": p})
+        if "latency" in experiments:
+            for lat in grid.latency_s:
+                over = {"network": {"latency_s": lat}} if lat else {}
+                add("latency", "table1", "proposed", over, param={"latency_s": lat})
+        if "scale" in experiments:
+            for n in grid.auvs:
+                add("scale", "table1", "proposed", {}, auvs=n, param={"auvs": n})
+    if "assignment" in experiments:
+        for scenario in grid.assignment_scenarios:
+            if want(scenario):
+                for a in ("polar", "optimal"):
+                    over = {} if a == "polar" else {"hunting": {"assignment": a}}
+                    add("assignment", scenario, "proposed", over, param={"assignment": a})
+    return out
+
+
+def run_key(job: Job) -> Job:
+    """Jobs that differ only in whether a trace is kept are the same run."""
+    return Job(job.scenario, job.method, job.seed, job.overrides, job.auvs, job.until_s)
+
+
+@dataclass
+class RunOutput:
+    result: dict[str, Any]
+    trace: Trace | None = None
+
+
+def run_job(job: Job) -> RunOutput:
+    """Run one job in this process (what a worker does)."""
+    over = json.loads(job.overrides)
+    if job.auvs is not None:
+        loaded = load_scaled(job.path, job.auvs, over)
+    else:
+        loaded = load_scenario(job.path, over)
+    run = InProcessRun(
+        loaded, job.method, job.seed, job.until_s, trace_every=5 if job.trace else None
+    )
+    result = run.run().to_json()
+    return RunOutput(result, run.trace)
+
+
+@dataclass
+class Campaign:
+    """The outcome of `run_campaign`: every entry's run, and where it was written."""
+
+    entries: list[Entry]
+    outputs: dict[Job, RunOutput]
+    out_dir: Path
+    runs: int
+    quick: bool
+    grid: Grid
+    workers: int
+    wall_s: float
+    files: list[Path] = field(default_factory=list)
+
+    def result(self, e: Entry) -> dict[str, Any]:
+        return self.outputs[run_key(e.job)].result
+
+    def trace(self, e: Entry) -> Trace | None:
+        return self.outputs[run_key(e.job)].trace
+
+
+def run_record(e: Entry, result: dict[str, Any]) -> dict[str, Any]:
+    """One runs.jsonl line: the run's JSON with what it was part of."""
+    return {
+        "experiment": e.experiment,
+        "scenario": result["scenario"],
+        "scenario_file": e.job.scenario,
+        "method": e.job.method,
+        "seed": e.job.seed,
+        "param": dict(e.param),
+        "overrides": json.loads(e.job.overrides),
+        **{k: v for k, v in result.items() if k not in ("scenario", "method", "seed")},
+    }

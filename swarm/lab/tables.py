@@ -1,0 +1,61 @@
+"""What the experiments compare: the paper's tables, its reported results, the sweeps beyond it.
+
+Paper table -> scenario and compared methods follow NOTES.md "Reported results";
+every run perturbs the initial states by `PERTURB` so seeds differ in more
+than noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+PERTURB: dict[str, Any] = {"perturb": {"initial_position_m": 3.0, "initial_heading_rad": 0.05}}
+
+# Paper table -> (scenario, compared methods, baseline first); NOTES.md "Reported results".
+PAPER_TABLES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "Table 2": ("table1", ("tracking", "proposed")),
+    "Table 4": ("table3", ("tracking", "proposed")),
+    "Table 6": ("table5", ("no-consensus", "proposed")),
+    # Not in the paper: Table 5 with a 2 kn target (configs/table5_2kn.toml says why).
+    "Table 6, 2 kn target": ("table5_2kn", ("no-consensus", "proposed")),
+    "Table 8": ("table7", ("dwa-tracking", "proposed")),
+}
+# What a reader of the report should know about a table that the numbers do not say.
+TABLE_NOTES: dict[str, str] = {
+    "Table 6": (
+        "In our reading of Table 5 (target as fast as the AUVs, its goal 235 m along its bow) "
+        "only AUVs 2, 3 and 4 can reach any ring before the target reaches its goal: AUV5 "
+        "starts behind it at equal speed and AUV1 too far away. Failing the leader and one "
+        "more AUV leaves a reachable ring in about 1 draw of 10, so neither method can show "
+        "what the paper's Table 6 is about. 'Table 6, 2 kn target' runs the same scenario "
+        "with a 2 kn target, where every AUV can reach a ring (configs/table5_2kn.toml)."
+    ),
+}
+# The paper's single runs: (success, travel distance of all AUVs in m, turning cost in rad).
+PAPER_RESULTS: dict[tuple[str, str], tuple[bool, float, float]] = {
+    ("table1", "tracking"): (True, 1692.3, 126.7),
+    ("table1", "proposed"): (True, 1123.8, 36.1),
+    ("table3", "tracking"): (False, 2088.5, 63.9),
+    ("table3", "proposed"): (True, 976.6, 44.7),
+    ("table5", "no-consensus"): (False, 707.6, 20.5),
+    ("table5", "proposed"): (True, 796.6, 22.8),
+    ("table7", "dwa-tracking"): (False, 1835.9, 178.9),
+    ("table7", "proposed"): (True, 1346.2, 44.3),
+}
+
+EXPERIMENTS = ("paper", "loss", "latency", "scale", "assignment")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The swept values of the experiments beyond the paper."""
+
+    loss: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3, 0.5)
+    latency_s: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0)
+    auvs: tuple[int, ...] = (3, 4, 5, 6, 8, 10, 12)
+    assignment_scenarios: tuple[str, ...] = ("table1", "table3")
+
+
+FULL_GRID = Grid()
+QUICK_GRID = Grid(loss=(0.0, 0.3), latency_s=(0.0, 1.0), auvs=(3, 8))

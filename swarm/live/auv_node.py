@@ -1,0 +1,406 @@
+"""`swarm node auv --id N`: one AUV's agent as an asyncio process on a Zenoh bus.
+
+The node runs the same `AuvAgent` through the same `AuvHost` as the
+in-process runner; only the bus and the clock differ.
+
+Clock. Consensus timeouts are in sim seconds, and failover must not wait for
+the world's next tick, so the node keeps its own clock: the sim time of the
+newest observation, extrapolated with this process's monotonic clock times
+the speed (`SimClock`). It never runs backwards (Raft's timers assume so);
+the agent starts when the first observation arrives, which also puts every
+AUV of a launch on the world's time from its first tick, and a restarted node
+straight onto the mission's current time.
+
+Timers. A task calls `AuvHost.on_timer` every `TIMER_S` sim seconds, or
+sooner when the consensus node's next deadline is nearer, so elections and
+heartbeats are not quantised by world ticks. A peer's liveliness token
+vanishing is passed to the agent at once (`on_peer_lost`).
+
+End. The node exits 0 when the world publishes the mission's result (or on
+SIGTERM, or when its launcher goes), and 3 when the world reports its vehicle
+failed per the scenario.
+
+Restart. The node keeps its Raft hard state (term, vote, task register) in
+its state file (`swarm.live.raft_store`, by default `auvN.raft` in the swarm's run
+directory), written whenever it changes and before the messages that depend
+on it are sent. A restarted process restores it and rejoins as a follower
+with its promises intact; PreVote and the leader lease stop it from
+disturbing the running leader. If the file is missing on a restart, or
+unreadable, the node says so and starts fresh, but neither votes nor stands
+for one full election timeout (see `RaftNode`'s lost_state).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import math
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+from agents.auv import AuvAgent
+from agents.consensus import HardState
+from agents.messages import Observation
+from swarm.live.common import (
+    EXIT_VEHICLE_FAILED,
+    Lifetime,
+    load_for_node,
+    node_seed,
+    parse_partition,
+    run_node,
+    zenoh_mode,
+)
+from swarm.live.raft_store import RaftStore, StateFileError, state_file_path
+from swarm.mission.hosts import AuvHost
+from swarm.mission.paths import runtime_dir
+from swarm.mission.wiring import agent_params
+from swarm.net.bus import WORLD_ID, Handler, Keys
+from swarm.net.codec import Codec
+from swarm.net.faults import FaultModel
+from swarm.net.messages import (
+    OPERATOR_ID,
+    FailNotice,
+    MissionResult,
+    Netem,
+    NodeStatus,
+    apply_netem,
+    counts,
+    link_faults,
+    result_key,
+    status_key,
+)
+from swarm.net.zenohbus import ZenohBus, open_session
+
+TIMER_S = 0.02  # sim seconds between timer calls (at most)
+STATUS_PERIOD_S = 0.25  # wall seconds between node status messages
+MAX_LATENCY_SAMPLES = 256  # per status message
+MAX_CLOCK_JUMP_S = 30.0  # sim seconds an observation may be ahead of the node's clock
+
+
+class SimClock:
+    """Sim time extrapolated from the newest observation; monotonic non-decreasing."""
+
+    def __init__(self, speed: float) -> None:
+        self.speed = speed
+        self._start = time.monotonic()
+        self._base_t: float | None = None
+        self._base_mono = self._start
+        self._last = 0.0
+
+    @property
+    def synced(self) -> bool:
+        return self._base_t is not None
+
+    def observe(self, t: float) -> bool:
+        """An observation stamped with sim time t has just arrived; False if implausible.
+
+        Once synced, a stamp far ahead of this clock is not the world's time (the
+        world never jumps forward; it only lags) and is ignored: one forged message
+        must not push the consensus timers into the far future for good.
+        """
+        first = self._base_t is None
+        if not first and t > self.now() + MAX_CLOCK_JUMP_S:
+            return False
+        self._base_t = t
+        self._base_mono = time.monotonic()
+        if first:
+            self._last = t  # nothing has used the clock yet: adopt the world's time outright
+        return True
+
+    def now(self) -> float:
+        mono = time.monotonic()
+        if self._base_t is None:
+            return (mono - self._start) * self.speed
+        t = self._base_t + (mono - self._base_mono) * self.speed
+        if t > self._last:
+            self._last = t
+        return self._last
+
+
+class _HostBus:
+    """The bus as the AuvHost sees it: its observation handler runs behind the node's clock tap."""
+
+    def __init__(self, bus: ZenohBus, obs_key: str, node: AuvNode) -> None:
+        self._bus = bus
+        self._obs_key = obs_key
+        self._node = node
+        self.node_id = bus.node_id
+
+    def publish(self, key: str, payload: bytes) -> None:
+        self._bus.publish(key, payload)
+
+    def subscribe(self, key_expr: str, handler: Handler) -> None:
+        if key_expr == self._obs_key:
+            self._node.host_obs_handler = handler
+        else:
+            self._bus.subscribe(key_expr, handler)
+
+
+class AuvNode:
+    """One AUV process: agent, host, clock, timers and status."""
+
+    def __init__(self, args: argparse.Namespace, loop: asyncio.AbstractEventLoop) -> None:
+        self.args = args
+        self.loop = loop
+        loaded = load_for_node(args)
+        s = loaded.config
+        ids = [a.id for a in s.auvs]
+        if args.id not in ids:
+            raise ValueError(f"--id {args.id}: the scenario has AUVs {ids}")
+        self.id = args.id
+        self.seed = s.seed if args.seed is None else args.seed
+        self.speed = float(args.speed)
+        if not (self.speed > 0 and math.isfinite(self.speed)):
+            raise ValueError(f"--speed: expected a positive number, got {args.speed}")
+        method = args.method or s.method
+        params = agent_params(s, self.id, method, self.seed, publish_plan=args.plans)
+        self.store = self._open_store(args)
+        hard_state, lost_state = self._restore(args)
+        self.agent = AuvAgent(params, loaded.chart, hard_state=hard_state, lost_state=lost_state)
+        self.keys = Keys(args.swarm)
+        self.clock = SimClock(self.speed)
+        self.faults = FaultModel(
+            node_seed(self.seed, self.id, 0xFA),
+            link_faults(s.network, args.latency, args.jitter, args.loss),
+        )
+        if args.partition:
+            self.faults.partition(parse_partition(args.partition))
+        self.session = open_session(args.listen, args.connect, mode=zenoh_mode(args))
+        self.bus = ZenohBus(
+            self.session,
+            self.id,
+            loop,
+            self.faults,
+            clock=self.clock.now,
+            speed=self.speed,
+            keys=self.keys,
+        )
+        self.codec = Codec(args.swarm)
+        self._tap_codec = Codec(args.swarm)  # decodes obs for the clock; the host counts drops
+        self.host_obs_handler: Handler | None = None
+        self.host: AuvHost | None = None
+        self.nonces: set[int] = set()
+        self.seq = 0
+        self._view: tuple[str, int, int | None] = ("", -1, None)
+        self.leader_since = time.monotonic()
+        self.lifetime: Lifetime | None = None
+        self.bus.subscribe(self.keys.obs(self.id), self._on_obs)
+        self.bus.subscribe(self.keys.control("netem"), self._on_netem)
+        self.bus.subscribe(self.keys.control("fail"), self._on_fail)
+        self.bus.subscribe(result_key(self.keys), self._on_result)
+        self.bus.on_peer_lost = self._on_peer_lost
+        self.bus.after_dispatch = self._check_view
+
+    # --- the persisted Raft state ------------------------------------------------------
+    def _open_store(self, args: argparse.Namespace) -> RaftStore | None:
+        if args.raft_state == "off":
+            return None
+        if args.state_file:
+            path = Path(args.state_file)
+        else:
+            path = state_file_path(runtime_dir() / args.swarm, self.id)
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        return RaftStore(path, args.swarm, self.id, fsync=args.raft_state == "fsync")
+
+    def _restore(self, args: argparse.Namespace) -> tuple[HardState | None, bool]:
+        """(hard state to start from, whether it was lost), saying on stderr which."""
+        say = f"AUV{self.id}:"
+        if self.store is None:
+            print(f"{say} Raft state not persisted (--raft-state off): unsafe", file=sys.stderr)
+            return None, False
+        wait = "neither voting nor standing for one election timeout"
+        try:
+            hs = self.store.load()
+        except StateFileError as e:
+            print(f"{say} {e}; starting fresh, {wait}", file=sys.stderr)
+            return None, True
+        if hs is None:
+            if args.restarted:
+                print(
+                    f"{say} restarted but no state file at {self.store.path}; starting fresh,"
+                    f" {wait}",
+                    file=sys.stderr,
+                )
+                return None, True
+            print(f"{say} first start, Raft state in {self.store.path}", file=sys.stderr)
+            return None, False
+        print(
+            f"{say} restored Raft state from {self.store.path}: term {hs.term}, vote"
+            f" {hs.voted_for}, task stamp ({hs.task_term}, {hs.task_version})",
+            file=sys.stderr,
+        )
+        return hs, False
+
+    # --- inputs ------------------------------------------------------------------------
+    def _on_obs(self, key: str, payload: bytes) -> None:
+        codec = self._tap_codec if self.host is not None else self.codec
+        r = codec.decode(payload)
+        if r is not None and r.sender == WORLD_ID and isinstance(r.msg, Observation):
+            if r.msg.t < 0.0 or not self.clock.observe(r.msg.t):
+                self._count("clock_jump")
+            if self.host is None and self.clock.synced:
+                self._start_host()
+        if self.host is not None and self.host_obs_handler is not None:
+            self.host_obs_handler(key, payload)
+
+    def _start_host(self) -> None:
+        """The first observation: the agent joins the mission on the world's time."""
+        self.host = AuvHost(
+            self.agent,
+            _HostBus(self.bus, self.keys.obs(self.id), self),
+            self.codec,
+            self.keys,
+            self.clock.now,
+            persist=self.store.save if self.store is not None else None,
+        )
+
+    def _on_peer_lost(self, peer: int) -> None:
+        if self.host is not None and peer != WORLD_ID:
+            self.host.on_peer_lost(peer)
+
+    def _on_netem(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        if not isinstance(r.msg, Netem):
+            self._count("mismatched")
+            return
+        if r.msg.nonce in self.nonces:
+            return
+        if len(self.nonces) > 4096:
+            self.nonces.clear()
+        self.nonces.add(r.msg.nonce)
+        try:
+            apply_netem(self.faults, r.msg)
+        except (ValueError, TypeError):
+            self._count("invalid_netem")
+
+    def _on_fail(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        if not isinstance(r.msg, FailNotice) or r.sender != WORLD_ID:
+            self._count("mismatched")
+            return
+        if r.msg.node == self.id and self.lifetime is not None:
+            print(
+                f"AUV{self.id}: vehicle failed at t={r.msg.t:.1f} s (scenario); stopping",
+                file=sys.stderr,
+            )
+            self.lifetime.stop("vehicle failed", EXIT_VEHICLE_FAILED)
+
+    def _on_result(self, key: str, payload: bytes) -> None:
+        """The world published the mission's result: nothing is left to do."""
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        if not isinstance(r.msg, MissionResult) or r.sender != WORLD_ID:
+            self._count("mismatched")
+            return
+        if self.lifetime is not None:
+            self.lifetime.stop("mission over")
+
+    def _count(self, what: str) -> None:
+        if self.host is not None:
+            self.host.drops[what] += 1
+        else:
+            self.codec.dropped[what] += 1
+
+    # --- status ------------------------------------------------------------------------
+    def _check_view(self) -> None:
+        """Publish a status at once when role, term or leader change (failover timing)."""
+        r = self.agent.raft
+        view = (r.role, r.term, r.leader_id)
+        if view != self._view:
+            if view[2] != self._view[2]:
+                self.leader_since = time.monotonic()
+            self._view = view
+            self.publish_status()
+
+    def dropped(self) -> dict[str, int]:
+        d = dict(self.host.dropped) if self.host is not None else dict(self.codec.dropped)
+        for k in ("dropped_fault", "dropped_down", "handler_error"):
+            if self.bus.stats[k]:
+                d[k] = self.bus.stats[k]
+        return d
+
+    def status(self) -> NodeStatus:
+        r = self.agent.raft
+        o = self.agent.obs
+        lat = self.bus.take_latencies()[-MAX_LATENCY_SAMPLES:]
+        return NodeStatus(
+            pid=os.getpid(),
+            t=self.clock.now(),
+            role=r.role,
+            term=r.term,
+            leader=r.leader_id if r.leader_id is not None else -1,
+            leader_since=self.leader_since,
+            has_quorum=r.has_quorum,
+            pose=(o.x, o.y, o.phi, o.v) if o is not None else None,
+            peers=tuple(sorted(self.bus.peers)),
+            dropped=counts(self.dropped()),
+            latency_ms=tuple(round(x, 3) for x in lat),
+            mode=self.agent.mode if self.host is not None else "waiting",
+            restarted=bool(self.args.restarted),
+        )
+
+    def publish_status(self) -> None:
+        self.seq += 1
+        msg = self.status()
+        self.bus.publish(status_key(self.keys, self.id), self.codec.encode(msg, self.id, self.seq))
+
+    # --- tasks -------------------------------------------------------------------------
+    async def timer_loop(self) -> None:
+        while True:
+            host = self.host
+            if host is not None:
+                try:
+                    host.on_timer()
+                except Exception:  # noqa: BLE001 - count and go on, like a bad message
+                    self.bus.stats["handler_error"] += 1
+                    if self.bus.stats["handler_error"] == 1:
+                        traceback.print_exc(file=sys.stderr)
+                self._check_view()
+            step = TIMER_S
+            if host is not None:
+                ahead = self.agent.raft.next_deadline - self.clock.now()
+                if 0.0 < ahead < step:
+                    step = max(0.001, ahead)  # wake for the next election or heartbeat deadline
+            await asyncio.sleep(step / self.speed)
+
+    async def status_loop(self) -> None:
+        while True:
+            self.publish_status()
+            await asyncio.sleep(STATUS_PERIOD_S)
+
+    async def run(self, lifetime: Lifetime) -> int:
+        self.lifetime = lifetime
+        tasks = [
+            self.loop.create_task(self.timer_loop()),
+            self.loop.create_task(self.status_loop()),
+        ]
+        try:
+            await lifetime.wait()
+        finally:
+            for t in tasks:
+                t.cancel()
+            for t in tasks:
+                with contextlib.suppress(asyncio.CancelledError):
+                    await t
+        return lifetime.exit_code
+
+    def close(self) -> None:
+        self.bus.close()
+        with contextlib.suppress(Exception):
+            self.session.close()
+
+
+def run_auv_node(args: argparse.Namespace) -> int:
+    return run_node(AuvNode, args)
+
+
+__all__ = ["OPERATOR_ID", "AuvNode", "SimClock", "run_auv_node"]

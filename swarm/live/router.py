@@ -1,0 +1,38 @@
+"""`swarm router`: a Zenoh router in this Python process, for swarms spread over hosts.
+
+Nodes on other machines start with `--connect tcp/<router-host>:7447`; the
+router forwards between them. No separate zenohd binary is needed: a session
+opened in router mode is a router. Multicast scouting stays off unless asked
+for, so a router only serves the nodes that connect to it.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+
+from swarm.net.zenohbus import open_session
+
+DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
+
+
+def run_router(listen: list[str], connect: list[str], multicast: bool = False) -> int:
+    eps = listen or [DEFAULT_LISTEN]
+    session = open_session(eps, connect, mode="router", multicast=multicast)
+    done = threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        done.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
+    print(
+        f"zenoh router {session.zid()} listening on {', '.join(eps)}", file=sys.stderr, flush=True
+    )
+    try:
+        while not done.wait(0.5):
+            pass
+    finally:
+        session.close()
+    return 0

@@ -1,0 +1,444 @@
+"""`swarm node world`: the world as one asyncio process on a Zenoh bus.
+
+The world owns simulated time. It steps `World` at a fixed rate, dt of sim
+time per dt/speed of wall time (a fixed-rate loop: a late tick is stepped at
+once; when it falls more than `MAX_BEHIND_S` behind it stops trying to catch
+up and reports the lag in its status). Each tick it publishes what every AUV
+senses through the same `WorldHost` the in-process runner uses, then
+integrates one step with the newest commands (a command therefore acts one
+tick after the observation that caused it, as on a real vehicle).
+
+Before the mission starts it waits (up to --join-timeout) for every AUV's
+liveliness token, so a launch does not lose its first seconds to process
+start-up. A crashed AUV computer stops its thrusters: when a token vanishes
+the world zeroes that vehicle's command. Scenario failures ([[failures]])
+mark the vehicle failed and tell its node to stop; scenario network faults
+([[faults]]) are applied at their sim times on every node through the same
+operator message `swarm netem` sends. At the end the world publishes the
+result, writes it as JSON to --result-file (what `swarm launch` prints) and
+exits 0.
+
+Viewer. The world streams to the Rerun viewer through a `Viewer` it is handed
+(`run_world_node(args, start_viewer)`): the command line, which sits above
+both, passes the Rerun recorder's constructor, so this runtime never imports
+the viewer package. A viewer that fails to start or to log is switched off
+with one line; it never stops the world.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from agents.methods import get_method
+from swarm.live.common import (
+    Lifetime,
+    load_for_node,
+    node_seed,
+    parse_partition,
+    run_node,
+    zenoh_mode,
+)
+from swarm.mission.hosts import WorldHost
+from swarm.mission.wiring import world_setup
+from swarm.net.bus import WORLD_ID, Keys
+from swarm.net.codec import Codec
+from swarm.net.faults import FaultModel
+from swarm.net.messages import (
+    OPERATOR_ID,
+    CollisionEvent,
+    FailNotice,
+    LeaderChange,
+    MissionResult,
+    Netem,
+    Pose,
+    WorldStatus,
+    apply_netem,
+    counts,
+    describe_netem,
+    link_faults,
+    netem_of_event,
+    result_key,
+    world_status_key,
+)
+from swarm.net.zenohbus import ZenohBus, open_session
+from world.simulation import World
+
+STATUS_PERIOD_S = 0.25  # wall seconds between world status messages
+MAX_BEHIND_S = 0.5  # beyond this lag (wall s) the loop gives up catching up
+
+
+class Viewer(Protocol):
+    """What the world node needs of a live viewer."""
+
+    def log_tick(self) -> None: ...
+
+    def note(self, kind: str, text: str) -> None: ...
+
+    def close(self) -> None: ...
+
+
+# (mode, world, world host, scenario name) -> a started viewer; raises if it cannot start.
+StartViewer = Callable[[str, World, WorldHost, str], Viewer]
+
+
+class WorldNode:
+    """The world's loop, host and bookkeeping for one live mission."""
+
+    def __init__(
+        self,
+        args: argparse.Namespace,
+        loop: asyncio.AbstractEventLoop,
+        start_viewer: StartViewer | None = None,
+    ) -> None:
+        self.args = args
+        self._start_viewer_with = start_viewer
+        self.loop = loop
+        self.loaded = load_for_node(args)
+        s = self.loaded.config
+        self.seed = s.seed if args.seed is None else args.seed
+        self.method = args.method or s.method
+        get_method(self.method)
+        self.speed = float(args.speed)
+        if not (self.speed > 0 and math.isfinite(self.speed)):
+            raise ValueError(f"--speed: expected a positive number, got {args.speed}")
+        self.until_s = args.duration if args.duration is not None else s.world.duration_s
+        self.keys = Keys(args.swarm)
+        self.world = World(world_setup(self.loaded, self.seed))
+        self.faults = FaultModel(
+            node_seed(self.seed, WORLD_ID, 0xFA),
+            link_faults(s.network, args.latency, args.jitter, args.loss),
+        )
+        if args.partition:
+            self.faults.partition(parse_partition(args.partition))
+        self.session = open_session(args.listen, args.connect, mode=zenoh_mode(args))
+        self.bus = ZenohBus(
+            self.session,
+            WORLD_ID,
+            loop,
+            self.faults,
+            clock=lambda: self.world.t,
+            speed=self.speed,
+            keys=self.keys,
+        )
+        self.codec = Codec(args.swarm)
+        self.host = WorldHost(self.world, self.bus, self.codec, self.keys)
+        self.bus.subscribe(self.keys.control("netem"), self._on_netem)
+        self.bus.on_peer_lost = self._on_peer_lost
+        self.bus.on_peer_up = self._on_peer_up
+        self.ids = tuple(a.id for a in s.auvs)
+        self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xF1]))
+        self._failures = sorted(s.failures, key=lambda f: f.at_s)
+        self.failed: list[int] = []
+        self.lost: set[int] = set()
+        self.leaders: list[LeaderChange] = []
+        self._leader: tuple[int, int] | None = None
+        self.seq = 0
+        self.nonces: set[int] = set()
+        self.started = False
+        self.behind_s = 0.0
+        self.behind_max_s = 0.0
+        self.late_ticks = 0
+        self._warned_behind = False
+        self.recorder: Viewer | None = None
+        self.t_wall0 = time.monotonic()
+
+    # --- bus inputs ------------------------------------------------------------------
+    def _on_netem(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        if not isinstance(r.msg, Netem):
+            self.host.drops["mismatched"] += 1
+            return
+        if r.msg.nonce in self.nonces:
+            return
+        self.nonces.add(r.msg.nonce)
+        try:
+            apply_netem(self.faults, r.msg)
+        except (ValueError, TypeError):
+            self.host.drops["invalid_netem"] += 1
+            return
+        self._viz_note("fault", f"network: {describe_netem(r.msg)}")
+
+    def _on_peer_lost(self, peer: int) -> None:
+        if peer in self.world.index:
+            self.lost.add(peer)
+            self.world.set_command(peer, 0.0, 0.0)  # a dead computer stops its thrusters
+            self._viz_note("failure", f"AUV{peer} process lost (liveliness token gone)")
+
+    def _on_peer_up(self, peer: int) -> None:
+        if peer in self.lost:
+            self.lost.discard(peer)
+            self._viz_note("restart", f"AUV{peer} process back")
+
+    # --- publishing --------------------------------------------------------------------
+    def _publish(self, key: str, msg: Any) -> None:
+        self.seq += 1
+        self.bus.publish(key, self.codec.encode(msg, WORLD_ID, self.seq))
+
+    def leader(self) -> tuple[int, int] | None:
+        """(leader, term) as the live AUVs' state messages report it."""
+        best: tuple[int, int] | None = None
+        for aid, st in self.host.states.items():
+            if aid not in self.bus.peers or aid in self.failed:
+                continue
+            if st.role == "leader" and (best is None or st.term > best[1]):
+                best = (aid, st.term)
+        return best
+
+    def status(self) -> WorldStatus:
+        w = self.world
+        err = w.encirclement_error_m() if w.alive.any() else math.inf
+        lead = self._leader
+        poses = tuple(
+            Pose(aid, float(w.x[i]), float(w.y[i]), float(w.phi[i]), float(w.v[i]))
+            for i, aid in enumerate(w.ids)
+        )
+        return WorldStatus(
+            pid=os.getpid(),
+            t=w.t,
+            tick=w.tick,
+            speed=self.speed,
+            started=self.started,
+            behind_s=self.behind_s,
+            target=w.target_xy,
+            encirclement_error_m=float(err) if math.isfinite(err) else None,
+            done=self._finished(),
+            outcome=self.outcome() if self._finished() else "",
+            poses=poses,
+            leader=lead[0] if lead else -1,
+            term=lead[1] if lead else 0,
+            dropped=counts(self.host.dropped),
+        )
+
+    def outcome(self) -> str:
+        w = self.world
+        if w.tracker.formed:
+            return "encircled"
+        if w.target_reached:
+            return "target_escaped"
+        return "timeout"
+
+    def _finished(self) -> bool:
+        w = self.world
+        return (w.done and not self.args.keep_running) or w.t >= self.until_s - 1e-9
+
+    # --- the mission -------------------------------------------------------------------
+    async def wait_for_auvs(self, lifetime: Lifetime) -> None:
+        deadline = time.monotonic() + self.args.join_timeout
+        while not lifetime.stopped.is_set():
+            missing = [a for a in self.ids if a not in self.bus.peers]
+            if not missing:
+                return
+            if time.monotonic() >= deadline:
+                print(
+                    f"world: starting without AUV {', '.join(map(str, missing))} "
+                    f"(not up after {self.args.join_timeout:g} s)",
+                    file=sys.stderr,
+                )
+                return
+            self._publish(world_status_key(self.keys), self.status())
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(lifetime.stopped.wait(), 0.1)
+
+    async def run(self, lifetime: Lifetime) -> int:
+        await self.wait_for_auvs(lifetime)
+        if lifetime.stopped.is_set():
+            return lifetime.exit_code
+        self.started = True
+        self._start_viewer()
+        w = self.world
+        wall_dt = w.dt / self.speed
+        t0 = time.monotonic()
+        self.t_wall0 = t0
+        k = 0
+        next_status = t0
+        while not lifetime.stopped.is_set():
+            self._apply_failures(w.t)
+            self._apply_faults(w.t)
+            self.host.publish_observations()
+            w.step()
+            self._note_leader()
+            if self.recorder is not None:
+                self._viz_tick()  # the recorder throttles itself (sim period and wall rate)
+            now = time.monotonic()
+            if now >= next_status:
+                next_status = now + STATUS_PERIOD_S
+                self._publish(world_status_key(self.keys), self.status())
+            if self._finished():
+                break
+            k += 1
+            delay = t0 + k * wall_dt - time.monotonic()
+            if delay > 0:
+                self.behind_s = 0.0
+                await asyncio.sleep(delay)
+            else:
+                self.behind_s = -delay
+                self.behind_max_s = max(self.behind_max_s, self.behind_s)
+                self.late_ticks += 1
+                if self.behind_s > MAX_BEHIND_S:
+                    if not self._warned_behind:
+                        self._warned_behind = True
+                        print(
+                            f"world: {self.behind_s:.2f} s behind the wall-clock pace at speed "
+                            f"{self.speed:g} (the machine is too slow); pacing from now on",
+                            file=sys.stderr,
+                        )
+                    t0, k = time.monotonic(), 0  # give up the lost time, do not race to catch up
+                await asyncio.sleep(0)  # let commands and states in
+        return self._finish(lifetime)
+
+    def _finish(self, lifetime: Lifetime) -> int:
+        if self.recorder is not None:
+            self._viz_tick()
+            try:
+                self.recorder.close()
+            except Exception as e:  # noqa: BLE001 - the viewer never decides the mission
+                print(f"world: viewer close failed: {e}", file=sys.stderr)
+        interrupted = lifetime.stopped.is_set() and not self._finished()
+        if interrupted and not self.started:
+            return lifetime.exit_code  # stopped before the mission began: nothing to report
+        result = self.result(interrupted)
+        final = self.status()
+        self._publish(world_status_key(self.keys), final)
+        self._publish(result_key(self.keys), result)
+        out = result.to_json()
+        out["dropped"] = dict(self.host.dropped)
+        out["live"] = {
+            "swarm": self.keys.swarm,
+            "speed": self.speed,
+            "behind_max_s": round(self.behind_max_s, 3),
+            "late_ticks": self.late_ticks,
+            "lost_auvs": sorted(self.lost),
+            "bus": dict(self.bus.stats),
+        }
+        text = json.dumps(out)
+        if self.args.result_file:
+            tmp = self.args.result_file + ".tmp"
+            with open(tmp, "w", encoding="utf-8") as f:
+                f.write(text)
+            os.replace(tmp, self.args.result_file)
+        else:
+            print(text, flush=True)
+        return lifetime.exit_code if interrupted else 0
+
+    def result(self, interrupted: bool = False) -> MissionResult:
+        """The mission's scores; outcome "interrupted" when stopped from outside early."""
+        w = self.world
+        m = w.metrics.summary()
+        err = w.encirclement_error_m() if w.alive.any() else math.inf
+        return MissionResult(
+            scenario=self.loaded.name,
+            method=self.method,
+            seed=self.seed,
+            success=bool(w.tracker.formed),
+            outcome="interrupted" if interrupted and not w.tracker.formed else self.outcome(),
+            capture_time_s=None
+            if w.tracker.capture_time is None
+            else round(float(w.tracker.capture_time), 6),
+            travel_distance_m=round(float(m.travel_distance_m), 3),
+            turning_cost_rad=round(float(m.turning_cost_rad), 3),
+            min_separation_m=None
+            if not np.isfinite(m.min_separation_m)
+            else round(float(m.min_separation_m), 3),
+            collisions=m.n_collisions,
+            collision_events=tuple(
+                CollisionEvent(round(c.t, 6), c.kind, tuple(self._collision_ids(c)))
+                for c in m.collisions
+            ),
+            sim_time_s=round(w.t, 6),
+            wall_time_s=round(time.monotonic() - self.t_wall0, 3),
+            failed_auvs=tuple(self.failed) + tuple(sorted(self.lost - set(self.failed))),
+            leaders=tuple(self.leaders),
+            final_encirclement_error_m=round(float(err), 3) if math.isfinite(err) else None,
+        )
+
+    def _collision_ids(self, c: Any) -> list[int]:
+        if c.kind == "obstacle":
+            return [self.world.ids[c.ids[0]], int(c.ids[1])]
+        return [self.world.ids[i] for i in c.ids]
+
+    def _note_leader(self) -> None:
+        lead = self.leader()
+        if lead is not None and lead != self._leader:
+            self._leader = lead
+            self.leaders.append(LeaderChange(round(self.world.t, 6), lead[0], lead[1]))
+
+    def _apply_failures(self, t: float) -> None:
+        while self._failures and self._failures[0].at_s <= t + 1e-9:
+            f = self._failures.pop(0)
+            live = [a for a in self.ids if a not in self.failed]
+            lead = self.leader()
+            if f.who == "leader":
+                victim = lead[0] if lead else None
+            elif f.who == "random":
+                pool = [a for a in live if lead is None or a != lead[0]]
+                victim = int(self.rng.choice(pool)) if pool else None
+            else:
+                victim = int(f.who)
+            if victim is None or victim not in live:
+                print(f"world: t={t:.1f} s: no AUV to fail for '{f.who}'", file=sys.stderr)
+                continue
+            self.failed.append(victim)
+            self.world.fail(victim, f.turn_rate)
+            self.faults.crash(victim)
+            self._publish(self.keys.control("fail"), FailNotice(victim, t))
+
+    def _apply_faults(self, t: float) -> None:
+        for ev in self.loaded.faults.due(t):
+            self.seq += 1
+            msg = netem_of_event(ev, (os.getpid() << 20) + self.seq)
+            self.nonces.add(msg.nonce)
+            apply_netem(self.faults, msg)
+            self.bus.publish(self.keys.control("netem"), self.codec.encode(msg, OPERATOR_ID, 0))
+            self._viz_note("fault", f"scheduled: {describe_netem(msg)}")
+
+    # --- viewer hook -------------------------------------------------------------------
+    def _start_viewer(self) -> None:
+        mode = self.args.rerun
+        if not mode or mode == "off":
+            return
+        if self._start_viewer_with is None:
+            print("world: no viewer available here; going on without it", file=sys.stderr)
+            return
+        try:
+            self.recorder = self._start_viewer_with(mode, self.world, self.host, self.loaded.name)
+        except Exception as e:  # noqa: BLE001 - a missing viewer never stops the world
+            print(
+                f"world: cannot start the Rerun viewer ({e}); going on without it", file=sys.stderr
+            )
+            self.recorder = None
+
+    def _viz_note(self, kind: str, text: str) -> None:
+        if self.recorder is None:
+            return
+        with contextlib.suppress(Exception):
+            self.recorder.note(kind, text)
+
+    def _viz_tick(self) -> None:
+        try:
+            self.recorder.log_tick()
+        except Exception as e:  # noqa: BLE001
+            print(f"world: viewer logging failed ({e}); viewer off", file=sys.stderr)
+            self.recorder = None
+
+    def close(self) -> None:
+        self.bus.close()
+        with contextlib.suppress(Exception):
+            self.session.close()
+
+
+def run_world_node(args: argparse.Namespace, start_viewer: StartViewer | None = None) -> int:
+    """Run the world node until the mission ends; `start_viewer` streams it to a viewer."""
+    return run_node(lambda a, loop: WorldNode(a, loop, start_viewer), args)

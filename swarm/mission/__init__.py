@@ -1,0 +1,1 @@
+"""One mission, whatever runs it: scenario and config, paths, wiring, hosts, results."""

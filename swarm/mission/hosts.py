@@ -1,0 +1,234 @@
+"""Hosts: the glue between the pure world/agents and a bus.
+
+`WorldHost` publishes what each AUV senses and takes their commands;
+`AuvHost` feeds one `AuvAgent` from the bus and publishes what it returns.
+Both are used unchanged by the in-process runner (memory bus, virtual clock)
+and by the live nodes (Zenoh bus, wall clock): the only difference between a
+simulation and a live run is which bus and which clock they are handed.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections import Counter
+from collections.abc import Callable
+
+from agents.auv import AuvAgent, Outbound
+from agents.consensus import HardState, Heartbeat
+from agents.messages import AuvState, Command, Contact, Observation, PlanView
+from agents.task import TaskState
+from swarm.net.bus import WORLD_ID, Bus, Keys
+from swarm.net.codec import Codec
+from world.simulation import Sensed, World
+
+Clock = Callable[[], float]
+Persist = Callable[[HardState], None]
+MAX_ERRORS_LOGGED = 3  # tracebacks printed per kind of error; the rest are only counted
+
+
+def observation_of(s: Sensed, tick: int, t: float) -> Observation:
+    return Observation(
+        tick=tick,
+        t=t,
+        x=s.x,
+        y=s.y,
+        phi=s.phi,
+        v=s.v,
+        w=s.w,
+        contacts=tuple(Contact(*c) for c in s.contacts),
+        target_fix=s.target_fix,
+        failed=s.failed,
+    )
+
+
+class WorldHost:
+    """Publishes observations, applies commands; remembers what AUVs report for viewers."""
+
+    def __init__(self, world: World, bus: Bus, codec: Codec, keys: Keys) -> None:
+        self.world = world
+        self.bus = bus
+        self.codec = codec
+        self.keys = keys
+        self.seq = 0
+        self.states: dict[int, AuvState] = {}
+        self.plans: dict[int, PlanView] = {}
+        self.task: TaskState | None = None  # the newest replicated plan seen on heartbeats
+        self.task_stamp: tuple[int, int] = (-1, -1)  # its (term, version)
+        self.commands_received: Counter[int] = Counter()
+        self.drops: Counter[str] = Counter()
+        bus.subscribe(keys.cmd("*"), self._on_cmd)
+        bus.subscribe(keys.state("*"), self._on_state)
+        bus.subscribe(keys.plan("*"), self._on_plan)
+        bus.subscribe(keys.raft("all", "*"), self._on_broadcast)
+
+    def publish_observations(self) -> None:
+        w = self.world
+        for s in w.sense():
+            if s.failed:
+                continue  # a failed vehicle's computer no longer listens
+            self.seq += 1
+            msg = observation_of(s, w.tick, w.t)
+            self.bus.publish(self.keys.obs(s.auv_id), self.codec.encode(msg, WORLD_ID, self.seq))
+
+    def _decode(self, key: str, payload: bytes, cls: type) -> tuple[int, object] | None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return None
+        if not isinstance(r.msg, cls) or key.split("/")[3] != str(r.sender):
+            self.drops["mismatched"] += 1
+            return None
+        return r.sender, r.msg
+
+    def _on_cmd(self, key: str, payload: bytes) -> None:
+        got = self._decode(key, payload, Command)
+        if got is None:
+            return
+        sender, msg = got
+        assert isinstance(msg, Command)
+        self.commands_received[sender] += 1
+        self.world.set_command(sender, msg.v, msg.w)
+
+    def _on_state(self, key: str, payload: bytes) -> None:
+        got = self._decode(key, payload, AuvState)
+        if got is not None:
+            self.states[got[0]] = got[1]  # type: ignore[assignment]
+
+    def _on_plan(self, key: str, payload: bytes) -> None:
+        got = self._decode(key, payload, PlanView)
+        if got is not None:
+            self.plans[got[0]] = got[1]  # type: ignore[assignment]
+
+    def _on_broadcast(self, key: str, payload: bytes) -> None:
+        """Heartbeats carry the leader's task state; the world keeps it for viewers."""
+        r = self.codec.decode(payload)
+        if r is None or not isinstance(r.msg, Heartbeat) or r.msg.task is None:
+            return
+        stamp = (r.msg.task_term, r.msg.task_version)
+        if stamp > self.task_stamp:
+            self.task_stamp = stamp
+            self.task = r.msg.task
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        return dict(self.codec.dropped + self.drops)
+
+
+class AuvHost:
+    """Runs one agent on a bus: decode, dispatch with `now`, persist, encode and publish.
+
+    With `persist` (the live node's state file) the consensus node's hard state
+    is handed to it whenever it changed, before any message of the same call is
+    published; if persisting fails, that call's consensus messages are not sent
+    (a vote that is not on disk must not be cast). A message that cannot be
+    encoded is counted and logged, and the others still go out.
+    """
+
+    def __init__(
+        self,
+        agent: AuvAgent,
+        bus: Bus,
+        codec: Codec,
+        keys: Keys,
+        clock: Clock,
+        persist: Persist | None = None,
+    ) -> None:
+        self.agent = agent
+        self.id = agent.id
+        self.bus = bus
+        self.codec = codec
+        self.keys = keys
+        self.clock = clock
+        self.seq = 0
+        self.drops: Counter[str] = Counter()
+        self.sent: Counter[str] = Counter()
+        self._keys = {
+            "cmd": keys.cmd(self.id),
+            "state": keys.state(self.id),
+            "plan": keys.plan(self.id),
+            "raft": keys.raft("all", self.id),
+        }
+        self._claimed: dict[str, str] = {}  # key -> the sender id it names
+        self.persist = persist
+        self._persisted = agent.raft.hard_stamp  # what the store holds (restored or fresh)
+        self.errors: Counter[str] = Counter()
+        bus.subscribe(keys.obs(self.id), self._on_obs)
+        bus.subscribe(keys.state("*"), self._on_peer_msg)
+        bus.subscribe(keys.raft(self.id, "*"), self._on_peer_msg)
+        bus.subscribe(keys.raft("all", "*"), self._on_peer_msg)
+
+    def _on_obs(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        if r.sender != WORLD_ID or not isinstance(r.msg, Observation):
+            self.drops["mismatched"] += 1
+            return
+        self.send(self.agent.on_observation(r.msg, self.clock()))
+
+    def _on_peer_msg(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is None:
+            return
+        claimed = self._claimed.get(key)
+        if claimed is None:
+            parts = key.split("/")
+            claimed = self._claimed[key] = parts[3] if parts[2] == "auv" else parts[-1]
+        if claimed != str(r.sender) or r.sender == self.id:
+            if r.sender != self.id:
+                self.drops["mismatched"] += 1
+            return
+        if isinstance(r.msg, (Observation, Command, PlanView)) or (
+            getattr(r.msg, "sender", r.sender) != r.sender
+        ):
+            self.drops["mismatched"] += 1
+            return
+        self.send(self.agent.on_message(r.sender, r.msg, self.clock()))
+
+    def on_timer(self) -> None:
+        self.send(self.agent.on_timer(self.clock()))
+
+    def on_peer_lost(self, peer: int) -> None:
+        self.send(self.agent.on_peer_lost(peer, self.clock()))
+
+    def send(self, outs: list[Outbound]) -> None:
+        changed = self.persist is not None and self.agent.raft.hard_stamp != self._persisted
+        if changed and not self._persist():
+            outs = [o for o in outs if o.channel != "raft"]
+        keys = self._keys
+        for o in outs:
+            self.seq += 1
+            key = keys.get(o.channel)
+            if key is None or o.channel == "raft":
+                key = keys["raft"] if o.to is None else self.keys.raft(o.to, self.id)
+            try:
+                payload = self.codec.encode(o.msg, self.id, self.seq)
+            except (ValueError, TypeError, OverflowError):
+                self._error("encode_error", f"cannot encode {type(o.msg).__name__}")
+                continue
+            self.sent[o.channel] += 1
+            self.bus.publish(key, payload)
+
+    def _persist(self) -> bool:
+        raft = self.agent.raft
+        stamp = raft.hard_stamp
+        try:
+            self.persist(raft.hard_state)  # type: ignore[misc]
+        except (OSError, ValueError, TypeError):
+            self._error("persist_error", "cannot save the Raft state; not sending its messages")
+            return False
+        self._persisted = stamp
+        return True
+
+    def _error(self, kind: str, text: str) -> None:
+        """Count an error of this host; log the first few with their traceback."""
+        self.errors[kind] += 1
+        if self.errors[kind] <= MAX_ERRORS_LOGGED:
+            print(f"AUV{self.id}: {text} ({kind} #{self.errors[kind]}):", file=sys.stderr)
+            traceback.print_exc(file=sys.stderr)
+
+    @property
+    def dropped(self) -> dict[str, int]:
+        """Everything dropped or refused, by reason: decoding, routing, consensus, errors."""
+        rejected = Counter({f"raft_{k}": v for k, v in self.agent.raft.rejected.items()})
+        return dict(self.codec.dropped + self.drops + rejected + self.errors)

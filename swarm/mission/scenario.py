@@ -1,0 +1,311 @@
+"""Scenario files: what a run is made of, read from TOML and validated.
+
+A scenario composes the config dataclasses of every component (world, planner,
+consensus, hunting, faults) into one frozen tree. Every constant the paper
+leaves open is a named key with a default and a help text; `swarm config
+keys` lists them all. Loading is the only I/O here: the TOML file and the map
+file it names (relative to the scenario file).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from agents.consensus import ConsensusConfig
+from agents.hunting.formation import HuntingConfig
+from agents.methods import METHODS
+from agents.planner.config import PlannerConfig
+from swarm.mission.config import ConfigError, build
+from swarm.net.faults import FaultSchedule, LinkFaults, parse_fault_events
+from world.gridmap import GridMap, MapFormatError
+from world.metrics import EncirclementCriteria
+from world.obstacles import DynamicObstacleSpec
+from world.params import param
+from world.sonar import SonarConfig
+from world.target import TargetConfig
+
+KNOT = 0.514444  # m/s
+
+
+@dataclass(frozen=True)
+class WorldSection:
+    map: str = param("", help="map file (text grid), relative to the scenario file")
+    dt_s: float = param(0.1, min=0.01, max=1.0, unit="s", help="world integration step")
+    duration_s: float = param(
+        900.0, min=1.0, unit="s", help="give up (failure) after this much simulated time"
+    )
+
+
+@dataclass(frozen=True)
+class VehicleSection:
+    v_max: float = param(2.0, min=0.1, max=20.0, unit="m/s", help="AUV max speed (paper 2.1)")
+    w_max: float = param(
+        1.0471975511965976,
+        min=0.01,
+        max=6.3,
+        unit="rad/s",
+        help="AUV max turn rate (paper 2.1: pi/3)",
+    )
+    a_max: float = param(
+        0.5,
+        min=0.01,
+        max=10.0,
+        unit="m/s^2",
+        help="AUV max acceleration (not in the paper; our choice)",
+    )
+    alpha_max: float = param(
+        0.5235987755982988,
+        min=0.01,
+        max=20.0,
+        unit="rad/s^2",
+        help="AUV max angular acceleration (not in the paper; our choice: pi/6)",
+    )
+    body_radius_m: float = param(
+        1.0, min=0.1, max=20.0, unit="m", help="AUV hull radius used for collisions with the map"
+    )
+
+
+@dataclass(frozen=True)
+class AuvSpec:
+    id: int = param(1, min=1, max=999, help="AUV id (1-based, unique)")
+    x: float = param(0.0, unit="m", help="initial x (east)")
+    y: float = param(0.0, unit="m", help="initial y (north)")
+    heading: float = param(0.0, min=-7.0, max=7.0, unit="rad", help="initial bow angle")
+    speed: float = param(0.0, min=0.0, unit="m/s", help="initial speed")
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    x: float = param(0.0, unit="m", help="initial x")
+    y: float = param(0.0, unit="m", help="initial y")
+    heading: float = param(0.0, min=-7.0, max=7.0, unit="rad", help="initial bow angle")
+    speed: float = param(0.0, min=0.0, unit="m/s", help="initial speed")
+    max_speed: float = param(
+        1.029,
+        min=0.05,
+        max=20.0,
+        unit="m/s",
+        help="target max (and cruise) speed; 2 kn = 1.029 m/s",
+    )
+    goal: tuple[float, float] = param(
+        (0.0, 0.0),
+        unit="m",
+        help="the target's own goal (not given by the paper; chosen"
+        " along its initial bow near the far side)",
+    )
+    behaviour: TargetConfig = field(default_factory=TargetConfig)
+
+
+@dataclass(frozen=True)
+class SensingSection:
+    sonar: SonarConfig = field(default_factory=SonarConfig)
+    target_fix_period_s: float = param(
+        1.0,
+        min=0.0,
+        unit="s",
+        help="period of the external target fix (mothership/USBL tracker) sent to every AUV;"
+        " 0 = none, then the target is known only from sonar contacts shared between AUVs",
+    )
+    target_fix_noise_m: float = param(2.0, min=0.0, unit="m", help="std of the target fix position")
+    nav_noise_m: float = param(0.0, min=0.0, unit="m", help="std of each AUV's own position fix")
+
+
+@dataclass(frozen=True)
+class AgentSection:
+    plan_period_s: float = param(
+        0.5,
+        min=0.05,
+        max=5.0,
+        unit="s",
+        help="how often an AUV replans its motion (DWA control cycle)",
+    )
+    state_period_s: float = param(
+        0.5, min=0.05, max=5.0, unit="s", help="how often an AUV broadcasts its state"
+    )
+    hunt_period_s: float = param(
+        1.0, min=0.1, max=30.0, unit="s", help="how often the leader reconsiders the hunting plan"
+    )
+    standoff_m: float = param(
+        30.0,
+        min=0.0,
+        unit="m",
+        help="tracking methods: the range to the target an AUV holds once it is there",
+    )
+    await_plan_s: float = param(
+        15.0,
+        min=0.0,
+        unit="s",
+        help="CPPPEA methods: an AUV with no plan from a leader yet holds still this long"
+        " after the start, then tracks the target until a plan arrives",
+    )
+    standoff_band_m: float = param(
+        10.0,
+        min=0.0,
+        unit="m",
+        help="tracking methods: steer straight at the target until within standoff_m plus"
+        " this, then hold the standoff range on the current bearing",
+    )
+    hull_memory_s: float = param(
+        10.0,
+        min=0.0,
+        unit="s",
+        help="an AUV keeps avoiding a failed AUV's hull this long after its sonar last saw"
+        " it, dead-reckoned at the velocity seen: a hull drifting out of the 120-degree"
+        " window is still there (0 = only what the sonar sees now)",
+    )
+
+
+@dataclass(frozen=True)
+class PerturbSection:
+    initial_position_m: float = param(
+        0.0,
+        min=0.0,
+        max=50.0,
+        unit="m",
+        help="std of a random offset (per axis, from the seed) added to every AUV's and the"
+        " target's initial position; 0 = the table's positions exactly",
+    )
+    initial_heading_rad: float = param(
+        0.0,
+        min=0.0,
+        max=1.0,
+        unit="rad",
+        help="std of a random offset (from the seed) added to every initial bow angle",
+    )
+
+
+@dataclass(frozen=True)
+class FailureSpec:
+    at_s: float = param(0.0, min=0.0, unit="s", help="when the AUV fails")
+    who: str = param(
+        "leader",
+        help="'leader' (whoever leads then), 'random' (a random other"
+        " live AUV, from the seed) or an AUV id such as '3'",
+    )
+    turn_rate: float = param(
+        0.15,
+        min=-1.0,
+        max=1.0,
+        unit="rad/s",
+        help="a failed AUV no longer holds its course: it drifts on this turn"
+        " rate while its speed decays",
+    )
+
+    def validate(self) -> None:
+        if self.who not in ("leader", "random") and not self.who.isdigit():
+            raise ValueError(f"who: expected 'leader', 'random' or an AUV id, got {self.who!r}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = param("", help="scenario name (defaults to the file name)")
+    description: str = param("", help="one line on what the scenario tests")
+    seed: int = param(1, min=0, help="default random seed")
+    method: str = param("proposed", choices=tuple(METHODS), help="default hunting method")
+    world: WorldSection = field(default_factory=WorldSection)
+    vehicle: VehicleSection = field(default_factory=VehicleSection)
+    target: TargetSpec = field(default_factory=TargetSpec)
+    auvs: tuple[AuvSpec, ...] = param((), help="the hunting AUVs ([[auvs]] tables)")
+    obstacles: tuple[DynamicObstacleSpec, ...] = param((), help="dynamic obstacles")
+    sensing: SensingSection = field(default_factory=SensingSection)
+    success: EncirclementCriteria = field(default_factory=EncirclementCriteria)
+    agent: AgentSection = field(default_factory=AgentSection)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    consensus: ConsensusConfig = field(default_factory=ConsensusConfig)
+    hunting: HuntingConfig = field(default_factory=HuntingConfig)
+    network: LinkFaults = field(default_factory=LinkFaults)
+    failures: tuple[FailureSpec, ...] = param((), help="scheduled AUV failures")
+    perturb: PerturbSection = field(default_factory=PerturbSection)
+
+
+@dataclass(frozen=True, eq=False)
+class LoadedScenario:
+    """A validated scenario with its map and fault schedule, ready to run."""
+
+    path: str
+    config: Scenario
+    chart: GridMap
+    faults: FaultSchedule
+
+    @property
+    def name(self) -> str:
+        return self.config.name or Path(self.path).stem
+
+
+def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> LoadedScenario:
+    """Read, validate and assemble a scenario; raises ConfigError on any problem."""
+    p = Path(path)
+    file = str(path)
+    try:
+        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(file, "", "file not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(file, "", f"cannot read: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(file, "", f"not valid TOML: {e}") from None
+    if overrides:
+        raw = _merge(raw, overrides)
+    fault_tables = raw.pop("faults", [])
+    config = build(Scenario, raw, file)
+    _check_scenario(config, file)
+    try:
+        events = parse_fault_events(fault_tables)
+    except ValueError as e:
+        raise ConfigError(file, "faults", str(e)) from None
+    if not config.world.map:
+        raise ConfigError(file, "world.map", "missing; expected the path of a map file")
+    map_path = (p.parent / config.world.map).resolve()
+    try:
+        chart = GridMap.from_text(map_path.read_text(encoding="utf-8"), source=str(map_path))
+    except FileNotFoundError:
+        raise ConfigError(file, "world.map", f"map file not found: {map_path}") from None
+    except MapFormatError as e:
+        raise ConfigError(file, "world.map", f"bad map: {e}") from None
+    if chart.resolution > 1.0:
+        raise ConfigError(file, "world.map", f"expected <= 1 m per cell, got {chart.resolution:g}")
+    _check_positions(config, chart, file)
+    return LoadedScenario(str(path), config, chart, FaultSchedule(events))
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _check_scenario(s: Scenario, file: str) -> None:
+    if not s.auvs:
+        raise ConfigError(file, "auvs", "expected at least one [[auvs]] table")
+    ids = [a.id for a in s.auvs]
+    if len(set(ids)) != len(ids):
+        raise ConfigError(file, "auvs", f"AUV ids must be unique, got {ids}")
+    for i, f in enumerate(s.failures):
+        if f.who.isdigit() and int(f.who) not in ids:
+            raise ConfigError(file, f"failures[{i}].who", f"no AUV with id {f.who}; ids are {ids}")
+    if s.target.max_speed > 0 and s.target.speed > s.target.max_speed:
+        raise ConfigError(file, "target.speed", "expected <= target.max_speed")
+
+
+def _check_positions(s: Scenario, chart: GridMap, file: str) -> None:
+    def check(key: str, x: float, y: float) -> None:
+        if not bool(chart.inside(x, y)):
+            raise ConfigError(
+                file, key, f"({x:g}, {y:g}) is outside the {chart.width:g} x {chart.height:g} m map"
+            )
+        if bool(chart.is_occupied(x, y)):
+            raise ConfigError(file, key, f"({x:g}, {y:g}) is inside an obstacle of the map")
+
+    for i, a in enumerate(s.auvs):
+        check(f"auvs[{i}]", a.x, a.y)
+    check("target", s.target.x, s.target.y)
+    check("target.goal", *s.target.goal)
+    for i, o in enumerate(s.obstacles):
+        check(f"obstacles[{i}]", o.x, o.y)

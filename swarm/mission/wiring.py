@@ -1,0 +1,108 @@
+"""Wiring a scenario into the pure world and agents: the same for both runtimes.
+
+The in-process runner and the live nodes build the world and each agent from
+a scenario through these functions, so a simulation and a live run start from
+the same vehicles, limits, seeds and perturbed initial states.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from agents.auv import AgentParams
+from agents.methods import get_method
+from swarm.mission.scenario import LoadedScenario, Scenario
+from world.kinematics import VehicleLimits
+from world.metrics import MetricsConfig
+from world.simulation import TargetSetup, WorldSetup
+
+
+def limits_of(s: Scenario) -> VehicleLimits:
+    """The vehicle limits of every AUV of the scenario."""
+    v = s.vehicle
+    return VehicleLimits(v_max=v.v_max, w_max=v.w_max, a_max=v.a_max, alpha_max=v.alpha_max)
+
+
+def initial_states(
+    s: Scenario, chart: Any, seed: int
+) -> tuple[tuple[tuple[float, float, float, float], ...], tuple[float, float, float]]:
+    """AUV (x, y, heading, speed) and target (x, y, heading), perturbed per `s.perturb`.
+
+    Perturbed positions that land in an obstacle keep the table's position.
+    """
+    p = s.perturb
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x1D]))
+    n = len(s.auvs) + 1
+    dxy = (
+        rng.normal(0.0, p.initial_position_m, (n, 2)) if p.initial_position_m else np.zeros((n, 2))
+    )
+    dh = rng.normal(0.0, p.initial_heading_rad, n) if p.initial_heading_rad else np.zeros(n)
+    pts = [(a.x, a.y, a.heading) for a in s.auvs] + [(s.target.x, s.target.y, s.target.heading)]
+    out = []
+    for (x, y, h), (ex, ey), eh in zip(pts, dxy, dh, strict=True):
+        nx, ny = x + float(ex), y + float(ey)
+        if not bool(chart.inside(nx, ny)) or bool(chart.is_occupied(nx, ny)):
+            nx, ny = x, y
+        out.append((nx, ny, h + float(eh)))
+    auvs = tuple((x, y, h, a.speed) for (x, y, h), a in zip(out[:-1], s.auvs, strict=True))
+    return auvs, out[-1]
+
+
+def world_setup(loaded: LoadedScenario, seed: int) -> WorldSetup:
+    """The world of the scenario for this seed."""
+    s = loaded.config
+    t = s.target
+    auvs, (tx, ty, th) = initial_states(s, loaded.chart, seed)
+    return WorldSetup(
+        chart=loaded.chart,
+        dt=s.world.dt_s,
+        auv_ids=tuple(a.id for a in s.auvs),
+        auv_init=auvs,
+        limits=limits_of(s),
+        target=TargetSetup(tx, ty, th, t.speed, t.max_speed, t.goal, t.behaviour),
+        obstacles=s.obstacles,
+        sonar=s.sensing.sonar,
+        criteria=s.success,
+        metrics=MetricsConfig(
+            auv_radius_m=s.vehicle.body_radius_m,
+            auv_collision_dist_m=s.planner.r_d_m,
+            target_radius_m=t.behaviour.auv_radius_m,
+        ),
+        target_fix_period_s=s.sensing.target_fix_period_s,
+        target_fix_noise_m=s.sensing.target_fix_noise_m,
+        nav_noise_m=s.sensing.nav_noise_m,
+        seed=seed,
+    )
+
+
+def agent_params(
+    s: Scenario, auv_id: int, method: str, seed: int, publish_plan: bool
+) -> AgentParams:
+    """What agent `auv_id` is built from; its seed is derived from the run's seed and its id."""
+    members = tuple(a.id for a in s.auvs)
+    return AgentParams(
+        auv_id=auv_id,
+        members=members,
+        method=get_method(method),
+        limits=limits_of(s),
+        body_radius=s.vehicle.body_radius_m,
+        target_radius=s.target.behaviour.auv_radius_m,
+        # The hull radius is a vehicle property; the planner plans with the same one.
+        planner=dataclasses.replace(s.planner, body_radius_m=s.vehicle.body_radius_m),
+        consensus=s.consensus,
+        hunting=s.hunting,
+        plan_period_s=s.agent.plan_period_s,
+        state_period_s=s.agent.state_period_s,
+        hunt_period_s=s.agent.hunt_period_s,
+        standoff_m=s.agent.standoff_m,
+        standoff_band_m=s.agent.standoff_band_m,
+        await_plan_s=s.agent.await_plan_s,
+        hull_memory_s=s.agent.hull_memory_s,
+        seed=int(np.random.SeedSequence([seed, auv_id]).generate_state(1)[0]),
+        publish_plan=publish_plan,
+        fix_sigma_m=max(s.sensing.target_fix_noise_m, 0.1),
+        contact_sigma_m=max(s.sensing.sonar.position_noise_m, 0.1),
+    )

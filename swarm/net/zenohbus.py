@@ -1,0 +1,297 @@
+"""The Zenoh bus: the `swarm.net.bus.Bus` interface over Eclipse Zenoh, for one asyncio node.
+
+From a node's view it behaves like `swarm.net.membus`: it publishes bytes on a
+key, hands matching publications of *other* nodes to its handlers on the
+node's own thread, and consults the same `swarm.net.faults.FaultModel` once per
+(message, receiver), on the receive side. Links to and from the world (id 0)
+carry sensing and actuation, so only crashes apply to them, exactly as in the
+memory bus. Fault delays are in the node's clock units (sim seconds) and are
+scheduled on the event loop scaled by the run's speed.
+
+Threads: Zenoh runs subscriber callbacks on its own threads. A callback only
+copies the key, the payload and the attachment out of the sample and hands
+them to the loop with `call_soon_threadsafe`; it never blocks, never calls
+Zenoh, never runs node code. Everything else happens on the loop thread.
+
+Every publication carries an 8-byte attachment, the sender's CLOCK_MONOTONIC
+time (shared by all processes of one machine), so the receiver can measure
+the latency of state messages between processes.
+
+Liveliness: the node declares a token at `keys.alive(node_id)`; a liveliness
+subscriber (with history) keeps the set of live peers and calls `on_peer_lost`
+when a peer's token disappears, which on loopback happens milliseconds after
+the process dies: far faster than missed heartbeats.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import struct
+import sys
+import time
+import traceback
+from collections import Counter, deque
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import zenoh
+
+from swarm.net.bus import WORLD_ID, Handler, Keys
+from swarm.net.faults import FaultModel
+
+Clock = Callable[[], float]
+PeerCallback = Callable[[int], None]
+_STAMP = struct.Struct("<d")
+LATENCY_SAMPLES = 2048  # latency samples kept between two reads
+
+
+def open_session(
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    mode: str = "peer",
+    multicast: bool = False,
+) -> zenoh.Session:
+    """Open a Zenoh session on explicit endpoints.
+
+    Multicast scouting is off by default so that two swarms (or two test runs)
+    on one machine never discover each other: a node only talks to the
+    endpoints it is given (and what they gossip). Zenoh's own logging stays off
+    unless RUST_LOG asks for it.
+    """
+    zenoh.try_init_log_from_env()
+    c = zenoh.Config()
+    c.insert_json5("mode", json.dumps(mode))
+    c.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    c.insert_json5("connect/endpoints", json.dumps([e for e in connect if e not in listen]))
+    c.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    return zenoh.open(c)
+
+
+def src_of(key: str) -> int | None:
+    """The publishing node of a key of the swarm's key space, or None (control, unknown)."""
+    parts = key.split("/")
+    if len(parts) < 4:
+        return None
+    section = parts[2]
+    if section == "world":
+        return WORLD_ID
+    if section in ("auv", "status"):
+        field = parts[3]
+    elif section == "raft" and len(parts) >= 5:
+        field = parts[4]
+    else:
+        return None
+    return int(field) if field.isdigit() else None
+
+
+class ZenohBus:
+    """One node's view of a Zenoh session (implements swarm.net.bus.Bus)."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        node_id: int,
+        loop: asyncio.AbstractEventLoop,
+        faults: FaultModel | None = None,
+        clock: Clock | None = None,
+        speed: float = 1.0,
+        keys: Keys | None = None,
+        token: bool = True,
+    ) -> None:
+        self.session = session
+        self.node_id = node_id
+        self.loop = loop
+        self.faults = faults
+        self.clock = clock if clock is not None else time.monotonic
+        self.speed = speed
+        self.keys = keys
+        self.stats: Counter[str] = Counter()
+        self.peers: set[int] = set()
+        self.on_peer_lost: PeerCallback | None = None
+        self.on_peer_up: PeerCallback | None = None
+        self.after_dispatch: Callable[[], None] | None = None
+        self.latency_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        self._latency_prefix = f"{keys.root}/auv/" if keys is not None else None
+        self._subs: list[Any] = []
+        self._pubs: dict[str, Any] = {}
+        self._token: Any = None
+        self._live_sub: Any = None
+        self._closed = False
+        self._error_reported = False
+        if keys is not None:
+            self._live_sub = session.liveliness().declare_subscriber(
+                keys.alive("*"), self._on_liveliness_zenoh, history=True
+            )
+            if token:
+                self._token = session.liveliness().declare_token(keys.alive(node_id))
+
+    # --- Bus protocol ----------------------------------------------------------------
+    def publish(self, key: str, payload: bytes) -> None:
+        if self._closed:
+            return
+        faults = self.faults
+        if faults is not None and not faults.is_up(self.node_id):
+            self.stats["dropped_src_down"] += 1
+            return
+        pub = self._pubs.get(key)
+        if pub is None:
+            # express: send at once instead of batching; consensus wants every millisecond.
+            pub = self._pubs[key] = self.session.declare_publisher(key, express=True)
+        pub.put(payload, attachment=_STAMP.pack(time.monotonic()))
+        self.stats["published"] += 1
+
+    def subscribe(self, key_expr: str, handler: Handler) -> None:
+        """One Zenoh subscriber per call; the hosts never subscribe overlapping expressions,
+        so each (message, receiver) gets one fault decision, as on the memory bus."""
+
+        def on_sample(sample: zenoh.Sample) -> None:  # Zenoh thread: copy, hand over, return
+            try:
+                key = str(sample.key_expr)
+                payload = sample.payload.to_bytes()
+                att = sample.attachment
+                stamp = att.to_bytes() if att is not None else None
+                self.loop.call_soon_threadsafe(self._arrive, handler, key, payload, stamp)
+            except Exception:  # noqa: BLE001 - loop closed or a malformed sample: drop it
+                pass
+
+        self._subs.append(
+            self.session.declare_subscriber(
+                key_expr, on_sample, allowed_origin=zenoh.Locality.REMOTE
+            )
+        )
+
+    # --- loop-thread side ----------------------------------------------------------------
+    def _arrive(self, handler: Handler, key: str, payload: bytes, stamp: bytes | None) -> None:
+        if self._closed:
+            return
+        self.stats["received"] += 1
+        src = src_of(key)
+        me = self.node_id
+        if src == me:
+            self.stats["own"] += 1
+            return
+        faults = self.faults
+        if faults is None or src is None:
+            self._dispatch(handler, key, payload, stamp)
+            return
+        if not faults.is_up(src) or not faults.is_up(me):
+            self.stats["dropped_down"] += 1
+            return
+        if src == WORLD_ID or me == WORLD_ID:
+            self._dispatch(handler, key, payload, stamp)
+            return
+        now = self.clock()
+        times = faults.deliveries(src, me, now)
+        if not times:
+            self.stats["dropped_fault"] += 1
+            return
+        for t in times:
+            delay = (t - now) / self.speed
+            if delay <= 0.0:
+                self._dispatch(handler, key, payload, stamp)
+            else:
+                self.loop.call_later(delay, self._deliver_late, handler, key, payload, stamp)
+
+    def _deliver_late(
+        self, handler: Handler, key: str, payload: bytes, stamp: bytes | None
+    ) -> None:
+        if self.faults is not None and not self.faults.is_up(self.node_id):
+            self.stats["dropped_down"] += 1
+            return
+        self._dispatch(handler, key, payload, stamp)
+
+    def _dispatch(self, handler: Handler, key: str, payload: bytes, stamp: bytes | None) -> None:
+        if self._closed:
+            return
+        if (
+            stamp is not None
+            and len(stamp) == 8
+            and self._latency_prefix is not None
+            and key.startswith(self._latency_prefix)
+            and key.endswith("/state")
+        ):
+            lat = (time.monotonic() - _STAMP.unpack(stamp)[0]) * 1000.0
+            if 0.0 <= lat < 60_000.0:
+                self.latency_ms.append(lat)
+        self.stats["delivered"] += 1
+        try:
+            handler(key, payload)
+        except Exception:  # noqa: BLE001 - a node survives anything it is sent
+            self.stats["handler_error"] += 1
+            if not self._error_reported:
+                self._error_reported = True
+                print(
+                    f"node {self.node_id}: handler error on {key} (counted; further ones silent)",
+                    file=sys.stderr,
+                )
+                traceback.print_exc(file=sys.stderr)
+        hook = self.after_dispatch
+        if hook is not None:
+            hook()
+
+    # --- liveliness ------------------------------------------------------------------
+    def _on_liveliness_zenoh(self, sample: zenoh.Sample) -> None:  # Zenoh thread
+        try:
+            key = str(sample.key_expr)
+            alive = sample.kind == zenoh.SampleKind.PUT
+            self.loop.call_soon_threadsafe(self._on_liveliness, key, alive)
+        except Exception:  # noqa: BLE001 - loop closed: nothing to tell
+            pass
+
+    def _on_liveliness(self, key: str, alive: bool) -> None:
+        if self._closed:
+            return
+        last = key.rsplit("/", 1)[-1]
+        if not last.isdigit():
+            return
+        peer = int(last)
+        if peer == self.node_id:
+            return
+        if alive:
+            if peer not in self.peers:
+                self.peers.add(peer)
+                if self.on_peer_up is not None:
+                    self.on_peer_up(peer)
+            return
+        self.peers.discard(peer)
+        self.stats["peer_lost"] += 1
+        cb = self.on_peer_lost
+        if cb is not None:
+            try:
+                cb(peer)
+            except Exception:  # noqa: BLE001 - same rule as message handlers
+                self.stats["handler_error"] += 1
+                traceback.print_exc(file=sys.stderr)
+        hook = self.after_dispatch
+        if hook is not None:
+            hook()
+
+    # --- reading and closing ---------------------------------------------------------------
+    def take_latencies(self) -> list[float]:
+        """State-message latencies (ms) measured since the last call."""
+        out = list(self.latency_ms)
+        self.latency_ms.clear()
+        return out
+
+    def withdraw_token(self) -> None:
+        """Stop announcing this node as alive (peers see it as lost at once)."""
+        if self._token is not None:
+            with contextlib.suppress(Exception):
+                self._token.undeclare()
+            self._token = None
+
+    def close(self) -> None:
+        """Undeclare everything this bus declared; the caller closes the session."""
+        if self._closed:
+            return
+        self._closed = True
+        self.withdraw_token()
+        for obj in [*self._subs, *self._pubs.values(), self._live_sub]:
+            if obj is None:
+                continue
+            with contextlib.suppress(Exception):
+                obj.undeclare()
+        self._subs.clear()
+        self._pubs.clear()

@@ -1,0 +1,1 @@
+"""Operating live swarms: launcher, registry of running swarms, status/kill/restart/netem."""

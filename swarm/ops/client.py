@@ -1,0 +1,304 @@
+"""Operating a running swarm: `swarm status`, `swarm kill`, `swarm restart`, `swarm netem`.
+
+Each command finds the swarm in the registry (swarm.ops.registry), joins its mesh
+as a plain Zenoh peer that listens nowhere and declares no liveliness token,
+and either listens (status) or publishes an operator message (restart, netem).
+`kill` needs no bus: it SIGKILLs the AUV's process, exactly like `kill -9`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import secrets
+import signal
+import time
+from pathlib import Path
+from typing import Any
+
+from swarm.live.common import parse_partition
+from swarm.net.bus import Keys
+from swarm.net.codec import Codec
+from swarm.net.faults import LinkFaults
+from swarm.net.messages import (
+    OPERATOR_ID,
+    Netem,
+    NodeStatus,
+    RestartRequest,
+    WorldStatus,
+    status_key,
+    world_status_key,
+)
+from swarm.net.zenohbus import ZenohBus, open_session
+from swarm.ops import registry
+
+
+class OpsError(Exception):
+    """One line for the user."""
+
+
+def find(swarm: str | None) -> dict[str, Any]:
+    try:
+        return registry.find(swarm)
+    except LookupError as e:
+        raise OpsError(str(e)) from None
+
+
+class SwarmClient:
+    """A short-lived listener/publisher on one swarm's mesh."""
+
+    def __init__(self, entry: dict[str, Any], loop: asyncio.AbstractEventLoop) -> None:
+        self.entry = entry
+        self.keys = Keys(entry["swarm"])
+        self.codec = Codec(entry["swarm"])
+        self.session = open_session([], registry.endpoints(entry))
+        self.bus = ZenohBus(self.session, OPERATOR_ID, loop, None, keys=self.keys, token=False)
+        self.nodes: dict[int, NodeStatus] = {}
+        self.heard_at: dict[int, float] = {}
+        self.world: WorldStatus | None = None
+        self.bus.subscribe(status_key(self.keys, "*"), self._on_node)
+        self.bus.subscribe(world_status_key(self.keys), self._on_world)
+
+    def _on_node(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is not None and isinstance(r.msg, NodeStatus) and key.endswith(f"/{r.sender}"):
+            self.nodes[r.sender] = r.msg
+            self.heard_at[r.sender] = time.monotonic()
+
+    def _on_world(self, key: str, payload: bytes) -> None:
+        r = self.codec.decode(payload)
+        if r is not None and isinstance(r.msg, WorldStatus):
+            self.world = r.msg
+
+    async def wait_connected(self, timeout: float = 3.0) -> bool:
+        """Until some node's liveliness token is seen (the mesh answers)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.bus.peers:
+                return True
+            await asyncio.sleep(0.02)
+        return False
+
+    def publish(self, key: str, msg: Any) -> None:
+        self.bus.publish(key, self.codec.encode(msg, OPERATOR_ID, 0))
+
+    def close(self) -> None:
+        self.bus.close()
+        with contextlib.suppress(Exception):
+            self.session.close()
+
+
+def snapshot(client: SwarmClient) -> dict[str, Any]:
+    """The `swarm status --json` object."""
+    entry = client.entry
+    ids = [int(i) for i in entry.get("ids", [])]
+    pids = entry.get("pids", {}).get("auv", {})
+    nodes: dict[str, Any] = {}
+    for aid in ids:
+        st = client.nodes.get(aid)
+        alive = aid in client.bus.peers
+        if st is None:
+            nodes[str(aid)] = {
+                "pid": pids.get(str(aid)),
+                "role": None,
+                "term": None,
+                "leader": None,
+                "alive": alive,
+                "pose": None,
+                "dropped": {},
+            }
+            continue
+        nodes[str(aid)] = {
+            "pid": st.pid,
+            "role": st.role,
+            "term": st.term,
+            "leader": st.leader if st.leader >= 0 else None,
+            "alive": alive,
+            "pose": list(st.pose) if st.pose is not None else None,
+            "has_quorum": st.has_quorum,
+            "mode": st.mode,
+            "peers": list(st.peers),
+            "dropped": {c.name: c.n for c in st.dropped},
+            "restarted": st.restarted,
+        }
+    leaders = [
+        (st.term, aid)
+        for aid, st in client.nodes.items()
+        if st.role == "leader" and aid in client.bus.peers
+    ]
+    lead = max(leaders) if leaders else None
+    terms = [st.term for aid, st in client.nodes.items() if aid in client.bus.peers]
+    w = client.world
+    out: dict[str, Any] = {
+        "swarm": entry["swarm"],
+        "scenario": entry.get("scenario"),
+        "leader": lead[1] if lead else None,
+        "term": lead[0] if lead else (max(terms) if terms else None),
+        "t": w.t if w is not None else None,
+        "nodes": nodes,
+        "world": None,
+    }
+    if w is not None:
+        out["world"] = {
+            "pid": w.pid,
+            "alive": 0 in client.bus.peers,
+            "t": w.t,
+            "started": w.started,
+            "done": w.done,
+            "outcome": w.outcome or None,
+            "target": list(w.target),
+            "encirclement_error_m": w.encirclement_error_m,
+            "behind_s": w.behind_s,
+            "dropped": {c.name: c.n for c in w.dropped},
+        }
+    return out
+
+
+async def _status(swarm: str | None, listen_s: float) -> dict[str, Any]:
+    entry = find(swarm)
+    client = SwarmClient(entry, asyncio.get_running_loop())
+    try:
+        await client.wait_connected()
+        deadline = time.monotonic() + listen_s
+        ids = {int(i) for i in entry.get("ids", [])}
+        while time.monotonic() < deadline:
+            await asyncio.sleep(0.05)
+        # a node that is alive but has not spoken yet: give it a little longer
+        extra = time.monotonic() + 1.0
+        while time.monotonic() < extra and any(
+            a in client.bus.peers and a not in client.nodes for a in ids
+        ):
+            await asyncio.sleep(0.05)
+        return snapshot(client)
+    finally:
+        client.close()
+
+
+def status(swarm: str | None, listen_s: float = 1.0) -> dict[str, Any]:
+    return asyncio.run(_status(swarm, listen_s))
+
+
+def format_status(s: dict[str, Any]) -> str:
+    lead = f"AUV{s['leader']}" if s["leader"] is not None else "none"
+    t = f"{s['t']:.1f} s" if s["t"] is not None else "-"
+    lines = [f"swarm {s['swarm']}  t {t}  leader {lead}  term {s['term']}"]
+    w = s.get("world")
+    if w is not None:
+        err = w["encirclement_error_m"]
+        enc = f"{err:.1f} m" if err is not None else "-"
+        lines.append(
+            f"  world   pid {w['pid']:<7} {'alive' if w['alive'] else 'DOWN ':<6} "
+            f"encirclement {enc}{'  done: ' + w['outcome'] if w['done'] else ''}"
+        )
+    for aid, n in s["nodes"].items():
+        pose = n["pose"]
+        p = f"({pose[0]:6.1f}, {pose[1]:6.1f})" if pose else "-"
+        drops = ", ".join(f"{k} {v}" for k, v in n["dropped"].items()) or "-"
+        lines.append(
+            f"  AUV{aid:<4} pid {n['pid'] or '-':<7} {'alive' if n['alive'] else 'DOWN ':<6} "
+            f"{(n['role'] or '-'):<9} term {n['term'] if n['term'] is not None else '-':<3} "
+            f"pose {p}  dropped {drops}"
+        )
+    return "\n".join(lines)
+
+
+# --- kill ------------------------------------------------------------------------------
+def _cmdline(pid: int) -> list[str]:
+    try:
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return []
+    return [x.decode(errors="replace") for x in raw.split(b"\0") if x]
+
+
+def kill(swarm: str | None, auv: int, sig: int = signal.SIGKILL) -> int:
+    """SIGKILL one AUV's process (what `kill -9 PID` does); returns its pid."""
+    entry = find(swarm)
+    pid = entry.get("pids", {}).get("auv", {}).get(str(auv))
+    if pid is None:
+        raise OpsError(f"swarm {entry['swarm']} has no AUV {auv} (ids {entry.get('ids')})")
+    cmd = _cmdline(int(pid))
+    if not registry.pid_alive(int(pid)) or not cmd:
+        raise OpsError(f"AUV{auv} (pid {pid}) is not running")
+    want = ["--id", str(auv)]
+    ok = any(cmd[i : i + 2] == want for i in range(len(cmd))) and entry["swarm"] in cmd
+    if not ok:
+        raise OpsError(f"pid {pid} is no longer AUV{auv} of swarm {entry['swarm']}; not killing")
+    os.kill(int(pid), sig)
+    return int(pid)
+
+
+# --- restart ---------------------------------------------------------------------------
+async def _restart(swarm: str | None, auv: int, timeout: float) -> int:
+    entry = find(swarm)
+    if auv not in [int(i) for i in entry.get("ids", [])]:
+        raise OpsError(f"swarm {entry['swarm']} has no AUV {auv} (ids {entry.get('ids')})")
+    old = entry.get("pids", {}).get("auv", {}).get(str(auv))
+    client = SwarmClient(entry, asyncio.get_running_loop())
+    try:
+        await client.wait_connected()
+        msg = RestartRequest(secrets.randbits(48), auv)
+        deadline = time.monotonic() + timeout
+        sends = 0
+        while time.monotonic() < deadline:
+            if sends < 3:
+                client.publish(client.keys.control("restart"), msg)
+                sends += 1
+            st = client.nodes.get(auv)
+            if st is not None and st.pid != old and auv in client.bus.peers:
+                return st.pid
+            await asyncio.sleep(0.1)
+        raise OpsError(f"AUV{auv} did not come back within {timeout:g} s")
+    finally:
+        client.close()
+
+
+def restart(swarm: str | None, auv: int, timeout: float = 20.0) -> int:
+    """Ask the launcher to respawn an AUV; returns the new pid once it reports."""
+    return asyncio.run(_restart(swarm, auv, timeout))
+
+
+# --- netem -----------------------------------------------------------------------------
+def build_netem(
+    loss: float | None,
+    latency_ms: float | None,
+    jitter_ms: float | None,
+    partition: str | None,
+    heal: bool,
+) -> Netem:
+    lat = latency_ms / 1000.0 if latency_ms is not None else None
+    jit = jitter_ms / 1000.0 if jitter_ms is not None else None
+    try:
+        LinkFaults(
+            latency_s=lat if lat is not None else 0.0,
+            jitter_s=jit if jit is not None else 0.0,
+            loss=loss if loss is not None else 0.0,
+        )
+        groups = parse_partition(partition) if partition else ()
+    except ValueError as e:
+        raise OpsError(str(e)) from None
+    if loss is None and lat is None and jit is None and not groups and not heal:
+        raise OpsError("nothing to change: give --loss, --latency, --jitter, --partition or --heal")
+    return Netem(
+        secrets.randbits(48), loss=loss, latency_s=lat, jitter_s=jit, partition=groups, heal=heal
+    )
+
+
+async def _netem(swarm: str | None, msg: Netem) -> str:
+    entry = find(swarm)
+    client = SwarmClient(entry, asyncio.get_running_loop())
+    try:
+        if not await client.wait_connected():
+            raise OpsError(f"cannot reach swarm {entry['swarm']}")
+        await asyncio.sleep(0.2)  # let the mesh learn our subscriptions and we theirs
+        for _ in range(3):  # nodes apply a nonce once; repeats cover a late joiner
+            client.publish(client.keys.control("netem"), msg)
+            await asyncio.sleep(0.1)
+        return entry["swarm"]
+    finally:
+        client.close()
+
+
+def netem(swarm: str | None, msg: Netem) -> str:
+    return asyncio.run(_netem(swarm, msg))

@@ -1,0 +1,305 @@
+"""The deterministic in-process runner: a whole hunt in one process on a virtual clock.
+
+The world and one agent per AUV talk only through an in-memory bus with the
+same msgpack messages the live Zenoh runtime carries. Each world tick:
+
+1. scheduled failures and network faults that are due are applied;
+2. every live agent gets its timer call (consensus, state broadcast, leader duties);
+3. the world publishes what each AUV senses;
+4. the hub delivers everything due (observations, commands, states, votes),
+   each handler seeing the exact virtual time of its delivery;
+5. the world integrates one step with the latest commands and scores it.
+
+A seed fixes every random stream (world, agents, faults), so the same seed
+gives the same result bit for bit; only `wall_time_s` differs between runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agents.auv import AuvAgent
+from agents.methods import get_method
+from swarm.mission.hosts import AuvHost, WorldHost
+from swarm.mission.scenario import LoadedScenario
+from swarm.mission.trace import Trace
+from swarm.mission.wiring import agent_params, world_setup
+from swarm.net.bus import WORLD_ID, Keys
+from swarm.net.codec import Codec, DecodeCache
+from swarm.net.faults import FaultModel
+from swarm.net.membus import MemoryHub
+from world.simulation import World
+
+
+@dataclass
+class RunEvent:
+    t: float
+    kind: str  # "failure" | "leader" | "fault" | "collision" | "end"
+    text: str
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class RunResult:
+    """What `swarm sim` prints; `to_json()` is the documented JSON object."""
+
+    scenario: str
+    method: str
+    seed: int
+    success: bool
+    outcome: str  # "encircled" | "target_escaped" | "timeout"
+    capture_time_s: float | None
+    travel_distance_m: float
+    turning_cost_rad: float
+    min_separation_m: float | None
+    collisions: int
+    collision_events: list[dict[str, Any]]
+    sim_time_s: float
+    wall_time_s: float
+    failed_auvs: list[int]
+    leaders: list[dict[str, Any]]
+    final_encirclement_error_m: float | None
+    messages: dict[str, int]
+    dropped: dict[str, int]
+    planner: dict[str, int]
+    events: list[RunEvent] = field(default_factory=list, repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d.pop("events")
+        return d
+
+
+class InProcessRun:
+    """One mission, stepped by `step()` or run to the end by `run()`."""
+
+    def __init__(
+        self,
+        loaded: LoadedScenario,
+        method: str | None = None,
+        seed: int | None = None,
+        until_s: float | None = None,
+        swarm_id: str = "sim",
+        publish_plans: bool = False,
+        trace_every: int | None = None,
+    ) -> None:
+        s = loaded.config
+        self.loaded = loaded
+        self.method = method or s.method
+        get_method(self.method)  # validate early
+        self.seed = s.seed if seed is None else seed
+        self.until_s = until_s if until_s is not None else s.world.duration_s
+        self.keys = Keys(swarm_id)
+        self.faults = FaultModel(
+            int(np.random.SeedSequence([self.seed, 0xFA]).generate_state(1)[0]), s.network
+        )
+        self.fault_schedule = loaded.faults
+        self.hub = MemoryHub(self.faults)
+        self.world = World(world_setup(loaded, self.seed))
+        # One decode per publication, shared by its receivers (each still counts its drops).
+        self.decode_cache = DecodeCache()
+        self.world_host = WorldHost(
+            self.world, self.hub.bus(WORLD_ID), Codec(swarm_id, cache=self.decode_cache), self.keys
+        )
+        self.hosts: dict[int, AuvHost] = {}
+        for a in s.auvs:
+            agent = AuvAgent(
+                agent_params(s, a.id, self.method, self.seed, publish_plans), loaded.chart
+            )
+            self.hosts[a.id] = AuvHost(
+                agent,
+                self.hub.bus(a.id),
+                Codec(swarm_id, cache=self.decode_cache),
+                self.keys,
+                self._clock,
+            )
+        self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xF1]))
+        self._failures = sorted(s.failures, key=lambda f: f.at_s)
+        self.failed: list[int] = []
+        self.events: list[RunEvent] = []
+        self.leaders: list[dict[str, Any]] = []
+        self._last_leader: tuple[int, int] | None = None
+        self._collisions_seen = 0
+        self.finished = False
+        self.trace = Trace(self.world.ids, trace_every) if trace_every else None
+        if self.trace is not None:
+            self.trace.sample(self.world, force=True)
+
+    def _clock(self) -> float:
+        return self.hub.now
+
+    # --- introspection for the harness (never used by agents) -----------------
+    def leader(self) -> tuple[int, int] | None:
+        """(leader id, term) as the live agents agree, or None."""
+        best: tuple[int, int] | None = None
+        for aid, h in self.hosts.items():
+            if aid in self.failed:
+                continue
+            r = h.agent.raft
+            if r.role == "leader" and (best is None or r.term > best[1]):
+                best = (aid, r.term)
+        return best
+
+    def live_ids(self) -> list[int]:
+        return [a for a in self.hosts if a not in self.failed]
+
+    # --- stepping ----------------------------------------------------------------
+    def step(self) -> bool:
+        """Advance one world tick; returns False when the mission is over."""
+        w = self.world
+        if self.finished:
+            return False
+        t = w.t
+        self._apply_failures(t)
+        self._apply_faults(t)
+        self.hub.run_until(t)
+        for aid, host in self.hosts.items():
+            if aid not in self.failed:
+                host.on_timer()
+        self.world_host.publish_observations()
+        self.hub.run_until(t)
+        w.step()
+        if self.trace is not None:
+            self.trace.sample(w, force=w.done)
+        self._note_leader(w.t)
+        self._note_collisions()
+        if w.done or w.t >= self.until_s - 1e-9:
+            self.finished = True
+            return False
+        return True
+
+    def run(self, progress: Callable[[float], None] | None = None) -> RunResult:
+        t0 = time.perf_counter()
+        last_report = t0
+        while self.step():
+            if progress is not None and time.perf_counter() - last_report > 0.5:
+                last_report = time.perf_counter()
+                progress(self.world.t)
+        return self.result(time.perf_counter() - t0)
+
+    def _apply_failures(self, t: float) -> None:
+        while self._failures and self._failures[0].at_s <= t + 1e-9:
+            f = self._failures.pop(0)
+            live = self.live_ids()
+            victim: int | None
+            if f.who == "leader":
+                lead = self.leader()
+                victim = lead[0] if lead else None
+            elif f.who == "random":
+                pool = [a for a in live if (lead := self.leader()) is None or a != lead[0]]
+                victim = int(self.rng.choice(pool)) if pool else None
+            else:
+                victim = int(f.who)
+            if victim is None or victim not in live:
+                self.events.append(RunEvent(t, "failure", f"no AUV to fail for '{f.who}'"))
+                continue
+            self.failed.append(victim)
+            self.world.fail(victim, f.turn_rate)
+            self.faults.crash(victim)
+            self.events.append(
+                RunEvent(
+                    t, "failure", f"AUV{victim} failed ({f.who})", {"auv": victim, "who": f.who}
+                )
+            )
+
+    def _apply_faults(self, t: float) -> None:
+        for ev in self.fault_schedule.due(t):
+            self.fault_schedule.apply(self.faults, ev)
+            self.events.append(RunEvent(t, "fault", f"{ev.action} {ev.args}"))
+
+    def _note_leader(self, t: float) -> None:
+        lead = self.leader()
+        if lead is not None and lead != self._last_leader:
+            self._last_leader = lead
+            self.leaders.append({"t": round(t, 6), "leader": lead[0], "term": lead[1]})
+            self.events.append(
+                RunEvent(
+                    t,
+                    "leader",
+                    f"AUV{lead[0]} leads (term {lead[1]})",
+                    {"auv": lead[0], "term": lead[1]},
+                )
+            )
+
+    def _collision_ids(self, c: Any) -> list[int]:
+        """AUV ids of a collision event (obstacle events: [auv id, obstacle index])."""
+        if c.kind == "obstacle":
+            return [self.world.ids[c.ids[0]], int(c.ids[1])]
+        return [self.world.ids[i] for i in c.ids]
+
+    def _note_collisions(self) -> None:
+        cols = self.world.metrics.collisions
+        for c in cols[self._collisions_seen :]:
+            self.events.append(
+                RunEvent(c.t, "collision", f"{c.kind} collision {self._collision_ids(c)}")
+            )
+        self._collisions_seen = len(cols)
+
+    def result(self, wall: float) -> RunResult:
+        w = self.world
+        m = w.metrics.summary()
+        if w.tracker.formed:
+            outcome = "encircled"
+        elif w.target_reached:
+            outcome = "target_escaped"
+        else:
+            outcome = "timeout"
+        sent: dict[str, int] = {}
+        planner: dict[str, int] = {}
+        dropped: dict[str, int] = dict(self.world_host.dropped)
+        for h in self.hosts.values():
+            for k, v in h.sent.items():
+                sent[k] = sent.get(k, 0) + v
+            for k, v in h.agent.planner.counters.items():
+                planner[k] = planner.get(k, 0) + int(v)
+            for k, v in h.dropped.items():
+                dropped[k] = dropped.get(k, 0) + v
+        sent.update({f"hub_{k}": v for k, v in self.hub.stats.items()})
+        err = w.encirclement_error_m()
+        collision_events = [
+            {"t": round(c.t, 6), "kind": c.kind, "ids": self._collision_ids(c)}
+            for c in m.collisions
+        ]
+        return RunResult(
+            scenario=self.loaded.name,
+            method=self.method,
+            seed=self.seed,
+            success=bool(w.tracker.formed),
+            outcome=outcome,
+            capture_time_s=None
+            if w.tracker.capture_time is None
+            else round(w.tracker.capture_time, 6),
+            travel_distance_m=round(m.travel_distance_m, 3),
+            turning_cost_rad=round(m.turning_cost_rad, 3),
+            min_separation_m=None
+            if not np.isfinite(m.min_separation_m)
+            else round(m.min_separation_m, 3),
+            collisions=m.n_collisions,
+            collision_events=collision_events,
+            sim_time_s=round(w.t, 6),
+            wall_time_s=round(wall, 3),
+            failed_auvs=list(self.failed),
+            leaders=self.leaders,
+            final_encirclement_error_m=None if not np.isfinite(err) else round(err, 3),
+            messages=sent,
+            dropped=dropped,
+            planner=planner,
+            events=self.events,
+        )
+
+
+def run_scenario(
+    loaded: LoadedScenario,
+    method: str | None = None,
+    seed: int | None = None,
+    until_s: float | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Run one mission to its end; the library entry point behind `swarm sim`."""
+    return InProcessRun(loaded, method, seed, until_s).run(progress)
