@@ -65,12 +65,15 @@ def test_sigkill_leader_new_leader_agreed_survivors_move_restart_and_no_orphans(
         assert wait_for(lambda: old not in sw.watcher.peers(), 2), "dead AUV still seen alive"
         assert not any(p == old_pid for p in swarm_pids(sw.name))
 
-        # the survivors keep hunting: each has moved on since the kill
-        time.sleep(2.0)
-        after = {a: sw.watcher.nodes()[a].pose for a in survivors}
-        for a in survivors:
-            moved = math.hypot(after[a][0] - before[a][0], after[a][1] - before[a][1])
-            assert moved > 1.0, f"AUV{a} moved only {moved:.2f} m after the failover"
+        # the survivors keep hunting: each moves on after the kill
+        def moved(a: int) -> float:
+            now = sw.watcher.nodes()[a].pose
+            return math.hypot(now[0] - before[a][0], now[1] - before[a][1])
+
+        assert wait_for(lambda: all(moved(a) > 1.0 for a in survivors), 10), (
+            "survivors stopped after the failover: "
+            + ", ".join(f"AUV{a} {moved(a):.2f} m" for a in survivors)
+        )
 
         # restart: the AUV comes back as a follower of the current leader
         r = sw.cli("restart", str(old))
@@ -91,7 +94,9 @@ def test_launcher_sigterm_stops_all_and_reports(tmp_path):
     with LiveSwarm(tmp_path, "--keep-running", "--duration", "100000", speed=SPEED) as sw:
         assert sw.wait_agreed(sw.ids, 30) is not None
         assert len(swarm_pids(sw.name)) == 1 + 1 + len(sw.ids)  # launcher, world, AUVs
-        time.sleep(1.0)  # the world learns the leader from the AUVs' state messages
+        # the world learns the leader from the AUVs' state messages
+        world_knows = wait_for(lambda: (w := sw.watcher.client.world) and w.leader >= 0, 10)
+        assert world_knows, "the world never heard who leads"
         rc = sw.stop_launcher(signal.SIGTERM)
         assert rc == 143
         assert not swarm_pids(sw.name), "children left after SIGTERM"

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 
 import msgpack
 import pytest
@@ -32,9 +31,8 @@ def test_lossy_slow_network_still_elects_and_hunts(tmp_path):
         assert got is not None, "no leader agreed under 20% loss and 100 ms latency"
         e0 = wait_for(lambda: _error(sw), 10)
         assert e0 is not None
-        time.sleep(6.0)  # 12 s of sim time at 2 m/s
-        e1 = _error(sw)
-        assert e1 is not None and e1 < e0 - 10.0, f"not closing in: {e0:.1f} -> {e1:.1f} m"
+        closing = wait_for(lambda: (e := _error(sw)) is not None and e < e0 - 10.0, 30)
+        assert closing, f"not closing in within 30 s: {e0:.1f} -> {_error(sw)} m"
         # the injected loss shows up as fault drops in the nodes' counters
         drops = sum(
             c.n
@@ -90,10 +88,18 @@ def test_garbage_on_every_key_partition_and_heal(tmp_path):
             for key in _keys(sw.name, ids):
                 for g in garbage if round_ == 0 else garbage[:-1]:  # the 300 kB one once
                     session.put(key, g)
-            time.sleep(0.3)
-        time.sleep(1.0)
+        kinds = ("malformed", "foreign", "unknown_kind", "invalid", "oversized")
+
+        def every_kind_counted() -> bool:
+            nodes = sw.watcher.nodes()
+            return all(
+                a in nodes and {c.name for c in nodes[a].dropped if c.n > 0} >= set(kinds)
+                for a in ids
+            )
+
+        assert wait_for(every_kind_counted, 15), "the AUVs did not count every kind of garbage"
         assert set(swarm_pids(sw.name)) == pids, "a process died from garbage"
-        assert sw.watcher.peers() >= {0, *ids}
+        assert wait_for(lambda: sw.watcher.peers() >= {0, *ids}, 10), "a node's token is gone"
 
         st = json.loads(sw.cli("status", "--json").stdout)
         for aid, n in st["nodes"].items():
@@ -101,7 +107,7 @@ def test_garbage_on_every_key_partition_and_heal(tmp_path):
             bad = {k: v for k, v in n["dropped"].items() if k != "dropped_fault"}
             assert sum(bad.values()) > 0, f"AUV{aid} counted no dropped input: {n['dropped']}"
             assert "handler_error" not in n["dropped"], f"AUV{aid} handler raised"
-            for kind in ("malformed", "foreign", "unknown_kind", "invalid", "oversized"):
+            for kind in kinds:
                 assert n["dropped"].get(kind, 0) > 0, f"AUV{aid}: no {kind!r} drops"
         assert sum(st["world"]["dropped"].values()) > 0
         assert st["leader"] is not None

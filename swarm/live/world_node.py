@@ -38,8 +38,6 @@ import time
 from collections.abc import Callable
 from typing import Any, Protocol
 
-import numpy as np
-
 from agents.methods import get_method
 from swarm.live.common import (
     Lifetime,
@@ -50,15 +48,14 @@ from swarm.live.common import (
     zenoh_mode,
 )
 from swarm.mission.hosts import WorldHost
+from swarm.mission.supervisor import MissionSupervisor, outcome_of
 from swarm.mission.wiring import world_setup
 from swarm.net.bus import WORLD_ID, Keys
 from swarm.net.codec import Codec
 from swarm.net.faults import FaultModel
 from swarm.net.messages import (
     OPERATOR_ID,
-    CollisionEvent,
     FailNotice,
-    LeaderChange,
     MissionResult,
     Netem,
     Pose,
@@ -137,12 +134,9 @@ class WorldNode:
         self.bus.on_peer_lost = self._on_peer_lost
         self.bus.on_peer_up = self._on_peer_up
         self.ids = tuple(a.id for a in s.auvs)
-        self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xF1]))
-        self._failures = sorted(s.failures, key=lambda f: f.at_s)
-        self.failed: list[int] = []
+        self.supervisor = MissionSupervisor(self.loaded, self.world, self.seed, self.leader)
+        self.failed = self.supervisor.failed  # the same list: AUVs failed per the scenario
         self.lost: set[int] = set()
-        self.leaders: list[LeaderChange] = []
-        self._leader: tuple[int, int] | None = None
         self.seq = 0
         self.nonces: set[int] = set()
         self.started = False
@@ -200,7 +194,7 @@ class WorldNode:
     def status(self) -> WorldStatus:
         w = self.world
         err = w.encirclement_error_m() if w.alive.any() else math.inf
-        lead = self._leader
+        lead = self.supervisor.leaders[-1] if self.supervisor.leaders else None
         poses = tuple(
             Pose(aid, float(w.x[i]), float(w.y[i]), float(w.phi[i]), float(w.v[i]))
             for i, aid in enumerate(w.ids)
@@ -217,18 +211,13 @@ class WorldNode:
             done=self._finished(),
             outcome=self.outcome() if self._finished() else "",
             poses=poses,
-            leader=lead[0] if lead else -1,
-            term=lead[1] if lead else 0,
+            leader=lead.leader if lead else -1,
+            term=lead.term if lead else 0,
             dropped=counts(self.host.dropped),
         )
 
     def outcome(self) -> str:
-        w = self.world
-        if w.tracker.formed:
-            return "encircled"
-        if w.target_reached:
-            return "target_escaped"
-        return "timeout"
+        return outcome_of(self.world)
 
     def _finished(self) -> bool:
         w = self.world
@@ -269,7 +258,7 @@ class WorldNode:
             self._apply_faults(w.t)
             self.host.publish_observations()
             w.step()
-            self._note_leader()
+            self.supervisor.note_leader(w.t)
             if self.recorder is not None:
                 self._viz_tick()  # the recorder throttles itself (sim period and wall rate)
             now = time.monotonic()
@@ -335,68 +324,27 @@ class WorldNode:
 
     def result(self, interrupted: bool = False) -> MissionResult:
         """The mission's scores; outcome "interrupted" when stopped from outside early."""
-        w = self.world
-        m = w.metrics.summary()
-        err = w.encirclement_error_m() if w.alive.any() else math.inf
+        lost = tuple(sorted(self.lost - set(self.failed)))  # processes that died on their own
         return MissionResult(
             scenario=self.loaded.name,
             method=self.method,
             seed=self.seed,
-            success=bool(w.tracker.formed),
-            outcome="interrupted" if interrupted and not w.tracker.formed else self.outcome(),
-            capture_time_s=None
-            if w.tracker.capture_time is None
-            else round(float(w.tracker.capture_time), 6),
-            travel_distance_m=round(float(m.travel_distance_m), 3),
-            turning_cost_rad=round(float(m.turning_cost_rad), 3),
-            min_separation_m=None
-            if not np.isfinite(m.min_separation_m)
-            else round(float(m.min_separation_m), 3),
-            collisions=m.n_collisions,
-            collision_events=tuple(
-                CollisionEvent(round(c.t, 6), c.kind, tuple(self._collision_ids(c)))
-                for c in m.collisions
-            ),
-            sim_time_s=round(w.t, 6),
+            **self.supervisor.scores(interrupted),
             wall_time_s=round(time.monotonic() - self.t_wall0, 3),
-            failed_auvs=tuple(self.failed) + tuple(sorted(self.lost - set(self.failed))),
-            leaders=tuple(self.leaders),
-            final_encirclement_error_m=round(float(err), 3) if math.isfinite(err) else None,
+            failed_auvs=tuple(self.failed) + lost,
+            leaders=tuple(self.supervisor.leaders),
         )
 
-    def _collision_ids(self, c: Any) -> list[int]:
-        if c.kind == "obstacle":
-            return [self.world.ids[c.ids[0]], int(c.ids[1])]
-        return [self.world.ids[i] for i in c.ids]
-
-    def _note_leader(self) -> None:
-        lead = self.leader()
-        if lead is not None and lead != self._leader:
-            self._leader = lead
-            self.leaders.append(LeaderChange(round(self.world.t, 6), lead[0], lead[1]))
-
     def _apply_failures(self, t: float) -> None:
-        while self._failures and self._failures[0].at_s <= t + 1e-9:
-            f = self._failures.pop(0)
-            live = [a for a in self.ids if a not in self.failed]
-            lead = self.leader()
-            if f.who == "leader":
-                victim = lead[0] if lead else None
-            elif f.who == "random":
-                pool = [a for a in live if lead is None or a != lead[0]]
-                victim = int(self.rng.choice(pool)) if pool else None
-            else:
-                victim = int(f.who)
-            if victim is None or victim not in live:
-                print(f"world: t={t:.1f} s: no AUV to fail for '{f.who}'", file=sys.stderr)
+        for f in self.supervisor.due_failures(t):
+            if f.victim is None:
+                print(f"world: t={t:.1f} s: {f.text}", file=sys.stderr)
                 continue
-            self.failed.append(victim)
-            self.world.fail(victim, f.turn_rate)
-            self.faults.crash(victim)
-            self._publish(self.keys.control("fail"), FailNotice(victim, t))
+            self.faults.crash(f.victim)
+            self._publish(self.keys.control("fail"), FailNotice(f.victim, t))
 
     def _apply_faults(self, t: float) -> None:
-        for ev in self.loaded.faults.due(t):
+        for ev in self.supervisor.due_faults(t):
             self.seq += 1
             msg = netem_of_event(ev, (os.getpid() << 20) + self.seq)
             self.nonces.add(msg.nonce)

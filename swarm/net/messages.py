@@ -4,7 +4,7 @@ The agents' own messages (observations, commands, states, consensus) live in
 agents/; these are what only a live swarm needs: the world's and each AUV
 node's status for `swarm launch` and `swarm status`, the mission result, and
 the operator's fault-injection and restart requests. Frozen dataclasses with
-codec-friendly annotations only (see notes/common.md), registered in
+codec-friendly annotations only (what `swarm.net.codec` can validate), registered in
 `swarm.net.codec.default_message_types`.
 """
 

@@ -28,6 +28,7 @@ from agents.auv import AuvAgent
 from agents.methods import get_method
 from swarm.mission.hosts import AuvHost, WorldHost
 from swarm.mission.scenario import LoadedScenario
+from swarm.mission.supervisor import MissionSupervisor, collision_ids
 from swarm.mission.trace import Trace
 from swarm.mission.wiring import agent_params, world_setup
 from swarm.net.bus import WORLD_ID, Keys
@@ -119,13 +120,9 @@ class InProcessRun:
                 self.keys,
                 self._clock,
             )
-        self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xF1]))
-        self._failures = sorted(s.failures, key=lambda f: f.at_s)
-        self.failed: list[int] = []
+        self.supervisor = MissionSupervisor(loaded, self.world, self.seed, self.leader)
+        self.failed = self.supervisor.failed  # the same list: AUVs failed so far
         self.events: list[RunEvent] = []
-        self.leaders: list[dict[str, Any]] = []
-        self._last_leader: tuple[int, int] | None = None
-        self._collisions_seen = 0
         self.finished = False
         self.trace = Trace(self.world.ids, trace_every) if trace_every else None
         if self.trace is not None:
@@ -184,72 +181,36 @@ class InProcessRun:
         return self.result(time.perf_counter() - t0)
 
     def _apply_failures(self, t: float) -> None:
-        while self._failures and self._failures[0].at_s <= t + 1e-9:
-            f = self._failures.pop(0)
-            live = self.live_ids()
-            victim: int | None
-            if f.who == "leader":
-                lead = self.leader()
-                victim = lead[0] if lead else None
-            elif f.who == "random":
-                pool = [a for a in live if (lead := self.leader()) is None or a != lead[0]]
-                victim = int(self.rng.choice(pool)) if pool else None
-            else:
-                victim = int(f.who)
-            if victim is None or victim not in live:
-                self.events.append(RunEvent(t, "failure", f"no AUV to fail for '{f.who}'"))
+        for f in self.supervisor.due_failures(t):
+            if f.victim is None:
+                self.events.append(RunEvent(t, "failure", f.text))
                 continue
-            self.failed.append(victim)
-            self.world.fail(victim, f.turn_rate)
-            self.faults.crash(victim)
-            self.events.append(
-                RunEvent(
-                    t, "failure", f"AUV{victim} failed ({f.who})", {"auv": victim, "who": f.who}
-                )
-            )
+            self.faults.crash(f.victim)
+            self.events.append(RunEvent(t, "failure", f.text, {"auv": f.victim, "who": f.who}))
 
     def _apply_faults(self, t: float) -> None:
-        for ev in self.fault_schedule.due(t):
+        for ev in self.supervisor.due_faults(t):
             self.fault_schedule.apply(self.faults, ev)
             self.events.append(RunEvent(t, "fault", f"{ev.action} {ev.args}"))
 
     def _note_leader(self, t: float) -> None:
-        lead = self.leader()
-        if lead is not None and lead != self._last_leader:
-            self._last_leader = lead
-            self.leaders.append({"t": round(t, 6), "leader": lead[0], "term": lead[1]})
+        change = self.supervisor.note_leader(t)
+        if change is not None:
             self.events.append(
                 RunEvent(
                     t,
                     "leader",
-                    f"AUV{lead[0]} leads (term {lead[1]})",
-                    {"auv": lead[0], "term": lead[1]},
+                    f"AUV{change.leader} leads (term {change.term})",
+                    {"auv": change.leader, "term": change.term},
                 )
             )
 
-    def _collision_ids(self, c: Any) -> list[int]:
-        """AUV ids of a collision event (obstacle events: [auv id, obstacle index])."""
-        if c.kind == "obstacle":
-            return [self.world.ids[c.ids[0]], int(c.ids[1])]
-        return [self.world.ids[i] for i in c.ids]
-
     def _note_collisions(self) -> None:
-        cols = self.world.metrics.collisions
-        for c in cols[self._collisions_seen :]:
-            self.events.append(
-                RunEvent(c.t, "collision", f"{c.kind} collision {self._collision_ids(c)}")
-            )
-        self._collisions_seen = len(cols)
+        for c in self.supervisor.new_collisions():
+            ids = collision_ids(self.world, c)
+            self.events.append(RunEvent(c.t, "collision", f"{c.kind} collision {ids}"))
 
     def result(self, wall: float) -> RunResult:
-        w = self.world
-        m = w.metrics.summary()
-        if w.tracker.formed:
-            outcome = "encircled"
-        elif w.target_reached:
-            outcome = "target_escaped"
-        else:
-            outcome = "timeout"
         sent: dict[str, int] = {}
         planner: dict[str, int] = {}
         dropped: dict[str, int] = dict(self.world_host.dropped)
@@ -261,32 +222,18 @@ class InProcessRun:
             for k, v in h.dropped.items():
                 dropped[k] = dropped.get(k, 0) + v
         sent.update({f"hub_{k}": v for k, v in self.hub.stats.items()})
-        err = w.encirclement_error_m()
-        collision_events = [
-            {"t": round(c.t, 6), "kind": c.kind, "ids": self._collision_ids(c)}
-            for c in m.collisions
+        scores = self.supervisor.scores()
+        scores["collision_events"] = [
+            {"t": c.t, "kind": c.kind, "ids": list(c.ids)} for c in scores["collision_events"]
         ]
         return RunResult(
             scenario=self.loaded.name,
             method=self.method,
             seed=self.seed,
-            success=bool(w.tracker.formed),
-            outcome=outcome,
-            capture_time_s=None
-            if w.tracker.capture_time is None
-            else round(w.tracker.capture_time, 6),
-            travel_distance_m=round(m.travel_distance_m, 3),
-            turning_cost_rad=round(m.turning_cost_rad, 3),
-            min_separation_m=None
-            if not np.isfinite(m.min_separation_m)
-            else round(m.min_separation_m, 3),
-            collisions=m.n_collisions,
-            collision_events=collision_events,
-            sim_time_s=round(w.t, 6),
+            **scores,
             wall_time_s=round(wall, 3),
             failed_auvs=list(self.failed),
-            leaders=self.leaders,
-            final_encirclement_error_m=None if not np.isfinite(err) else round(err, 3),
+            leaders=[dataclasses.asdict(x) for x in self.supervisor.leaders],
             messages=sent,
             dropped=dropped,
             planner=planner,

@@ -59,10 +59,11 @@ import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
+from swarm.mission.supervisor import collision_ids, outcome_text
+
 if TYPE_CHECKING:
     from swarm.mission.hosts import WorldHost
     from swarm.sim.runner import InProcessRun
-    from world.metrics import CollisionEvent
     from world.simulation import World
 
 APP_ID = "auv-swarm"
@@ -365,7 +366,7 @@ class Painter:
         """Log the mission's outcome once (on the tick it ends, or when a run is cut short)."""
         if not self._ended:
             self._ended = True
-            self.event(self.world.t, "end", mission_outcome(self.world))
+            self.event(self.world.t, "end", outcome_text(self.world))
 
     def event(self, t: float, kind: str, text: str) -> None:
         """One line in the text log at sim time t (the current time is restored by paint)."""
@@ -497,14 +498,6 @@ class Painter:
         self.rec.log("metrics/live_auvs", rr.Scalars(float(live)))
 
 
-def mission_outcome(world: World) -> str:
-    if world.tracker.formed:
-        return f"target encircled at t = {world.t:.1f} s"
-    if world.target_reached:
-        return f"target reached its goal at t = {world.t:.1f} s (escaped)"
-    return f"mission ended at t = {world.t:.1f} s without encirclement"
-
-
 # --- in-process runs ---------------------------------------------------------------------
 class SimRecorder:
     """Records an `InProcessRun` to an .rrd file: every `period_s` of sim time, plus the end."""
@@ -609,13 +602,6 @@ class LiveWatch:
             out.append(("collision", f"{c.kind} collision {collision_ids(world, c)}"))
         self.collisions = len(cols)
         return out
-
-
-def collision_ids(world: World, c: CollisionEvent) -> list[int]:
-    """AUV ids of a collision (an obstacle contact: [AUV id, obstacle index]), as the runner."""
-    if c.kind == "obstacle":
-        return [world.ids[c.ids[0]], int(c.ids[1])]
-    return [world.ids[i] for i in c.ids]
 
 
 def _viewer_executable() -> str:

@@ -1,0 +1,45 @@
+"""What the `swarm` command modules share: the user error, its exit status, shared options.
+
+Nothing here imports the packages the commands drive at module level, so building
+the parser (and `swarm --help`) stays instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+EXIT_USAGE = 2
+
+
+class UserError(Exception):
+    """An error the user can fix; printed as one line, exit status 2."""
+
+
+def method_names() -> list[str]:
+    """The names of the hunting methods, for `--method` choices."""
+    from agents.methods import METHODS
+
+    return list(METHODS)
+
+
+def methods_help() -> str:
+    """One line naming every hunting method with its help, for `--method` help texts."""
+    from agents.methods import METHODS
+
+    return "; ".join(f"{m.name}: {m.help}" for m in METHODS.values())
+
+
+def add_swarm_option(p: argparse.ArgumentParser) -> None:
+    """`--swarm`: which running swarm an operator command talks to."""
+    p.add_argument("--swarm", default=None, help="which swarm (optional if only one runs)")
+
+
+def ops_call(fn: Any, *a: Any) -> Any:
+    """Call an operator function, turning its `OpsError` into a `UserError`."""
+    from swarm.ops.client import OpsError
+
+    try:
+        return fn(*a)
+    except OpsError as e:
+        raise UserError(str(e)) from None

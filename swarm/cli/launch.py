@@ -1,0 +1,53 @@
+"""`swarm launch`: start a live swarm, the world and one process per AUV over Zenoh."""
+
+from __future__ import annotations
+
+import argparse
+
+from swarm.cli.common import UserError, method_names
+
+
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    from swarm.live.common import add_fault_options, add_raft_state_option
+
+    la = sub.add_parser(
+        "launch",
+        help="start a live swarm: the world and one process per AUV over Zenoh",
+        description="Start the world and one process per AUV on loopback (Zenoh peer mode on "
+        "explicit endpoints), show a live status line, print the mission's result. Ctrl-C stops "
+        "every process.",
+    )
+    la.add_argument(
+        "scenario", nargs="?", default=None, help="scenario file (default configs/table1.toml)"
+    )
+    la.add_argument(
+        "--rerun",
+        default="spawn",
+        metavar="MODE",
+        help="spawn | web | save:PATH | off (default spawn; off when there is no display)",
+    )
+    la.add_argument("--speed", type=float, default=1.0, help="sim seconds per wall second")
+    add_fault_options(la)
+    la.add_argument("--duration", type=float, default=None, metavar="S", help="sim seconds to run")
+    la.add_argument("--swarm", default=None, help="swarm id (default: a fresh unique one)")
+    la.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    la.add_argument("--method", choices=method_names(), default=None, help="hunting method")
+    la.add_argument("--seed", type=int, default=None, help="random seed")
+    la.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key"
+    )
+    la.add_argument(
+        "--keep-running", action="store_true", help="run until --duration even after the end"
+    )
+    la.add_argument("--quiet", action="store_true", help="no status line or event lines")
+    add_raft_state_option(la)
+    la.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarm.ops.launcher import LaunchError, run_launch
+
+    try:
+        return run_launch(args)
+    except (LaunchError, ValueError) as e:
+        raise UserError(str(e)) from None
