@@ -27,15 +27,15 @@ def proposed() -> InProcessRun:
 def test_survivors_elect_a_new_leader_after_the_leader_fails(proposed):
     run = proposed
     assert len(run.failed) == 2
-    first_leader = run.leaders[0]["leader"]
-    assert run.failed[0] == first_leader  # the scheduled "leader" failure hit the leader
-    assert len(run.leaders) >= 2
-    new = run.leaders[-1]
-    assert new["leader"] not in run.failed and new["term"] > run.leaders[0]["term"]
+    leaders = run.supervisor.leaders
+    assert run.failed[0] == leaders[0].leader  # the scheduled "leader" failure hit the leader
+    assert len(leaders) >= 2
+    new = leaders[-1]
+    assert new.leader not in run.failed and new.term > leaders[0].term
     # Every survivor agrees on the leader and its term.
     for aid in run.live_ids():
         raft = run.hosts[aid].agent.raft
-        assert raft.leader_id == new["leader"] and raft.term == new["term"]
+        assert raft.leader_id == new.leader and raft.term == new.term
 
 
 def test_new_leader_reallocates_the_points_among_the_live_auvs(proposed):
@@ -53,7 +53,7 @@ def test_new_leader_reallocates_the_points_among_the_live_auvs(proposed):
 def test_without_consensus_followers_keep_the_old_assignment():
     run = run_until("no-consensus", 45.0)
     assert len(run.failed) == 2
-    assert len(run.leaders) == 1  # nobody stood again
+    assert len(run.supervisor.leaders) == 1  # nobody stood again
     before = None
     for aid in run.live_ids():
         task = run.hosts[aid].agent.raft.task

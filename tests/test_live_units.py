@@ -6,7 +6,6 @@ The bus tests open two Zenoh sessions in this process on free loopback ports
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import os
 import time
@@ -23,6 +22,7 @@ from swarm.net.messages import Netem, apply_netem, link_faults, netem_of_event
 from swarm.net.zenohbus import ZenohBus, open_session, src_of
 from swarm.ops import registry
 from swarm.ops.launcher import Launcher, View, endpoint, free_ports
+from swarm.ops.options import LaunchOptions
 
 
 def test_sim_clock_adopts_first_observation_then_never_runs_backwards():
@@ -50,7 +50,7 @@ def test_launcher_status_line_stops_once_the_result_is_in(capsys):
     # At the mission's end the AUV nodes exit on their own; a status line then would say
     # "live 0/5" as if the swarm had been lost just as it succeeded.
     la = object.__new__(Launcher)  # no sockets or children: only the status printing
-    la.args = argparse.Namespace(quiet=False)
+    la.opts = LaunchOptions(quiet=False)
     la.view, la.ids, la._tty, la._status_shown = View(), [1, 2, 3], False, False
     la.bus = SimpleNamespace(peers={1, 2, 3})
     la.show_status()

@@ -46,8 +46,27 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     from swarm.ops.launcher import LaunchError, run_launch
+    from swarm.ops.options import LaunchOptions
 
     try:
-        return run_launch(args)
+        opts = LaunchOptions(
+            scenario=args.scenario,
+            rerun=args.rerun,
+            speed=args.speed,
+            latency=args.latency,
+            jitter=args.jitter,
+            loss=args.loss,
+            partition=args.partition,
+            duration=args.duration,
+            swarm=args.swarm,
+            json=args.json,
+            method=args.method,
+            seed=args.seed,
+            overrides=tuple(args.set),
+            keep_running=args.keep_running,
+            quiet=args.quiet,
+            raft_state=args.raft_state,
+        )
+        return run_launch(opts)
     except (LaunchError, ValueError) as e:
         raise UserError(str(e)) from None

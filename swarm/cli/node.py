@@ -60,13 +60,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     try:
+        from swarm.live.options import AuvOptions, WorldOptions, options_from_args
+
         if args.role == "world":
             from swarm.live.world_node import run_world_node
 
-            return run_world_node(args, _live_viewer())
+            return run_world_node(options_from_args(WorldOptions, args), _live_viewer())
         from swarm.live.auv_node import run_auv_node
 
-        return run_auv_node(args)
+        return run_auv_node(options_from_args(AuvOptions, args))
     except ValueError as e:
         raise UserError(str(e)) from None
 

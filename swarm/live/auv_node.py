@@ -32,10 +32,8 @@ for one full election timeout (see `RaftNode`'s lost_state).
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import contextlib
-import math
 import os
 import sys
 import time
@@ -52,8 +50,8 @@ from swarm.live.common import (
     node_seed,
     parse_partition,
     run_node,
-    zenoh_mode,
 )
+from swarm.live.options import AuvOptions
 from swarm.live.raft_store import RaftStore, StateFileError, state_file_path
 from swarm.mission.hosts import AuvHost
 from swarm.mission.paths import runtime_dir
@@ -143,33 +141,31 @@ class _HostBus:
 class AuvNode:
     """One AUV process: agent, host, clock, timers and status."""
 
-    def __init__(self, args: argparse.Namespace, loop: asyncio.AbstractEventLoop) -> None:
-        self.args = args
+    def __init__(self, opts: AuvOptions, loop: asyncio.AbstractEventLoop) -> None:
+        self.opts = opts
         self.loop = loop
-        loaded = load_for_node(args)
+        loaded = load_for_node(opts)
         s = loaded.config
         ids = [a.id for a in s.auvs]
-        if args.id not in ids:
-            raise ValueError(f"--id {args.id}: the scenario has AUVs {ids}")
-        self.id = args.id
-        self.seed = s.seed if args.seed is None else args.seed
-        self.speed = float(args.speed)
-        if not (self.speed > 0 and math.isfinite(self.speed)):
-            raise ValueError(f"--speed: expected a positive number, got {args.speed}")
-        method = args.method or s.method
-        params = agent_params(s, self.id, method, self.seed, publish_plan=args.plans)
-        self.store = self._open_store(args)
-        hard_state, lost_state = self._restore(args)
+        if opts.id not in ids:
+            raise ValueError(f"--id {opts.id}: the scenario has AUVs {ids}")
+        self.id = opts.id
+        self.seed = s.seed if opts.seed is None else opts.seed
+        self.speed = float(opts.speed)  # validated by the options
+        method = opts.method or s.method
+        params = agent_params(s, self.id, method, self.seed, publish_plan=opts.plans)
+        self.store = self._open_store(opts)
+        hard_state, lost_state = self._restore(opts)
         self.agent = AuvAgent(params, loaded.chart, hard_state=hard_state, lost_state=lost_state)
-        self.keys = Keys(args.swarm)
+        self.keys = Keys(opts.swarm)
         self.clock = SimClock(self.speed)
         self.faults = FaultModel(
             node_seed(self.seed, self.id, 0xFA),
-            link_faults(s.network, args.latency, args.jitter, args.loss),
+            link_faults(s.network, opts.latency, opts.jitter, opts.loss),
         )
-        if args.partition:
-            self.faults.partition(parse_partition(args.partition))
-        self.session = open_session(args.listen, args.connect, mode=zenoh_mode(args))
+        if opts.partition:
+            self.faults.partition(parse_partition(opts.partition))
+        self.session = open_session(opts.listen, opts.connect, mode=opts.zenoh_mode)
         self.bus = ZenohBus(
             self.session,
             self.id,
@@ -179,8 +175,8 @@ class AuvNode:
             speed=self.speed,
             keys=self.keys,
         )
-        self.codec = Codec(args.swarm)
-        self._tap_codec = Codec(args.swarm)  # decodes obs for the clock; the host counts drops
+        self.codec = Codec(opts.swarm)
+        self._tap_codec = Codec(opts.swarm)  # decodes obs for the clock; the host counts drops
         self.host_obs_handler: Handler | None = None
         self.host: AuvHost | None = None
         self.nonces: set[int] = set()
@@ -196,17 +192,17 @@ class AuvNode:
         self.bus.after_dispatch = self._check_view
 
     # --- the persisted Raft state ------------------------------------------------------
-    def _open_store(self, args: argparse.Namespace) -> RaftStore | None:
-        if args.raft_state == "off":
+    def _open_store(self, opts: AuvOptions) -> RaftStore | None:
+        if opts.raft_state == "off":
             return None
-        if args.state_file:
-            path = Path(args.state_file)
+        if opts.state_file:
+            path = Path(opts.state_file)
         else:
-            path = state_file_path(runtime_dir() / args.swarm, self.id)
+            path = state_file_path(runtime_dir() / opts.swarm, self.id)
         path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-        return RaftStore(path, args.swarm, self.id, fsync=args.raft_state == "fsync")
+        return RaftStore(path, opts.swarm, self.id, fsync=opts.raft_state == "fsync")
 
-    def _restore(self, args: argparse.Namespace) -> tuple[HardState | None, bool]:
+    def _restore(self, opts: AuvOptions) -> tuple[HardState | None, bool]:
         """(hard state to start from, whether it was lost), saying on stderr which."""
         say = f"AUV{self.id}:"
         if self.store is None:
@@ -219,7 +215,7 @@ class AuvNode:
             print(f"{say} {e}; starting fresh, {wait}", file=sys.stderr)
             return None, True
         if hs is None:
-            if args.restarted:
+            if opts.restarted:
                 print(
                     f"{say} restarted but no state file at {self.store.path}; starting fresh,"
                     f" {wait}",
@@ -345,7 +341,7 @@ class AuvNode:
             dropped=counts(self.dropped()),
             latency_ms=tuple(round(x, 3) for x in lat),
             mode=self.agent.mode if self.host is not None else "waiting",
-            restarted=bool(self.args.restarted),
+            restarted=bool(self.opts.restarted),
         )
 
     def publish_status(self) -> None:
@@ -399,8 +395,9 @@ class AuvNode:
             self.session.close()
 
 
-def run_auv_node(args: argparse.Namespace) -> int:
-    return run_node(AuvNode, args)
+def run_auv_node(opts: AuvOptions) -> int:
+    """Run one AUV node until its mission ends, it is stopped, or its launcher goes."""
+    return run_node(AuvNode, opts)
 
 
 __all__ = ["OPERATOR_ID", "AuvNode", "SimClock", "run_auv_node"]

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm.live.options import RAFT_STATE_MODES, NodeOptions
 from swarm.mission.scenario import LoadedScenario, load_scenario
 
 EXIT_OK = 0
@@ -74,9 +75,6 @@ def add_fault_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-RAFT_STATE_MODES = ("fsync", "off")
-
-
 def add_raft_state_option(p: argparse.ArgumentParser) -> None:
     """`--raft-state`: how AUV nodes persist Raft's hard state (shared by node, launch, bench)."""
     p.add_argument(
@@ -125,8 +123,9 @@ def parse_partition(text: str) -> tuple[tuple[int, ...], ...]:
     return tuple(groups)
 
 
-def load_for_node(args: argparse.Namespace) -> LoadedScenario:
-    return load_scenario(args.scenario, parse_overrides(args.set) or None)
+def load_for_node(opts: NodeOptions) -> LoadedScenario:
+    """The node's scenario with its --set overrides applied."""
+    return load_scenario(opts.scenario, parse_overrides(list(opts.overrides)) or None)
 
 
 def node_seed(seed: int, node: int, salt: int) -> int:
@@ -186,16 +185,8 @@ class Lifetime:
                 self.loop.remove_signal_handler(sig)
 
 
-def zenoh_mode(args: argparse.Namespace) -> str:
-    """Peer when the node listens; client otherwise (a router routes for clients, while
-    peers that listen nowhere cannot be reached by the peers a router introduces)."""
-    if args.mode:
-        return str(args.mode)
-    return "peer" if args.listen else "client"
-
-
-def run_node(make: Any, args: argparse.Namespace) -> int:
-    """Run one node (`make(args, loop)` -> object with async run(lifetime) and close()).
+def run_node(make: Any, opts: NodeOptions) -> int:
+    """Run one node (`make(opts, loop)` -> object with async run(lifetime) and close()).
 
     The node lives in its own event loop until its lifetime ends (mission over, a
     signal, or the launcher's pipe closing), and always closes its Zenoh session.
@@ -203,8 +194,8 @@ def run_node(make: Any, args: argparse.Namespace) -> int:
 
     async def main() -> int:
         loop = asyncio.get_running_loop()
-        lifetime = Lifetime(loop, args.parent_fd)
-        node = make(args, loop)
+        lifetime = Lifetime(loop, opts.parent_fd)
+        node = make(opts, loop)
         try:
             return await node.run(lifetime)
         finally:

@@ -19,7 +19,7 @@ result, writes it as JSON to --result-file (what `swarm launch` prints) and
 exits 0.
 
 Viewer. The world streams to the Rerun viewer through a `Viewer` it is handed
-(`run_world_node(args, start_viewer)`): the command line, which sits above
+(`run_world_node(opts, start_viewer)`): the command line, which sits above
 both, passes the Rerun recorder's constructor, so this runtime never imports
 the viewer package. A viewer that fails to start or to log is switched off
 with one line; it never stops the world.
@@ -27,7 +27,6 @@ with one line; it never stops the world.
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import contextlib
 import json
@@ -45,8 +44,8 @@ from swarm.live.common import (
     node_seed,
     parse_partition,
     run_node,
-    zenoh_mode,
 )
+from swarm.live.options import WorldOptions
 from swarm.mission.hosts import WorldHost
 from swarm.mission.supervisor import MissionSupervisor, outcome_of
 from swarm.mission.wiring import world_setup
@@ -94,31 +93,29 @@ class WorldNode:
 
     def __init__(
         self,
-        args: argparse.Namespace,
+        opts: WorldOptions,
         loop: asyncio.AbstractEventLoop,
         start_viewer: StartViewer | None = None,
     ) -> None:
-        self.args = args
+        self.opts = opts
         self._start_viewer_with = start_viewer
         self.loop = loop
-        self.loaded = load_for_node(args)
+        self.loaded = load_for_node(opts)
         s = self.loaded.config
-        self.seed = s.seed if args.seed is None else args.seed
-        self.method = args.method or s.method
+        self.seed = s.seed if opts.seed is None else opts.seed
+        self.method = opts.method or s.method
         get_method(self.method)
-        self.speed = float(args.speed)
-        if not (self.speed > 0 and math.isfinite(self.speed)):
-            raise ValueError(f"--speed: expected a positive number, got {args.speed}")
-        self.until_s = args.duration if args.duration is not None else s.world.duration_s
-        self.keys = Keys(args.swarm)
+        self.speed = float(opts.speed)  # validated by the options
+        self.until_s = opts.duration if opts.duration is not None else s.world.duration_s
+        self.keys = Keys(opts.swarm)
         self.world = World(world_setup(self.loaded, self.seed))
         self.faults = FaultModel(
             node_seed(self.seed, WORLD_ID, 0xFA),
-            link_faults(s.network, args.latency, args.jitter, args.loss),
+            link_faults(s.network, opts.latency, opts.jitter, opts.loss),
         )
-        if args.partition:
-            self.faults.partition(parse_partition(args.partition))
-        self.session = open_session(args.listen, args.connect, mode=zenoh_mode(args))
+        if opts.partition:
+            self.faults.partition(parse_partition(opts.partition))
+        self.session = open_session(opts.listen, opts.connect, mode=opts.zenoh_mode)
         self.bus = ZenohBus(
             self.session,
             WORLD_ID,
@@ -128,7 +125,7 @@ class WorldNode:
             speed=self.speed,
             keys=self.keys,
         )
-        self.codec = Codec(args.swarm)
+        self.codec = Codec(opts.swarm)
         self.host = WorldHost(self.world, self.bus, self.codec, self.keys)
         self.bus.subscribe(self.keys.control("netem"), self._on_netem)
         self.bus.on_peer_lost = self._on_peer_lost
@@ -221,11 +218,11 @@ class WorldNode:
 
     def _finished(self) -> bool:
         w = self.world
-        return (w.done and not self.args.keep_running) or w.t >= self.until_s - 1e-9
+        return (w.done and not self.opts.keep_running) or w.t >= self.until_s - 1e-9
 
     # --- the mission -------------------------------------------------------------------
     async def wait_for_auvs(self, lifetime: Lifetime) -> None:
-        deadline = time.monotonic() + self.args.join_timeout
+        deadline = time.monotonic() + self.opts.join_timeout
         while not lifetime.stopped.is_set():
             missing = [a for a in self.ids if a not in self.bus.peers]
             if not missing:
@@ -233,7 +230,7 @@ class WorldNode:
             if time.monotonic() >= deadline:
                 print(
                     f"world: starting without AUV {', '.join(map(str, missing))} "
-                    f"(not up after {self.args.join_timeout:g} s)",
+                    f"(not up after {self.opts.join_timeout:g} s)",
                     file=sys.stderr,
                 )
                 return
@@ -313,11 +310,11 @@ class WorldNode:
             "bus": dict(self.bus.stats),
         }
         text = json.dumps(out)
-        if self.args.result_file:
-            tmp = self.args.result_file + ".tmp"
+        if self.opts.result_file:
+            tmp = self.opts.result_file + ".tmp"
             with open(tmp, "w", encoding="utf-8") as f:
                 f.write(text)
-            os.replace(tmp, self.args.result_file)
+            os.replace(tmp, self.opts.result_file)
         else:
             print(text, flush=True)
         return lifetime.exit_code if interrupted else 0
@@ -354,7 +351,7 @@ class WorldNode:
 
     # --- viewer hook -------------------------------------------------------------------
     def _start_viewer(self) -> None:
-        mode = self.args.rerun
+        mode = self.opts.rerun
         if not mode or mode == "off":
             return
         if self._start_viewer_with is None:
@@ -387,6 +384,6 @@ class WorldNode:
             self.session.close()
 
 
-def run_world_node(args: argparse.Namespace, start_viewer: StartViewer | None = None) -> int:
+def run_world_node(opts: WorldOptions, start_viewer: StartViewer | None = None) -> int:
     """Run the world node until the mission ends; `start_viewer` streams it to a viewer."""
-    return run_node(lambda a, loop: WorldNode(a, loop, start_viewer), args)
+    return run_node(lambda o, loop: WorldNode(o, loop, start_viewer), opts)

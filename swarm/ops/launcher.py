@@ -23,7 +23,6 @@ files next to it, kept when something went wrong.
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import contextlib
 import json
@@ -61,6 +60,7 @@ from swarm.net.messages import (
 )
 from swarm.net.zenohbus import ZenohBus, open_session
 from swarm.ops import registry
+from swarm.ops.options import LaunchOptions
 
 GRACE_S = 3.0  # SIGTERM -> SIGKILL
 POLL_S = 0.1
@@ -136,21 +136,19 @@ class View:
 
 
 class Launcher:
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.args = args
-        self.scenario = resolve_scenario(args.scenario)
-        overrides = parse_overrides(args.set) or None
+    def __init__(self, opts: LaunchOptions) -> None:
+        self.opts = opts
+        self.scenario = resolve_scenario(opts.scenario)
+        overrides = parse_overrides(list(opts.overrides)) or None
         self.loaded = load_scenario(self.scenario, overrides)
         s = self.loaded.config
         self.ids = [a.id for a in s.auvs]
-        self.swarm = args.swarm or f"{self.loaded.name}-{secrets.token_hex(3)}"
+        self.swarm = opts.swarm or f"{self.loaded.name}-{secrets.token_hex(3)}"
         self.keys = Keys(self.swarm)  # validates the name
         if registry.read(self.swarm) is not None:
             raise LaunchError(f"a swarm named {self.swarm!r} is already running")
-        if args.speed <= 0:
-            raise LaunchError(f"--speed: expected a positive number, got {args.speed}")
-        if args.partition:
-            parse_partition(args.partition)
+        if opts.partition:
+            parse_partition(opts.partition)
         ports = free_ports(2 + len(self.ids))
         self.eps = {"launcher": endpoint(ports[0]), "world": endpoint(ports[1])}
         self.auv_eps = {a: endpoint(p) for a, p in zip(self.ids, ports[2:], strict=True)}
@@ -158,7 +156,7 @@ class Launcher:
         self.logdir.mkdir(mode=0o700, exist_ok=True)
         clear_state_files(self.logdir)  # a new launch is a new cluster: every AUV starts at term 0
         self.result_file = self.logdir / "result.json"
-        self.rerun = self._rerun_mode(args.rerun)
+        self.rerun = self._rerun_mode(opts.rerun)
         self.view = View()
         self.children: dict[str, Child] = {}
         self.events: list[str] = []
@@ -184,7 +182,7 @@ class Launcher:
         return mode
 
     def _common_argv(self) -> list[str]:
-        a = self.args
+        a = self.opts
         out = [str(self.scenario), "--swarm", self.swarm, "--speed", repr(float(a.speed))]
         if a.seed is not None:
             out += ["--seed", str(a.seed)]
@@ -195,7 +193,7 @@ class Launcher:
                 out += [opt, repr(float(v))]
         if a.partition:
             out += ["--partition", a.partition]
-        for item in a.set:
+        for item in a.overrides:
             out += ["--set", item]
         out += ["--parent-fd", str(self._pipe_r)]
         return out
@@ -208,9 +206,9 @@ class Launcher:
         ep = self.eps["world"]
         argv = ["node", "world", *self._common_argv(), "--listen", ep, *self._connects(ep)]
         argv += ["--rerun", self.rerun, "--result-file", str(self.result_file)]
-        if self.args.duration is not None:
-            argv += ["--duration", repr(float(self.args.duration))]
-        if self.args.keep_running:
+        if self.opts.duration is not None:
+            argv += ["--duration", repr(float(self.opts.duration))]
+        if self.opts.keep_running:
             argv += ["--keep-running"]
         return Child("world", 0, argv, self.logdir / "world.log")
 
@@ -218,7 +216,7 @@ class Launcher:
         ep = self.auv_eps[aid]
         argv = ["node", "auv", "--id", str(aid), *self._common_argv(), "--listen", ep]
         argv += self._connects(ep)
-        argv += ["--raft-state", self.args.raft_state]
+        argv += ["--raft-state", self.opts.raft_state]
         argv += ["--state-file", str(state_file_path(self.logdir, aid))]
         if self.rerun != "off":
             argv += ["--plans"]
@@ -274,7 +272,7 @@ class Launcher:
                 "scenario": str(self.scenario),
                 "launcher_pid": os.getpid(),
                 "started": time.time(),
-                "speed": self.args.speed,
+                "speed": self.opts.speed,
                 "ids": self.ids,
                 "endpoints": {
                     **self.eps,
@@ -374,7 +372,7 @@ class Launcher:
         stamp = f"t={w.t:6.1f} s" if w is not None else f"+{time.monotonic() - self.t0:5.1f} s"
         line = f"  {stamp}  {text}"
         self.events.append(line)
-        if self.args.quiet:
+        if self.opts.quiet:
             return
         if self._tty:
             print("\r\033[K" + line, file=sys.stderr, flush=True)
@@ -384,7 +382,7 @@ class Launcher:
     def show_status(self) -> None:
         # Once the world has announced the result the AUV nodes exit on their own: a status
         # line then would read "live 0/5" as if every AUV had been lost. The result follows.
-        if self.args.quiet or self.view.result is not None:
+        if self.opts.quiet or self.view.result is not None:
             return
         if self._tty:
             print("\r\033[K" + self.status_line(), end="", file=sys.stderr, flush=True)
@@ -481,10 +479,10 @@ class Launcher:
             for c in self.children.values():
                 self.spawn(c)
             self.write_registry()
-            if not self.args.quiet:
+            if not self.opts.quiet:
                 print(
                     f"swarm {self.swarm}: world + {len(self.ids)} AUVs "
-                    f"({self.loaded.name}, speed {self.args.speed:g}); Ctrl-C stops all",
+                    f"({self.loaded.name}, speed {self.opts.speed:g}); Ctrl-C stops all",
                     file=sys.stderr,
                 )
             period = 0.5 if self._tty else 5.0
@@ -562,7 +560,7 @@ class Launcher:
                     "processes_lost": lost,
                 }
             )
-        if self.args.json:
+        if self.opts.json:
             print(
                 json.dumps(
                     result
@@ -613,6 +611,7 @@ async def _terminate(children: list[Child], grace: float) -> None:
             c.state = "exited"
 
 
-def run_launch(args: argparse.Namespace) -> int:
-    launcher = Launcher(args)
+def run_launch(opts: LaunchOptions) -> int:
+    """Launch the swarm, supervise it to the end, print the result; the exit status."""
+    launcher = Launcher(opts)
     return asyncio.run(launcher.run())
