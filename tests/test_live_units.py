@@ -21,8 +21,9 @@ from swarm.net.faults import FaultEvent, FaultModel, LinkFaults
 from swarm.net.messages import Netem, apply_netem, link_faults, netem_of_event
 from swarm.net.zenohbus import ZenohBus, open_session, src_of
 from swarm.ops import registry
-from swarm.ops.launcher import Launcher, View, endpoint, free_ports
-from swarm.ops.options import LaunchOptions
+from swarm.ops.console import Console
+from swarm.ops.launcher import View, endpoint, free_ports
+from swarm.ops.monitor import Monitor
 
 
 def test_sim_clock_adopts_first_observation_then_never_runs_backwards():
@@ -49,15 +50,15 @@ def test_sim_clock_adopts_first_observation_then_never_runs_backwards():
 def test_launcher_status_line_stops_once_the_result_is_in(capsys):
     # At the mission's end the AUV nodes exit on their own; a status line then would say
     # "live 0/5" as if the swarm had been lost just as it succeeded.
-    la = object.__new__(Launcher)  # no sockets or children: only the status printing
-    la.opts = LaunchOptions(quiet=False)
-    la.view, la.ids, la._tty, la._status_shown = View(), [1, 2, 3], False, False
-    la.bus = SimpleNamespace(peers={1, 2, 3})
-    la.show_status()
+    view = View()
+    con = Console(view, quiet=False, as_json=False, tty=False)
+    mon = Monitor(Keys("u"), [1, 2, 3], view, con.event)  # not attached: no sockets
+    mon.bus = SimpleNamespace(peers={1, 2, 3})
+    con.show_status(mon)
     assert "live 3/3" in capsys.readouterr().err
-    la.bus.peers = set()
-    la.view.result = object()  # the world has announced the result
-    la.show_status()
+    mon.bus.peers = set()
+    view.result = object()  # the world has announced the result
+    con.show_status(mon)
     assert capsys.readouterr().err == ""
 
 
