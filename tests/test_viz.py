@@ -15,7 +15,8 @@ from rerun.chunk import RrdReader
 from swarm.cli import main
 from swarm.mission.scenario import load_scenario
 from swarm.sim.runner import InProcessRun
-from swarm.viz.rerun_view import ROCK, LiveRecorder, SimRecorder, Trails, ViewerUnavailable
+from swarm.viz.rerun_view import ROCK, LiveRecorder, SimRecorder, ViewerUnavailable
+from swarm.viz.scene import Trails
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
