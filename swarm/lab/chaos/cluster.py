@@ -1,0 +1,236 @@
+"""One chaos schedule run: five `RaftNode`s on a virtual clock, talking through a `FaultModel`.
+
+Each schedule is a discrete-event simulation (a heap of (time, seq, event))
+of the nodes talking through the fault model. Timers are event driven: a
+node is ticked exactly at its `next_deadline`, so idle time costs nothing.
+The schedule's faults apply during its fault phase; at the heal every node
+comes back and loss, duplication, reordering and partitions end (latency and
+jitter stay). Leaders propose a new random TaskState every
+`propose_period_s` so replication is exercised. Messages stay Python objects
+(no codec): this checks the protocol, not the wire format. After every event
+the touched node is shown to `Invariants` (see `invariants`).
+
+Restarts. A crashed node comes back as a restarted process would
+(`restart_mode`): `persisted` builds a new `RaftNode` from the hard state the
+old one last exposed, which is what a live node has on disk, since it writes
+the hard state after every call that changed it and before sending anything;
+`amnesia` builds a fresh node, with no persisted state and no wait, as live
+nodes did before they persisted it. Amnesia breaks Raft's safety, and the
+invariants catch it; it is kept to show that they do.
+
+A crash is reported to the other nodes as a lost liveliness token
+(`RaftNode.peer_lost`) after the link's delay, as Zenoh does when a process
+dies; partitions are left to the election timers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import heapq
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agents.consensus import LEADER, ConsensusConfig, RaftNode
+from agents.task import TaskState
+from swarm.lab.chaos.invariants import Invariants
+from swarm.lab.chaos.schedules import ChaosConfig, ChaosSchedule, heal_bound
+from swarm.net.faults import FaultEvent, FaultModel, FaultSchedule
+
+_DELIVER, _TICK, _FAULT, _PROPOSE, _HINT, _RESTART, _HEAL, _HEAL_CHECK, _END = range(9)
+
+
+@dataclass
+class ScheduleOutcome:
+    """What one schedule showed."""
+
+    violations: list[str] = field(default_factory=list)
+    failovers_s: list[float] = field(default_factory=list)
+    failovers_unresolved: int = 0
+    elections: int = 0
+    leaderless_elections: int = 0
+    heal_to_leader_s: float | None = None
+    sim_time_s: float = 0.0
+    events: int = 0
+
+
+def simulate(
+    schedule: ChaosSchedule,
+    seed: int,
+    consensus: ConsensusConfig | None = None,
+    chaos: ChaosConfig | None = None,
+) -> ScheduleOutcome:
+    """Run one schedule to the end of its healed phase, checking invariants on every event."""
+    cc = consensus if consensus is not None else ConsensusConfig()
+    cfg = chaos if chaos is not None else ChaosConfig()
+    rng = np.random.default_rng(seed)
+    ids = tuple(range(1, cfg.members + 1))
+    node_seed, model_seed = (int(x) for x in rng.integers(0, 2**31, 2))
+    nodes = [None] + [RaftNode(i, ids, cc, seed=node_seed) for i in ids]
+    boots = [0] * (cfg.members + 1)  # restarts so far, to give each process its own stream
+    peers = [()] + [tuple(j for j in ids if j != i) for i in ids]
+    model = FaultModel(model_seed)
+    deliveries = model.deliveries
+    bound = heal_bound(cc, cfg)
+    t_cap = schedule.fault_phase_s + bound + cfg.settle_s + 1.0
+
+    heap: list[tuple] = []
+    push = heapq.heappush
+    seq = itertools.count()
+    armed = [math.inf] * (cfg.members + 1)
+    now = 0.0
+
+    def settle(t: float) -> None:  # a leader is acknowledged after the heal: end soon
+        push(heap, (t + cfg.settle_s, next(seq), _END, 0, None))
+
+    inv = Invariants(nodes, ids, bound, settle)
+    check = inv.observe
+
+    def send(src: int, envs: list) -> None:
+        for env in envs:
+            msg = env.msg
+            for dst in peers[src] if env.to is None else (env.to,):
+                for td in deliveries(src, dst, now):
+                    push(heap, (td, next(seq), _DELIVER, dst, msg))
+
+    def observe(i: int) -> None:
+        check(i, now)
+        d = nodes[i].next_deadline
+        if d < armed[i]:
+            armed[i] = d
+            push(heap, (d, next(seq), _TICK, i, None))
+
+    def crash(i: int, downtime: float) -> None:
+        n = nodes[i]
+        if not n.up:
+            return
+        inv.crashed(i, now)
+        if cfg.liveliness_hints:
+            for j in peers[i]:
+                ts = deliveries(i, j, now)
+                if ts:
+                    push(heap, (ts[0], next(seq), _HINT, j, i))
+        n.crash()
+        model.crash(i)
+        armed[i] = math.inf
+        if now + downtime < schedule.fault_phase_s:
+            push(heap, (now + downtime, next(seq), _RESTART, i, None))
+
+    def restart(i: int) -> None:
+        old = nodes[i]
+        if old.up:
+            return
+        model.restart(i)
+        boots[i] += 1
+        seed_i = node_seed + 1_000_003 * boots[i]
+        if cfg.restart_mode == "amnesia":
+            nodes[i] = RaftNode(i, ids, cc, seed=seed_i)
+        else:
+            nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=old.hard_state)
+        inv.restarted(i)
+        # The new process starts its clock now: its first call arms its timers from now
+        # (a node never called reports a deadline of 0.0, which would run time backwards).
+        send(i, nodes[i].tick(now))
+        observe(i)
+
+    for ev in schedule.events:
+        if ev.t < schedule.fault_phase_s:  # the healed phase is fault-free by definition
+            push(heap, (ev.t, next(seq), _FAULT, 0, ev))
+    push(heap, (cfg.propose_period_s, next(seq), _PROPOSE, 0, None))
+    push(heap, (schedule.fault_phase_s, next(seq), _HEAL, 0, None))
+    for i in ids:
+        observe(i)
+
+    pop = heapq.heappop
+    n_events = 0
+    while heap:
+        t, _, kind, a, b = pop(heap)
+        if t > t_cap:
+            break
+        if t < now:  # the harness itself is broken: stop rather than report nonsense
+            raise AssertionError(f"event at t={t} scheduled before the current time {now}")
+        now = t
+        n_events += 1
+        if kind == _DELIVER:  # the hot path: `observe` inlined here and for ticks
+            n = nodes[a]
+            if n.up:
+                send(a, n.receive(b, now))
+                check(a, now)
+                d = n.next_deadline
+                if d < armed[a]:
+                    armed[a] = d
+                    push(heap, (d, next(seq), _TICK, a, None))
+        elif kind == _TICK:
+            if armed[a] != t:
+                continue
+            armed[a] = math.inf
+            n = nodes[a]
+            send(a, n.tick(now))
+            check(a, now)
+            d = n.next_deadline
+            if d < math.inf:
+                armed[a] = d
+                push(heap, (d, next(seq), _TICK, a, None))
+        elif kind == _PROPOSE:
+            for i in ids:
+                n = nodes[i]
+                if n.up and n.role == LEADER:
+                    x, y = rng.random(2).tolist()
+                    task = TaskState(t=now, target_xy=(500.0 * x, 500.0 * y), reason="chaos")
+                    send(i, n.propose(task, now))
+                    observe(i)
+            push(heap, (now + cfg.propose_period_s, next(seq), _PROPOSE, 0, None))
+        elif kind == _HINT:
+            n = nodes[a]
+            if n.up:
+                send(a, n.peer_lost(b, now))
+                observe(a)
+        elif kind == _FAULT:
+            ev: FaultEvent = b
+            if ev.action == "crash":
+                target = ev.args["node"]
+                if target == "leader":
+                    leaders = [i for i in ids if nodes[i].up and nodes[i].role == LEADER]
+                    if not leaders:
+                        continue
+                    target = max(leaders, key=lambda i: nodes[i].term)
+                crash(int(target), float(ev.args.get("downtime_s", math.inf)))
+            elif ev.action == "restart":
+                restart(int(ev.args["node"]))
+            else:
+                FaultSchedule.apply(model, ev)
+        elif kind == _RESTART:
+            restart(a)
+        elif kind == _HEAL:
+            model.heal()
+            model.clear_links()
+            model.set_default(
+                dataclasses.replace(model.default, loss=0.0, duplicate=0.0, reorder=0.0)
+            )
+            inv.healed(now)
+            for i in ids:
+                restart(i)
+            push(heap, (now + bound, next(seq), _HEAL_CHECK, 0, None))
+            for i in ids:
+                if nodes[i].up:
+                    observe(i)
+        elif kind == _HEAL_CHECK:
+            if inv.overdue(now):
+                break
+        elif kind == _END:
+            break
+    return ScheduleOutcome(
+        violations=inv.violations,
+        failovers_s=inv.failovers_s,
+        failovers_unresolved=inv.failovers_unresolved,
+        elections=inv.elections,
+        leaderless_elections=inv.leaderless_elections,
+        heal_to_leader_s=inv.heal_to_leader_s,
+        sim_time_s=now,
+        events=n_events,
+    )
+
+
+__all__ = ["ScheduleOutcome", "simulate"]
