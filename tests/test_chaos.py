@@ -25,6 +25,7 @@ KEYS = {
 }
 
 
+@pytest.mark.slow
 def test_thousand_schedules_without_violations() -> None:
     calls: list[tuple[int, int]] = []
     r = run_chaos(1000, seed=2024, progress=lambda k, n: calls.append((k, n)))

@@ -97,6 +97,7 @@ def check_cells(cells: list[str], runs: list[dict[str, Any]]) -> None:
         assert float(m[1]) == pytest.approx(np.mean(caps), abs=0.051)
 
 
+@pytest.mark.slow  # runs a whole (quick) campaign in worker processes
 def test_campaign_writes_report_runs_and_figures(campaign: Path) -> None:
     assert (campaign / "report.md").is_file()
     for name in FIGURES:
@@ -118,6 +119,7 @@ def test_campaign_writes_report_runs_and_figures(campaign: Path) -> None:
     ]
 
 
+@pytest.mark.slow  # runs a whole (quick) campaign in worker processes
 def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
     lines = load_lines(campaign)
     by: dict[tuple[str, ...], list[dict[str, Any]]] = defaultdict(list)
@@ -158,6 +160,7 @@ def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
     assert checked == 10
 
 
+@pytest.mark.slow  # runs a whole (quick) campaign in worker processes
 def test_a_job_gives_the_same_json_in_this_process(campaign: Path) -> None:
     """Runs are deterministic per seed, whichever process (and pool size) ran them."""
     line = next(

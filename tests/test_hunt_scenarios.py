@@ -18,6 +18,8 @@ from swarm.lab.tables import PERTURB
 from swarm.mission.scenario import load_scenario
 from swarm.sim.runner import InProcessRun
 
+pytestmark = pytest.mark.slow  # whole missions over several seeds: minutes
+
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 SEEDS = (1, 2, 3, 4, 5)
 

@@ -31,6 +31,7 @@ def strip_wall(d: dict) -> dict:
     return {k: v for k, v in d.items() if k != "wall_time_s"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["table1", "table3", "table5", "table7"])
 def test_tracking_hunt_runs_to_an_end_on_every_scenario(name):
     loaded = load_scenario(CONFIGS / f"{name}.toml")
