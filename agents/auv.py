@@ -16,7 +16,8 @@ from typing import Any
 
 from agents.consensus import ConsensusConfig, HardState, Heartbeat, RaftNode
 from agents.hunting.formation import HuntingConfig
-from agents.hunting.leader import HuntPlanner, goal_for
+from agents.hunting.leader import HuntPlanner
+from agents.hunting.strategy import Goal, Situation, build_strategy
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.methods import Method
 from agents.planner.config import PlannerConfig, traditional_dwa_config
@@ -94,6 +95,14 @@ class AuvAgent:
             else traditional_dwa_config(params.planner)
         )
         self.planner = Planner(planner_cfg, params.limits, chart, seed=params.seed)
+        self.strategy = build_strategy(
+            params.method.strategy,
+            auv_id=params.auv_id,
+            hunting=params.hunting,
+            standoff_m=params.standoff_m,
+            standoff_band_m=params.standoff_band_m,
+            await_plan_s=params.await_plan_s,
+        )
         # Keep-out radius of a failed AUV's hull: its centre no closer than R_d.
         self._hull_radius = max(0.0, params.planner.r_d_m - params.planner.body_radius_m)
         self.raft = RaftNode(
@@ -164,7 +173,7 @@ class AuvAgent:
             out.append(Outbound("state", self._state_msg(now)))
         if (
             self.raft.role == "leader"
-            and self.p.method.strategy == "cpppea"
+            and self.strategy.plans_ring
             and now - self._last_hunt_t >= self.p.hunt_period_s - 1e-9
         ):
             self._last_hunt_t = now
@@ -235,8 +244,8 @@ class AuvAgent:
 
     # --- planning -------------------------------------------------------------
     def _plan(self, obs: Observation, now: float) -> list[Outbound]:
-        goal, final, goal_vel = self._choose_goal(obs, now)
-        self.goal = goal
+        g = self._choose_goal(obs, now)
+        self.goal = None if g is None else g.xy
         obstacles = [
             ObstacleTrack(c.x, c.y, c.vx, c.vy, c.radius)
             for c in obs.contacts
@@ -271,7 +280,7 @@ class AuvAgent:
                     s.v,
                 )
             )
-        if goal is None:
+        if g is None:
             self.mode = "idle"
             return [Outbound("cmd", Command(obs.tick, 0.0, 0.0))]
         plan = self.planner.plan(
@@ -281,11 +290,11 @@ class AuvAgent:
             obs.phi,
             obs.v,
             obs.w,
-            goal,
+            g.xy,
             obstacles,
             neighbours,
-            final_goal=final,
-            goal_velocity=goal_vel,
+            final_goal=g.final,
+            goal_velocity=g.velocity,
         )
         self.mode = plan.info.mode
         self.counters["plans"] += 1
@@ -302,7 +311,7 @@ class AuvAgent:
                         tuple((float(gx), float(gy)) for gx, gy in plan.info.guidance),
                         plan.info.mode,
                         bool(plan.info.trap),
-                        goal,
+                        g.xy,
                     ),
                 )
             )
@@ -326,42 +335,11 @@ class AuvAgent:
             out.append(ObstacleTrack(x, y, c.vx, c.vy, r, guide_round=False))
         return out
 
-    def _choose_goal(
-        self, obs: Observation, now: float
-    ) -> tuple[tuple[float, float] | None, bool, tuple[float, float] | None]:
-        """Where this AUV wants to be, by the method's strategy: (goal, is_final, goal velocity).
-
-        The goal velocity is set for a goal that moves (a ring slot following the target).
-        """
-        tgt = self.target if self.target and now - self.target.t <= TARGET_STALE_S else None
-        if self.p.method.strategy == "cpppea":
-            task = self.raft.task
-            if task is not None and task.point_for(self.id) is not None:
-                est = tgt.as_tuple() if tgt else None
-                g = goal_for(task, self.id, est, (obs.x, obs.y), now, self.p.hunting)
-                if g.moving:
-                    return (float(g.x), float(g.y)), False, (g.vx, g.vy)
-                return (float(g.x), float(g.y)), True, None
-            if now < self.p.await_plan_s:
-                return None, False, None  # hold still until the leader's first plan
-        if tgt is None:
-            return None, False, None
-        # Tracking hunting (the paper's baseline): steer at the target's current position at
-        # full speed; within the standoff band, close to the standoff range on the current
-        # bearing instead of running into the target; inside it, hold station. A tracker
-        # steers at the target and never runs from it: a target that comes closer passes
-        # it, and then it is a pursuer behind (which is why tracking fails at equal speed).
-        tx, ty = tgt.at(now)
-        dx, dy = obs.x - tx, obs.y - ty
-        d = math.hypot(dx, dy)
-        if d > self.p.standoff_m + self.p.standoff_band_m:
-            return (tx, ty), False, None
-        if d <= 1e-6:
-            return (tx, ty), True, None
-        s = self.p.standoff_m
-        if d < s:
-            return (obs.x, obs.y), True, None
-        return (tx + dx / d * s, ty + dy / d * s), True, None
+    def _choose_goal(self, obs: Observation, now: float) -> Goal | None:
+        """Where this AUV wants to be, by its method's strategy (None: hold still)."""
+        est = self.target
+        fresh = est if est and now - est.t <= TARGET_STALE_S else None
+        return self.strategy.goal(Situation(now, obs.x, obs.y, fresh, self.raft.task))
 
     # --- outputs -------------------------------------------------------------------
     def _own_state_tuple(self) -> tuple[float, float, float, float, float]:

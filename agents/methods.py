@@ -1,6 +1,7 @@
 """The hunting methods compared in the paper, by name.
 
-A method is a combination of a strategy (where each AUV wants to go), a
+A method is a combination of a strategy (where each AUV wants to go: the
+name of an `agents.hunting.strategy` object, which the agent builds), a
 planner preset (improved or traditional DWA) and whether the swarm re-elects
 a leader after a failure. Choosing one is a config value or `--method NAME`;
 all share the same agent code.
@@ -10,6 +11,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from agents.hunting.strategy import STRATEGY_NAMES
+
+PLANNERS = ("improved", "traditional")
+
 
 @dataclass(frozen=True)
 class Method:
@@ -18,6 +23,18 @@ class Method:
     planner: str  # "improved" | "traditional"
     reelect: bool  # elect a new leader after the leader fails
     help: str
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGY_NAMES:
+            raise ValueError(
+                f"method {self.name!r}: unknown strategy {self.strategy!r}; "
+                f"choose from {', '.join(STRATEGY_NAMES)}"
+            )
+        if self.planner not in PLANNERS:
+            raise ValueError(
+                f"method {self.name!r}: unknown planner {self.planner!r}; "
+                f"choose from {', '.join(PLANNERS)}"
+            )
 
 
 METHODS: dict[str, Method] = {

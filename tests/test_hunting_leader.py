@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from agents.hunting.follower import goal_for
 from agents.hunting.formation import HuntingConfig
-from agents.hunting.leader import HuntPlanner, goal_for
+from agents.hunting.leader import HuntPlanner
 from agents.task import TaskState
 from world.kinematics import VehicleLimits
 

@@ -1,7 +1,9 @@
 """Improved DWA planner (paper sections 3 and 4): pure, vectorised, sans-IO.
 
 Public API: `Planner`, `PlannerConfig`, `traditional_dwa_config`, and the input and
-output types `ObstacleTrack`, `NeighbourTrack`, `Plan`, `PlanInfo`.
+output types `ObstacleTrack`, `NeighbourTrack`, `Plan`, `PlanInfo`. The DWA's
+scoring terms are critics (`agents.planner.critics`), chosen and ordered by
+`PlannerConfig.critics`.
 """
 
 from agents.planner.config import PlannerConfig, traditional_dwa_config

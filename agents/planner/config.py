@@ -6,6 +6,10 @@ the paper gives no value the help string says the value is our choice.
 
 The traditional DWA is not a second planner: it is this config with the five
 improvements switched off (`traditional_dwa_config`).
+
+The DWA's scoring terms are critics (`agents.planner.critics`): `critics` lists
+which ones are summed, in which order, and each critic NAME takes its weight
+from the key `w_NAME`.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from agents.planner.critics import CRITIC_NAMES
 from world.params import param
 
 
@@ -49,13 +54,28 @@ class PlannerConfig:
         help="how often plan() is called; the one-cycle (traditional) window spans this",
     )
 
-    # --- scoring weights (terms are normalised across the admissible set) ------------
-    w_heading: float = param(1.0, min=0.0, help="weight of the heading-to-goal term")
-    w_clearance: float = param(0.6, min=0.0, help="weight of the static clearance term")
-    w_dynamic: float = param(0.8, min=0.0, help="weight of the dynamic-obstacle clearance term")
-    w_neighbours: float = param(0.6, min=0.0, help="weight of the other-AUV clearance term")
-    w_speed: float = param(0.6, min=0.0, help="weight of the speed term")
-    w_rule: float = param(1.0, min=0.0, help="weight of the avoid-to-the-right rule term (4.2)")
+    # --- critics and their weights (scores are normalised across the admissible set) ---
+    critics: tuple[str, ...] = param(
+        CRITIC_NAMES,
+        choices=CRITIC_NAMES,
+        help="the DWA's trajectory critics, summed as weight x normalised score in this order; "
+        f"any of {', '.join(CRITIC_NAMES)}; critic NAME's weight is the key w_NAME, and a "
+        "critic left out scores nothing (its weight is then unused)",
+    )
+    w_heading: float = param(1.0, min=0.0, help="weight of the heading-to-goal critic 'heading'")
+    w_clearance: float = param(
+        0.6, min=0.0, help="weight of the static clearance critic 'clearance'"
+    )
+    w_dynamic: float = param(
+        0.8, min=0.0, help="weight of the dynamic-obstacle clearance critic 'dynamic'"
+    )
+    w_neighbours: float = param(
+        0.6, min=0.0, help="weight of the other-AUV clearance critic 'neighbours'"
+    )
+    w_speed: float = param(0.6, min=0.0, help="weight of the speed critic 'speed'")
+    w_rule: float = param(
+        1.0, min=0.0, help="weight of the avoid-to-the-right rule critic 'rule' (4.2)"
+    )
 
     # --- body, margins and score caps (our choices; the paper gives none) -------------
     body_radius_m: float = param(
@@ -214,6 +234,19 @@ class PlannerConfig:
     dagrrt_replan_s: float = param(
         3.0, min=0.0, unit="s", help="at most one DAGRRT search per obstacle this often"
     )
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.critics, tuple):
+            raise ValueError(f"critics: expected a tuple of critic names, got {self.critics!r}")
+        if not self.critics:
+            raise ValueError(f"critics: name at least one of {', '.join(CRITIC_NAMES)}")
+        for name in self.critics:
+            if name not in CRITIC_NAMES:
+                raise ValueError(
+                    f"critics: unknown critic {name!r}; choose from {', '.join(CRITIC_NAMES)}"
+                )
+            if self.critics.count(name) > 1:
+                raise ValueError(f"critics: {name!r} is listed more than once")
 
 
 def traditional_dwa_config(base: PlannerConfig) -> PlannerConfig:

@@ -1,4 +1,4 @@
-"""The vectorised DWA core: roll out every sample, filter, score, pick.
+"""The vectorised DWA core: roll out every sample, filter, score with the critics, pick.
 
 Samples form an n_v x n_w grid of set-points (v, w). Under the shared model
 (`world.kinematics`) speed ramps towards v independently of w, and turn rate
@@ -23,17 +23,24 @@ A sample is inadmissible when, within the horizon, it
 or when it cannot brake in time: continuing straight from its end pose, the
 free distance is shorter than the braking distance at its end speed (a
 straight stop is what the next cycle can always fall back to).
+
+The admissible samples are then scored by the critics (`agents.planner.critics`,
+listed in `PlannerConfig.critics`): the total is the sum, in that order, of
+each critic's weight times its score normalised over the admissible set, and
+the best total wins. So `evaluate` reads: rollout, admissibility, sum of critics.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from agents.planner import scoring
 from agents.planner.config import PlannerConfig
+from agents.planner.critics import CycleInputs, Trajectories, make_critics
 from agents.planner.field import ClearanceLookup
 from world.geometry import wrap_angle
 from world.kinematics import VehicleLimits, command_profiles
@@ -116,6 +123,31 @@ class Evaluation:
     evade: int = -1  # when none is admissible only because of movers: the one keeping most gap
 
 
+class _Rollout(NamedTuple):
+    """Each sample's set-point and end state, and the profiles (offsets: in DwaCore's buffers)."""
+
+    v_cmd: Array  # (S,)
+    w_cmd: Array
+    end_x: Array
+    end_y: Array
+    end_phi: Array
+    end_v: Array
+    v_profiles: Array  # (n_v, H)
+    w_profiles: Array  # (n_w, H)
+
+
+class _Admissibility(NamedTuple):
+    """Admissible samples and the clearances the checks computed, for the critics."""
+
+    ok: NDArray[np.bool_]  # (S,) admissible
+    static_ok: NDArray[np.bool_]  # (S,) clear of static obstacles and able to brake
+    static_clear: Array  # (S,) smallest static clearance along each sample
+    dyn_gap: Array | None  # (S,) smallest gap to a near dynamic obstacle, None if none is near
+    nbr_gap: Array | None  # (S,) smallest gap to a near AUV beyond its margin, None if none
+    n_obstacles: int
+    n_neighbours: int
+
+
 class DwaCore:
     """Precomputed pieces (time grid, triangular sum, braking probe, buffers) reused every cycle."""
 
@@ -138,6 +170,7 @@ class DwaCore:
         self._wi = np.tile(np.arange(self.nw), self.nv)
         self._cum = (np.tril(np.ones((h, h))) * config.dt).astype(np.float32)  # running sum * dt
         self.static_min = config.body_radius_m + config.static_margin_m
+        self.critics = make_critics(config, limits)
         probe_step = 0.5 * resolution
         d_max = float(limits.braking_distance(limits.v_max))
         n_probe = max(1, int(np.ceil(d_max / probe_step)))
@@ -242,18 +275,56 @@ class DwaCore:
         avoid_direction: float | None,
     ) -> Evaluation:
         """Score the grid v_axis x w_axis (sample k = i * n_w + j) from state (x, y, phi, v, w)."""
-        cfg = self.cfg
+        roll = self._rollout(x, y, phi, v, w, v_axis, w_axis)
+        adm = self._admissibility(x, y, v, v_axis, roll, obstacles, neighbours)
+        total = np.full(self.samples, -np.inf)
+        if not adm.ok.any():
+            return self._evaluation(roll, adm.ok, total, -1, self._evade(adm))
+        batch = Trajectories(
+            roll.end_x,
+            roll.end_y,
+            roll.end_phi,
+            roll.end_v,
+            adm.static_clear,
+            adm.dyn_gap,
+            adm.nbr_gap,
+        )
+        cycle = CycleInputs(goal, v_desired, avoid_direction, adm.n_obstacles, adm.n_neighbours)
+        score = self.sum_critics(cycle, batch, adm.ok)
+        total[adm.ok] = score[adm.ok]
+        return self._evaluation(roll, adm.ok, total, int(np.argmax(total)))
+
+    def _rollout(
+        self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array, w_axis: Array
+    ) -> _Rollout:
+        """Every sample's profiles, offsets (into self._rx/_ry) and end state."""
         vs, phis, ws = self.profiles(x, y, phi, v, w, v_axis, w_axis)
         self._positions(vs, phis)
         vi, wi = self._vi, self._wi
-        v_cmd = v_axis[vi]
-        w_cmd = w_axis[wi]
         x64, y64 = np.float64(x), np.float64(y)  # float32 offsets + float64 origin -> float64
-        ex = self._rx[-1] + x64
-        ey = self._ry[-1] + y64
-        ephi = phis[:, -1][wi]
-        ev = vs[:, -1][vi]
+        return _Rollout(
+            v_axis[vi],
+            w_axis[wi],
+            self._rx[-1] + x64,
+            self._ry[-1] + y64,
+            phis[:, -1][wi],
+            vs[:, -1][vi],
+            vs,
+            ws,
+        )
 
+    def _admissibility(
+        self,
+        x: float,
+        y: float,
+        v: float,
+        v_axis: Array,
+        roll: _Rollout,
+        obstacles: MovingSet,
+        neighbours: MovingSet,
+    ) -> _Admissibility:
+        """Which samples are admissible (module docstring), and the clearances found on the way."""
+        cfg = self.cfg
         # Open water: if the AUV's own clearance exceeds everything any sample can
         # travel plus what the clearance term and a stop can use, every sample is
         # statically admissible with a saturated score: skip the (H, S) lookups.
@@ -274,7 +345,7 @@ class DwaCore:
             if here < self.static_min + self._cell_diag:
                 floor = max(min(floor, here - self._cell_diag), cfg.body_radius_m)
             ok = static_clear >= floor
-            ok &= self._can_brake(ex, ey, ephi, ev, clr[-1])
+            ok &= self._can_brake(roll.end_x, roll.end_y, roll.end_phi, roll.end_v, clr[-1])
         # Movers that cannot come within their score cap during the horizon add a
         # constant (saturated) term and can never collide: leave them out.
         obstacles = obstacles.near(
@@ -294,47 +365,59 @@ class DwaCore:
             if neighbours.size:
                 nbr_gap = gaps[n_obs:].min(axis=0) - cfg.neighbour_margin_m
                 ok &= nbr_gap >= 0.0
+        return _Admissibility(ok, static_ok, static_clear, dyn_gap, nbr_gap, n_obs, neighbours.size)
 
-        total = np.full(self.samples, -np.inf)
-        if not ok.any():
-            evade = -1
-            if static_ok.any() and (dyn_gap is not None or nbr_gap is not None):
-                # Movers block every sample (one heading at us, say): rather than
-                # braking blindly, keep the most distance among the statically safe ones.
-                worst = np.full(self.samples, np.inf)
-                if dyn_gap is not None:
-                    worst = np.minimum(worst, dyn_gap - cfg.dynamic_margin_m)
-                if nbr_gap is not None:
-                    worst = np.minimum(worst, nbr_gap)
-                worst[~static_ok] = -np.inf
-                evade = int(np.argmax(worst))
-            return Evaluation(
-                v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, -1, vs, ws, evade
-            )
+    def _evade(self, adm: _Admissibility) -> int:
+        """With none admissible: the statically safe sample keeping most gap from movers, or -1."""
+        if not adm.static_ok.any() or (adm.dyn_gap is None and adm.nbr_gap is None):
+            return -1
+        # Movers block every sample (one heading at us, say): rather than
+        # braking blindly, keep the most distance among the statically safe ones.
+        worst = np.full(self.samples, np.inf)
+        if adm.dyn_gap is not None:
+            worst = np.minimum(worst, adm.dyn_gap - self.cfg.dynamic_margin_m)
+        if adm.nbr_gap is not None:
+            worst = np.minimum(worst, adm.nbr_gap)
+        worst[~adm.static_ok] = -np.inf
+        return int(np.argmax(worst))
 
-        score = cfg.w_heading * scoring.normalise(
-            scoring.heading_score(ex, ey, ephi, goal[0], goal[1]), ok
-        )
-        score += cfg.w_clearance * scoring.normalise(
-            scoring.clearance_score(static_clear - self.static_min, cfg.clearance_cap_m), ok
-        )
-        score += cfg.w_speed * scoring.normalise(
-            scoring.speed_score(ev, v_desired, self.limits.v_max), ok
-        )
-        if dyn_gap is not None:
-            score += cfg.w_dynamic * scoring.normalise(
-                scoring.clearance_score(dyn_gap - cfg.dynamic_margin_m, cfg.dynamic_cap_m), ok
-            )
-        if nbr_gap is not None:
-            score += cfg.w_neighbours * scoring.normalise(
-                scoring.clearance_score(nbr_gap, cfg.neighbour_cap_m), ok
-            )
-        if avoid_direction is not None:
-            score += cfg.w_rule * scoring.normalise(scoring.rule_score(ephi, avoid_direction), ok)
-        total[ok] = score[ok]
-        best = int(np.argmax(total))
+    def sum_critics(
+        self, cycle: CycleInputs, batch: Trajectories, admissible: NDArray[np.bool_]
+    ) -> Array:
+        """Sum over the critics, in order, of weight x score normalised over the admissible set.
+
+        The first prepared critic's term starts the sum and the others are added to
+        it in place: the same operations, in the same order, as the terms written out.
+        """
+        score: Array | None = None
+        for critic in self.critics:
+            if not critic.prepare(cycle):
+                continue
+            term = critic.weight * scoring.normalise(critic.score(batch), admissible)
+            if score is None:
+                score = term
+            else:
+                score += term
+        return np.zeros(self.samples) if score is None else score
+
+    def _evaluation(
+        self, roll: _Rollout, ok: NDArray[np.bool_], total: Array, best: int, evade: int = -1
+    ) -> Evaluation:
         return Evaluation(
-            v_cmd, w_cmd, self._rx, self._ry, ex, ey, ephi, ev, ok, total, best, vs, ws
+            roll.v_cmd,
+            roll.w_cmd,
+            self._rx,
+            self._ry,
+            roll.end_x,
+            roll.end_y,
+            roll.end_phi,
+            roll.end_v,
+            ok,
+            total,
+            best,
+            roll.v_profiles,
+            roll.w_profiles,
+            evade,
         )
 
     def chosen(self, ev: Evaluation, b: int, x: float, y: float) -> tuple[Array, Array, Array]:

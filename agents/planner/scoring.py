@@ -1,4 +1,5 @@
-"""The DWA's scoring terms, one small function each.
+"""The DWA's scoring terms, one small function each (the critics of
+`agents.planner.critics` score with them).
 
 Every term maps a raw per-sample quantity to [0, 1] (1 = best) with a fixed,
 physically meaningful scale; `normalise` then divides by the sum over the
