@@ -9,8 +9,8 @@ import pytest
 from swarm.net.auth import (
     OVERHEAD,
     WINDOW,
-    SwarmKeyError,
     Sealer,
+    SwarmKeyError,
     Verifier,
     generate_key,
     read_key,
