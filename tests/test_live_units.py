@@ -38,13 +38,16 @@ def test_sim_clock_adopts_first_observation_then_never_runs_backwards():
     c.observe(50.0)  # a stale observation (reordered) must not turn time back
     assert c.now() >= t1
     time.sleep(0.05)
-    assert c.observe(120.0)
+    ahead = c.now() + 0.3  # within the slack (scheduling jitter)
+    assert c.observe(ahead)
     t2 = c.now()
-    assert 120.0 <= t2 < 120.5
+    assert ahead <= t2 < ahead + 0.5
     time.sleep(0.05)
     assert c.now() - t2 == pytest.approx(0.1, abs=0.06)  # 2x speed
     assert not c.observe(1e9)  # a stamp far in the future is not the world's time
-    assert c.now() < 121.0
+    for _ in range(20):  # nor can a sequence of stamps each just past the slack drag it
+        assert not c.observe(c.now() + 1.5)
+    assert c.now() < t2 + 1.0
 
 
 def test_launcher_status_line_stops_once_the_result_is_in(capsys):

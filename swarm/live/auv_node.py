@@ -76,7 +76,7 @@ from swarm.net.zenohbus import ZenohBus, open_session
 TIMER_S = 0.02  # sim seconds between timer calls (at most)
 STATUS_PERIOD_S = 0.25  # wall seconds between node status messages
 MAX_LATENCY_SAMPLES = 256  # per status message
-MAX_CLOCK_JUMP_S = 30.0  # sim seconds an observation may be ahead of the node's clock
+CLOCK_SLACK_WALL_S = 0.5  # an observation may be this far (wall s, times speed) ahead of the clock
 
 
 class SimClock:
@@ -96,12 +96,15 @@ class SimClock:
     def observe(self, t: float) -> bool:
         """An observation stamped with sim time t has just arrived; False if implausible.
 
-        Once synced, a stamp far ahead of this clock is not the world's time (the
-        world never jumps forward; it only lags) and is ignored: one forged message
-        must not push the consensus timers into the far future for good.
+        Once synced, a stamp ahead of this clock by more than a small slack
+        (scheduling jitter: CLOCK_SLACK_WALL_S of wall time at this speed, at
+        least 0.5 sim s) is not the world's time: the world never runs ahead of
+        a clock that extrapolates it, it only lags. Such an observation is
+        refused, so no sequence of messages can drag the consensus timers
+        forward. A stamp behind the clock is accepted and never turns it back.
         """
         first = self._base_t is None
-        if not first and t > self.now() + MAX_CLOCK_JUMP_S:
+        if not first and t > self.now() + max(0.5, CLOCK_SLACK_WALL_S * self.speed):
             return False
         self._base_t = t
         self._base_mono = time.monotonic()
@@ -238,6 +241,7 @@ class AuvNode:
         if r is not None and r.sender == WORLD_ID and isinstance(r.msg, Observation):
             if r.msg.t < 0.0 or not self.clock.observe(r.msg.t):
                 self._count("clock_jump")
+                return  # not the world's time: not handed to the agent either
             if self.host is None and self.clock.synced:
                 self._start_host()
         if self.host is not None and self.host_obs_handler is not None:
