@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 from agents.consensus import ConsensusConfig, HardState, Heartbeat, RaftNode
 from agents.hunting.formation import HuntingConfig
@@ -28,6 +28,7 @@ from agents.task import TaskState
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
 
+Channel = Literal["cmd", "state", "raft", "plan"]  # the keys an agent publishes on
 NEIGHBOUR_STALE_S = 3.0  # ignore a neighbour's state older than this when planning
 TARGET_STALE_S = 30.0  # beyond this the target estimate is too old to chase
 
@@ -61,9 +62,9 @@ class AgentParams:
 
 @dataclass(frozen=True)
 class Outbound:
-    """A message for the host to send: channel 'cmd' | 'state' | 'raft' | 'plan'."""
+    """A message for the host to send on one of the agent's channels."""
 
-    channel: str
+    channel: Channel
     msg: Any
     to: int | None = None  # raft only: None = broadcast to all members
 
