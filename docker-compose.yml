@@ -3,6 +3,8 @@
 # to the router and listens on its own address, so peers meet through it.
 # Docker is NOT needed for the default: `swarm launch` runs the same swarm locally.
 #
+#   python3 -c "import secrets; print('SWARM_KEY=' + secrets.token_hex(32))" > swarm.env
+#   chmod 600 swarm.env                               # the swarm's key: make it once
 #   docker compose up --build --exit-code-from world   # run the mission; stops all at its end
 #   open the URL the world prints (http://localhost:9090/?url=...) for the Rerun web viewer
 #   docker compose kill auv2        # SIGKILL one AUV: watch the leader fail over
@@ -17,6 +19,8 @@ name: auv-swarm
 
 x-node: &node
   build: .
+  env_file:
+    - swarm.env         # SWARM_KEY=<64 hex digits>: every node tags and checks messages with it
   image: auv-swarm:local
   init: true            # forward signals and reap children
   restart: "no"

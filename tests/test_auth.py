@@ -94,3 +94,28 @@ def test_key_file_is_private_and_checked(tmp_path):
 )
 def test_who_may_send_what(sender: int, kind: str, ok: bool):
     assert may_send(sender, kind) is ok
+
+
+def test_an_authenticated_simulation_gives_the_same_result():
+    """The in-process runner with tags on runs the same code path as a live swarm."""
+    from swarm.mission.paths import CONFIGS
+    from swarm.mission.scenario import load_scenario
+    from swarm.sim.runner import InProcessRun
+
+    loaded = load_scenario(CONFIGS / "table5.toml")
+    plain = InProcessRun(loaded, "proposed", 3, 30.0).run().to_json()
+    run = InProcessRun(loaded, "proposed", 3, 30.0, authenticate=True)
+    tagged = run.run().to_json()
+    for r in (plain, tagged):
+        r.pop("wall_time_s")
+    assert tagged == plain and tagged["leaders"]  # failures at 20 and 25 s, a re-election
+    assert not tagged["dropped"]  # nothing refused: every message carried a good tag
+    from agents.messages import Command
+
+    sealed = run.hosts[1].codec.encode(Command(1, 0.0, 0.0), 1, 99)
+    receiver = run.world_host.codec
+    assert receiver.decode(sealed) is not None
+    assert receiver.decode(sealed) is None  # the same bytes twice: a replay
+    assert receiver.dropped["replayed"] == 1
+    assert receiver.decode(sealed[:-1] + bytes([sealed[-1] ^ 1])) is None
+    assert receiver.dropped["bad_tag"] == 1

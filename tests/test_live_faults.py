@@ -88,7 +88,9 @@ def test_garbage_on_every_key_partition_and_heal(tmp_path):
             for key in _keys(sw.name, ids):
                 for g in garbage if round_ == 0 else garbage[:-1]:  # the 300 kB one once
                     session.put(key, g)
-        kinds = ("malformed", "foreign", "unknown_kind", "invalid", "oversized")
+        # The swarm is authenticated: garbage fails its tag (or is too big to hash) before
+        # the codec's own checks, which tests/test_codec.py covers kind by kind.
+        kinds = ("bad_tag", "oversized")
 
         def every_kind_counted() -> bool:
             nodes = sw.watcher.nodes()

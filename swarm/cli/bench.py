@@ -60,6 +60,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="live: override a scenario key for the benchmarked swarm",
     )
     add_raft_state_option(b)
+    b.add_argument(
+        "--auth",
+        action="store_true",
+        help="sim: tag and check every message as a live swarm does (to measure the cost)",
+    )
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=run)
 
@@ -86,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
             repeats=3 if args.repeats is None else args.repeats,
             scale_until_s=args.until,
             progress=not args.json and sys.stderr.isatty(),
+            authenticate=args.auth,
         )
         print(json.dumps(result) if args.json else format_sim_bench(result))
         return 0

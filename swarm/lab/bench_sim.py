@@ -33,6 +33,7 @@ def measure(
     seed: int | None,
     until_s: float | None,
     repeats: int,
+    authenticate: bool = False,
 ) -> dict[str, Any]:
     """Median real-time factor of `repeats` identical runs, with what they simulated."""
     rtfs: list[float] = []
@@ -43,7 +44,7 @@ def measure(
     outcome = ""
     for _ in range(max(1, repeats)):
         t0 = time.perf_counter()
-        run = InProcessRun(loaded, method, seed, until_s)
+        run = InProcessRun(loaded, method, seed, until_s, authenticate=authenticate)
         t1 = time.perf_counter()
         c1 = time.process_time()
         res = run.run()
@@ -76,6 +77,7 @@ def run_sim_bench(
     method: str = "proposed",
     progress: bool = False,
     scenario_until_s: float | None = None,
+    authenticate: bool = False,
 ) -> dict[str, Any]:
     """The benchmark's JSON: {"scenarios": {name: {...}}, "scale": [{"auvs": n, ...}]}.
 
@@ -90,18 +92,21 @@ def run_sim_bench(
         "method": method,
         "repeats": repeats,
         "scale_until_s": scale_until_s,
+        "authenticate": authenticate,
         "scenarios": {},
         "scale": [],
     }
     for name in scenarios:
         say(f"{name} ...")
         loaded = load_scenario(CONFIGS / f"{name}.toml")
-        out["scenarios"][name] = measure(loaded, method, None, scenario_until_s, repeats)
+        out["scenarios"][name] = measure(
+            loaded, method, None, scenario_until_s, repeats, authenticate
+        )
         say(f"{name}: {out['scenarios'][name]['realtime_factor']}x")
     for n in auvs:
         say(f"{n} AUVs ...")
         loaded = load_scaled(CONFIGS / "table1.toml", n)
-        row = measure(loaded, method, None, scale_until_s, repeats)
+        row = measure(loaded, method, None, scale_until_s, repeats, authenticate)
         out["scale"].append({"auvs": n, **row})
         say(f"{n} AUVs: {row['realtime_factor']}x")
     return out

@@ -46,6 +46,7 @@ from agents.messages import Observation
 from swarm.live.common import (
     EXIT_VEHICLE_FAILED,
     Lifetime,
+    load_auth,
     load_for_node,
     node_seed,
     parse_partition,
@@ -56,8 +57,8 @@ from swarm.live.raft_store import RaftStore, StateFileError, state_file_path
 from swarm.mission.hosts import AuvHost
 from swarm.mission.paths import runtime_dir
 from swarm.mission.wiring import agent_params
+from swarm.net.authcodec import make_codec
 from swarm.net.bus import WORLD_ID, Handler, Keys
-from swarm.net.codec import Codec
 from swarm.net.faults import FaultModel
 from swarm.net.messages import (
     OPERATOR_ID,
@@ -178,8 +179,10 @@ class AuvNode:
             speed=self.speed,
             keys=self.keys,
         )
-        self.codec = Codec(opts.swarm)
-        self._tap_codec = Codec(opts.swarm)  # decodes obs for the clock; the host counts drops
+        self.auth = load_auth(opts, f"AUV{self.id}")
+        self.codec = make_codec(opts.swarm, self.auth)
+        # decodes obs for the clock (its own replay window); the host counts drops
+        self._tap_codec = make_codec(opts.swarm, self.auth)
         self.host_obs_handler: Handler | None = None
         self.host: AuvHost | None = None
         self.nonces: set[int] = set()
@@ -236,8 +239,14 @@ class AuvNode:
 
     # --- inputs ------------------------------------------------------------------------
     def _on_obs(self, key: str, payload: bytes) -> None:
-        codec = self._tap_codec if self.host is not None else self.codec
-        r = codec.decode(payload)
+        # The clock's own codec (and replay window): the host decodes the same payload again
+        # and counts what it drops; before there is a host, the tap's drops count instead.
+        r = self._tap_codec.decode(payload)
+        tap = self._tap_codec.dropped
+        if tap:
+            if self.host is None:
+                self.codec.dropped.update(tap)
+            tap.clear()
         if r is not None and r.sender == WORLD_ID and isinstance(r.msg, Observation):
             if r.msg.t < 0.0 or not self.clock.observe(r.msg.t):
                 self._count("clock_jump")

@@ -14,13 +14,16 @@ import asyncio
 import contextlib
 import os
 import signal
+import sys
 import tomllib
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from swarm.live.options import RAFT_STATE_MODES, NodeOptions
 from swarm.mission.scenario import LoadedScenario, load_scenario
+from swarm.net.auth import KEY_BYTES, SwarmAuth, SwarmKeyError
 
 EXIT_OK = 0
 EXIT_VEHICLE_FAILED = 3  # an AUV node whose vehicle failed per the scenario; not a crash
@@ -29,6 +32,14 @@ EXIT_VEHICLE_FAILED = 3  # an AUV node whose vehicle failed per the scenario; no
 def add_node_options(p: argparse.ArgumentParser, methods: list[str]) -> None:
     """Options shared by `swarm node world`, `swarm node auv` (and passed on by launch)."""
     p.add_argument("scenario", help="scenario file, e.g. configs/table1.toml")
+    p.add_argument(
+        "--key-file",
+        default=None,
+        metavar="PATH",
+        help="the swarm's 32-byte key (64 hex digits, mode 0600): every message is tagged"
+        " and checked with it; `swarm launch` makes one per swarm. Without it, $SWARM_KEY (64 hex"
+        " digits) is used; without either, messages are not authenticated (warned at start)",
+    )
     p.add_argument("--method", choices=methods, default=None, help="hunting method")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
     p.add_argument(
@@ -126,6 +137,30 @@ def parse_partition(text: str) -> tuple[tuple[int, ...], ...]:
 def load_for_node(opts: NodeOptions) -> LoadedScenario:
     """The node's scenario with its --set overrides applied."""
     return load_scenario(opts.scenario, parse_overrides(list(opts.overrides)) or None)
+
+
+KEY_ENV = "SWARM_KEY"  # the swarm's key as 64 hex digits, for containers (an env file)
+
+
+def load_auth(opts: NodeOptions, who: str) -> SwarmAuth | None:
+    """The swarm's key from --key-file, else $SWARM_KEY; without either, say that nothing
+    is checked. A bad key is a ValueError (one line, exit 2)."""
+    if opts.key_file is not None:
+        return SwarmAuth.from_file(Path(opts.key_file))
+    text = os.environ.get(KEY_ENV, "").strip()
+    if text:
+        try:
+            key = bytes.fromhex(text)
+        except ValueError:
+            key = b""
+        if len(key) != KEY_BYTES:
+            raise SwarmKeyError(f"${KEY_ENV}: expected {2 * KEY_BYTES} hex digits (a 32-byte key)")
+        return SwarmAuth(key)
+    print(
+        f"{who}: no --key-file and no ${KEY_ENV}: messages are neither tagged nor checked",
+        file=sys.stderr,
+    )
+    return None
 
 
 def node_seed(seed: int, node: int, salt: int) -> int:

@@ -37,6 +37,7 @@ class NodeOptions:
     partition: str | None = None  # "1,2|3,4,5"
     overrides: tuple[str, ...] = ()  # KEY=VALUE scenario overrides (--set)
     parent_fd: int | None = None  # read end of the launcher's lifetime pipe
+    key_file: str | None = None  # the swarm's key; None: messages are not authenticated
 
     def __post_init__(self) -> None:
         if not (self.speed > 0 and math.isfinite(self.speed)):

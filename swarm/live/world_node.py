@@ -40,6 +40,7 @@ from typing import Any, Protocol
 from agents.methods import get_method
 from swarm.live.common import (
     Lifetime,
+    load_auth,
     load_for_node,
     node_seed,
     parse_partition,
@@ -49,11 +50,10 @@ from swarm.live.options import WorldOptions
 from swarm.mission.hosts import WorldHost
 from swarm.mission.supervisor import MissionSupervisor, outcome_of
 from swarm.mission.wiring import world_setup
+from swarm.net.authcodec import make_codec
 from swarm.net.bus import WORLD_ID, Keys
-from swarm.net.codec import Codec
 from swarm.net.faults import FaultModel
 from swarm.net.messages import (
-    OPERATOR_ID,
     FailNotice,
     MissionResult,
     Netem,
@@ -125,7 +125,7 @@ class WorldNode:
             speed=self.speed,
             keys=self.keys,
         )
-        self.codec = Codec(opts.swarm)
+        self.codec = make_codec(opts.swarm, load_auth(opts, "world"))
         self.host = WorldHost(self.world, self.bus, self.codec, self.keys)
         self.bus.subscribe(self.keys.control("netem"), self._on_netem)
         self.bus.on_peer_lost = self._on_peer_lost
@@ -346,7 +346,7 @@ class WorldNode:
             msg = netem_of_event(ev, (os.getpid() << 20) + self.seq)
             self.nonces.add(msg.nonce)
             apply_netem(self.faults, msg)
-            self.bus.publish(self.keys.control("netem"), self.codec.encode(msg, OPERATOR_ID, 0))
+            self.bus.publish(self.keys.control("netem"), self.codec.encode(msg, WORLD_ID, 0))
             self._viz_note("fault", f"scheduled: {describe_netem(msg)}")
 
     # --- viewer hook -------------------------------------------------------------------

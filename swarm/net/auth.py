@@ -130,3 +130,23 @@ class Verifier:
             return False
         self._seen[sender] = (boot, high, bits | 1 << back)
         return True
+
+
+class SwarmAuth:
+    """One process's authentication: its sealer (shared by all its codecs) and the key.
+
+    Each codec of the process seals through the one `Sealer`, so the process has one
+    counter, and verifies through a `Verifier` of its own, so each receiving path
+    keeps its own replay window.
+    """
+
+    def __init__(self, key: bytes, boot: int | None = None) -> None:
+        self.key = key
+        self.sealer = Sealer(key, boot)
+
+    @classmethod
+    def from_file(cls, path: Path) -> SwarmAuth:
+        return cls(read_key(path))
+
+    def verifier(self) -> Verifier:
+        return Verifier(self.key)

@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from swarm.live.common import parse_partition
+from swarm.net.auth import SwarmAuth, SwarmKeyError
+from swarm.net.authcodec import make_codec
 from swarm.net.bus import Keys
-from swarm.net.codec import Codec
 from swarm.net.faults import LinkFaults
 from swarm.net.messages import (
     OPERATOR_ID,
@@ -45,13 +46,24 @@ def find(swarm: str | None) -> dict[str, Any]:
         raise OpsError(str(e)) from None
 
 
+def auth_of(entry: dict[str, Any]) -> SwarmAuth | None:
+    """The swarm's key from the file its launcher wrote (None: an unauthenticated swarm)."""
+    path = entry.get("key_file")
+    if not path:
+        return None
+    try:
+        return SwarmAuth.from_file(Path(path))
+    except SwarmKeyError as e:
+        raise OpsError(str(e)) from None
+
+
 class SwarmClient:
     """A short-lived listener/publisher on one swarm's mesh."""
 
     def __init__(self, entry: dict[str, Any], loop: asyncio.AbstractEventLoop) -> None:
         self.entry = entry
         self.keys = Keys(entry["swarm"])
-        self.codec = Codec(entry["swarm"])
+        self.codec = make_codec(entry["swarm"], auth_of(entry))
         self.session = open_session([], registry.endpoints(entry))
         self.bus = ZenohBus(self.session, OPERATOR_ID, loop, None, keys=self.keys, token=False)
         self.nodes: dict[int, NodeStatus] = {}
@@ -187,9 +199,11 @@ def format_status(s: dict[str, Any]) -> str:
     if w is not None:
         err = w["encirclement_error_m"]
         enc = f"{err:.1f} m" if err is not None else "-"
+        wdrops = ", ".join(f"{k} {v}" for k, v in w.get("dropped", {}).items()) or "-"
         lines.append(
             f"  world   pid {w['pid']:<7} {'alive' if w['alive'] else 'DOWN ':<6} "
             f"encirclement {enc}{'  done: ' + w['outcome'] if w['done'] else ''}"
+            f"  dropped {wdrops}"
         )
     for aid, n in s["nodes"].items():
         pose = n["pose"]

@@ -26,12 +26,13 @@ from swarm.live.common import parse_overrides, parse_partition
 from swarm.live.raft_store import clear_state_files
 from swarm.mission.paths import resolve_scenario, runtime_dir
 from swarm.mission.scenario import load_scenario
+from swarm.net.auth import SwarmAuth, generate_key, write_key
 from swarm.net.bus import Keys
 from swarm.ops import registry
 from swarm.ops.console import Console
 from swarm.ops.monitor import Monitor, View
 from swarm.ops.options import LaunchOptions
-from swarm.ops.plan import endpoint, plan_launch
+from swarm.ops.plan import endpoint, key_file_path, plan_launch
 from swarm.ops.supervisor import Supervisor
 
 __all__ = ["LaunchError", "Launcher", "View", "endpoint", "free_ports", "run_launch"]
@@ -94,6 +95,11 @@ class Launcher:
         self.logdir = runtime_dir() / self.swarm
         self.logdir.mkdir(mode=0o700, exist_ok=True)
         clear_state_files(self.logdir)  # a new launch is a new cluster: every AUV starts at term 0
+        # A fresh key per launch, handed to the children as a private file (never argv).
+        self.auth = SwarmAuth(generate_key())
+        self.key_file = key_file_path(self.logdir)
+        self.key_file.unlink(missing_ok=True)
+        write_key(self.key_file, self.auth.key)
         self.plan = plan_launch(
             opts,
             self.loaded,
@@ -104,7 +110,7 @@ class Launcher:
         )
         self.view = View()
         self.console = Console(self.view, quiet=opts.quiet, as_json=opts.json)
-        self.monitor = Monitor(self.keys, self.ids, self.view, self.console.event)
+        self.monitor = Monitor(self.keys, self.ids, self.view, self.console.event, self.auth)
         self.supervisor = Supervisor(self.plan.children, self.console.event)
         self.stop_reason = ""
         self.exit_code = 0
@@ -128,6 +134,7 @@ class Launcher:
                     "auv": {str(c.node): c.pid for c in children.values() if c.name != "world"},
                 },
                 "logs": str(self.logdir),
+                "key_file": str(self.key_file),
             }
         )
 

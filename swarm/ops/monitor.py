@@ -14,8 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from swarm.net.auth import SwarmAuth
+from swarm.net.authcodec import make_codec
 from swarm.net.bus import Keys
-from swarm.net.codec import Codec
 from swarm.net.faults import FaultModel
 from swarm.net.messages import (
     OPERATOR_ID,
@@ -49,13 +50,18 @@ class Monitor:
     """Fills a `View` from the bus; tells fault changes and new leaders through `on_event`."""
 
     def __init__(
-        self, keys: Keys, ids: list[int], view: View, on_event: Callable[[str], None]
+        self,
+        keys: Keys,
+        ids: list[int],
+        view: View,
+        on_event: Callable[[str], None],
+        auth: SwarmAuth | None = None,
     ) -> None:
         self.keys = keys
         self.ids = ids
         self.view = view
         self.on_event = on_event
-        self.codec = Codec(keys.swarm)
+        self.codec = make_codec(keys.swarm, auth)
         self.session: Any = None
         self.bus: ZenohBus | None = None
         self._last_leader: tuple[int, int] | None = None

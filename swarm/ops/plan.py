@@ -45,6 +45,11 @@ class LaunchPlan:
     result_file: Path  # where the world writes the mission's result
 
 
+def key_file_path(logdir: Path) -> Path:
+    """The swarm's key, in its run directory (0700), readable by its owner only."""
+    return logdir / "swarm.key"
+
+
 def plan_launch(
     opts: LaunchOptions,
     loaded: LoadedScenario,
@@ -60,6 +65,7 @@ def plan_launch(
     auv_eps = {a: endpoint(p) for a, p in zip(ids, ports[2:], strict=True)}
     every = [eps["launcher"], eps["world"], *auv_eps.values()]
     common = _common_argv(opts, loaded.path, swarm)
+    common += ["--key-file", str(key_file_path(logdir))]
     result_file = logdir / "result.json"
 
     def connects(own: str) -> list[str]:

@@ -17,6 +17,7 @@ gives the same result bit for bit; only `wall_time_s` differs between runs.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -31,6 +32,8 @@ from swarm.mission.scenario import LoadedScenario
 from swarm.mission.supervisor import MissionSupervisor, collision_ids
 from swarm.mission.trace import Trace
 from swarm.mission.wiring import agent_params, world_setup
+from swarm.net.auth import SwarmAuth
+from swarm.net.authcodec import AuthenticatedCodec, make_codec
 from swarm.net.bus import WORLD_ID, Keys
 from swarm.net.codec import Codec, DecodeCache
 from swarm.net.faults import FaultModel
@@ -89,7 +92,10 @@ class InProcessRun:
         swarm_id: str = "sim",
         publish_plans: bool = False,
         trace_every: int | None = None,
+        authenticate: bool = False,
     ) -> None:
+        """`authenticate` tags and checks every message as a live swarm does (one key for
+        the run, one sealer per node); results are the same, only slower."""
         s = loaded.config
         self.loaded = loaded
         self.method = method or s.method
@@ -105,9 +111,13 @@ class InProcessRun:
         self.world = World(world_setup(loaded, self.seed))
         # One decode per publication, shared by its receivers (each still counts its drops).
         self.decode_cache = DecodeCache()
-        self.world_host = WorldHost(
-            self.world, self.hub.bus(WORLD_ID), Codec(swarm_id, cache=self.decode_cache), self.keys
-        )
+        key = hashlib.sha256(f"sim key {self.seed}".encode()).digest() if authenticate else None
+
+        def codec() -> Codec | AuthenticatedCodec:
+            auth = SwarmAuth(key, boot=1) if key is not None else None
+            return make_codec(swarm_id, auth, cache=self.decode_cache)
+
+        self.world_host = WorldHost(self.world, self.hub.bus(WORLD_ID), codec(), self.keys)
         self.hosts: dict[int, AuvHost] = {}
         for a in s.auvs:
             agent = AuvAgent(
@@ -116,7 +126,7 @@ class InProcessRun:
             self.hosts[a.id] = AuvHost(
                 agent,
                 self.hub.bus(a.id),
-                Codec(swarm_id, cache=self.decode_cache),
+                codec(),
                 self.keys,
                 self._clock,
             )
