@@ -17,8 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.lstsq import lstsq_solution
-
 
 @dataclass(frozen=True)
 class TargetEstimate:
@@ -99,7 +97,7 @@ class TargetTrack:
         rhs = np.empty((n, 2))
         np.multiply(x, sq, out=rhs[:, 0])
         np.multiply(y, sq, out=rhs[:, 1])
-        coef = lstsq_solution(design, rhs)
+        coef = np.linalg.lstsq(design, rhs, rcond=None)[0]
         (px, py), (vx, vy) = coef
         speed = float(np.hypot(vx, vy))
         if self.max_speed is not None and speed > self.max_speed > 0:

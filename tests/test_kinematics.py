@@ -98,3 +98,23 @@ def test_rollout_matches_repeated_steps_and_respects_limits(v0, w0, vc, wc):
         assert abs(vs[0, k] - prev_v) <= LIM.a_max * 0.1 + 1e-9
         assert abs(ws[0, k] - prev_w) <= LIM.alpha_max * 0.1 + 1e-9
         prev_v, prev_w = vs[0, k], ws[0, k]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    xy=st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)),
+    phi_v_w=st.tuples(st.floats(-10, 10), st.floats(0, 3), st.floats(-2, 2)),
+    cmd=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
+    limits=st.builds(
+        VehicleLimits, st.floats(0.1, 5), st.floats(0.1, 3), st.floats(0.01, 2), st.floats(0.01, 2)
+    ),
+    dt=st.floats(0.01, 1.0),
+)
+def test_step_on_plain_floats_equals_a_one_vehicle_array(xy, phi_v_w, cmd, limits, dt):
+    """The world steps its target with `step` on plain floats: the same bits as an array."""
+    args = (*xy, *phi_v_w, *cmd)
+    scalar = step(*args, limits, dt)
+    array = step(*(np.array([a]) for a in args), limits, dt)
+    for s, a in zip(scalar, array, strict=True):
+        assert np.ndim(s) == 0 and float(s) == a[0]
+        assert math.copysign(1.0, s) == math.copysign(1.0, a[0])  # signed zeros too

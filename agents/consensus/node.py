@@ -75,7 +75,6 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,6 +91,7 @@ from agents.consensus.messages import (
     VoteResponse,
 )
 from agents.task import TaskState
+from world.random_stream import uniforms
 
 FOLLOWER = "follower"
 CANDIDATE = "candidate"
@@ -106,17 +106,6 @@ class Envelope:
 
     to: int | None
     msg: Message
-
-
-def _uniforms(rng: np.random.Generator) -> Iterator[float]:
-    """Endless uniform [0, 1) draws, fetched from the Generator in blocks.
-
-    A scalar Generator call costs about a microsecond and timers are redrawn
-    on every heartbeat; blocks keep the chaos harness fast. Same seed, same
-    sequence.
-    """
-    while True:
-        yield from rng.random(256).tolist()
 
 
 class RaftNode:
@@ -145,7 +134,7 @@ class RaftNode:
         self._quorum = len(members) // 2 + 1
         self._cfg = config if config is not None else ConsensusConfig()
         # Mix the node id in: hosts often hand every node the scenario's seed.
-        self._rand = _uniforms(np.random.default_rng((seed, node_id))).__next__
+        self._rand = uniforms(np.random.default_rng((seed, node_id))).__next__
         self._lease_on = self._cfg.prevote or self._cfg.check_quorum
         self._handlers = {
             PreVoteRequest: self._on_prevote_request,

@@ -31,7 +31,6 @@ import numpy as np
 from numpy.polynomial import polynomial as npoly
 from numpy.typing import ArrayLike, NDArray
 
-from agents.lstsq import lstsq_solution
 from world.params import param
 
 Array = NDArray[np.float64]
@@ -229,7 +228,7 @@ def _lstsq_poly(u: Array, z: Array, degree: int, a: Array | None = None) -> Arra
     """Least-squares polynomial coefficients; `a` is the design matrix if already built."""
     if a is None:
         a = np.vander(u, degree + 1, increasing=True)
-    return lstsq_solution(a, z)
+    return np.linalg.lstsq(a, z, rcond=None)[0]
 
 
 def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[float, int]:

@@ -29,13 +29,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from world.params import param
+from world.random_stream import uniforms
 
 ACTIONS = ("partition", "heal", "crash", "restart", "link")
 
@@ -82,17 +83,11 @@ class LinkFaults:
                 raise ValueError(f"{f.name}: expected a value between {lo:g} and {hi:g}, got {v!r}")
 
 
-def _uniforms(rng: np.random.Generator) -> Iterator[float]:
-    """Endless uniform [0, 1) draws, fetched from the Generator in blocks (scalars are slow)."""
-    while True:
-        yield from rng.random(1024).tolist()
-
-
 class FaultModel:
     """Per-link faults, partitions and crashed nodes, with one seeded random stream."""
 
     def __init__(self, seed: int, default: LinkFaults | None = None) -> None:
-        self._u = _uniforms(np.random.default_rng(seed)).__next__
+        self._u = uniforms(np.random.default_rng(seed)).__next__
         self._default = default if default is not None else LinkFaults()
         self._links: dict[tuple[int, int], LinkFaults] = {}
         self._group: dict[int, int] = {}
