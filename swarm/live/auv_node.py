@@ -158,6 +158,7 @@ class AuvNode:
         self.speed = float(opts.speed)  # validated by the options
         method = opts.method or s.method
         params = agent_params(s, self.id, method, self.seed, publish_plan=opts.plans)
+        self.auth = load_auth(opts, f"AUV{self.id}")  # a bad key stops us before anything opens
         self.store = self._open_store(opts)
         hard_state, lost_state = self._restore(opts)
         self.agent = AuvAgent(params, loaded.chart, hard_state=hard_state, lost_state=lost_state)
@@ -179,7 +180,6 @@ class AuvNode:
             speed=self.speed,
             keys=self.keys,
         )
-        self.auth = load_auth(opts, f"AUV{self.id}")
         self.codec = make_codec(opts.swarm, self.auth)
         # decodes obs for the clock (its own replay window); the host counts drops
         self._tap_codec = make_codec(opts.swarm, self.auth)

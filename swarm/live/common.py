@@ -23,7 +23,7 @@ import numpy as np
 
 from swarm.live.options import RAFT_STATE_MODES, NodeOptions
 from swarm.mission.scenario import LoadedScenario, load_scenario
-from swarm.net.auth import KEY_BYTES, SwarmAuth, SwarmKeyError
+from swarm.net.auth import SwarmAuth, parse_key
 
 EXIT_OK = 0
 EXIT_VEHICLE_FAILED = 3  # an AUV node whose vehicle failed per the scenario; not a crash
@@ -149,13 +149,7 @@ def load_auth(opts: NodeOptions, who: str) -> SwarmAuth | None:
         return SwarmAuth.from_file(Path(opts.key_file))
     text = os.environ.get(KEY_ENV, "").strip()
     if text:
-        try:
-            key = bytes.fromhex(text)
-        except ValueError:
-            key = b""
-        if len(key) != KEY_BYTES:
-            raise SwarmKeyError(f"${KEY_ENV}: expected {2 * KEY_BYTES} hex digits (a 32-byte key)")
-        return SwarmAuth(key)
+        return SwarmAuth(parse_key(text, f"${KEY_ENV}"))
     print(
         f"{who}: no --key-file and no ${KEY_ENV}: messages are neither tagged nor checked",
         file=sys.stderr,

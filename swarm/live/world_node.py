@@ -115,6 +115,7 @@ class WorldNode:
         )
         if opts.partition:
             self.faults.partition(parse_partition(opts.partition))
+        auth = load_auth(opts, "world")  # a bad key stops the node before anything opens
         self.session = open_session(opts.listen, opts.connect, mode=opts.zenoh_mode)
         self.bus = ZenohBus(
             self.session,
@@ -125,7 +126,7 @@ class WorldNode:
             speed=self.speed,
             keys=self.keys,
         )
-        self.codec = make_codec(opts.swarm, load_auth(opts, "world"))
+        self.codec = make_codec(opts.swarm, auth)
         self.host = WorldHost(self.world, self.bus, self.codec, self.keys)
         self.bus.subscribe(self.keys.control("netem"), self._on_netem)
         self.bus.on_peer_lost = self._on_peer_lost

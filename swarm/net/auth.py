@@ -63,12 +63,17 @@ def read_key(path: Path) -> bytes:
         raise SwarmKeyError(f"{path}: cannot read the swarm key: {e}") from e
     if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise SwarmKeyError(f"{path}: the swarm key must be readable by its owner only (chmod 600)")
+    return parse_key(text, str(path))
+
+
+def parse_key(text: str, where: str) -> bytes:
+    """A key written as 64 hex digits; SwarmKeyError naming `where` otherwise."""
     try:
-        key = bytes.fromhex(text)
+        key = bytes.fromhex(text.strip())
     except ValueError:
         key = b""
     if len(key) != KEY_BYTES:
-        raise SwarmKeyError(f"{path}: expected {2 * KEY_BYTES} hex digits (a 32-byte key)")
+        raise SwarmKeyError(f"{where}: expected {2 * KEY_BYTES} hex digits (a 32-byte key)")
     return key
 
 
