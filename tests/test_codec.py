@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import types
+import typing
+from typing import Any
+
 import msgpack
 import pytest
 from hypothesis import given, settings
@@ -10,7 +16,15 @@ from hypothesis import strategies as st
 from agents.consensus import Heartbeat, VoteRequest
 from agents.messages import AuvState, Command, Contact, Observation
 from agents.task import TaskState
-from swarm.net.codec import MAX_PAYLOAD_BYTES, SCHEMA_VERSION, Codec
+from swarm.net.codec import (
+    MAX_INT,
+    MAX_PAYLOAD_BYTES,
+    MAX_SEQUENCE,
+    MAX_STRING,
+    SCHEMA_VERSION,
+    Codec,
+    default_message_types,
+)
 
 
 @pytest.fixture
@@ -120,3 +134,123 @@ def test_ints_beyond_two_to_the_53_are_not_encoded(codec):
         codec.encode(Heartbeat(2**53 + 1, 2, 2, 1, 1, None), 2, 1)
     with pytest.raises(ValueError, match="range"):
         codec.encode(VoteRequest(1, 2, 0, 0), 2, 2**53 + 1)
+
+
+# --- every message kind, driven by its annotations -----------------------------------
+MESSAGE_TYPES = default_message_types()
+
+
+def _optional_inner(tp: Any) -> Any | None:
+    if typing.get_origin(tp) in (types.UnionType, typing.Union):
+        return next(a for a in typing.get_args(tp) if a is not type(None))
+    return None
+
+
+def _is_var_tuple(tp: Any) -> bool:
+    args = typing.get_args(tp)
+    return typing.get_origin(tp) is tuple and len(args) == 2 and args[1] is Ellipsis
+
+
+def messages_of(tp: Any) -> st.SearchStrategy:
+    """Any value of wire type `tp` the codec must carry (ints within MAX_INT, finite floats)."""
+    if tp is int:
+        return st.integers(-MAX_INT, MAX_INT)
+    if tp is float:
+        return st.floats(allow_nan=False, allow_infinity=False) | st.sampled_from([0.0, -0.0])
+    if tp is bool:
+        return st.booleans()
+    if tp is str:
+        return st.text(max_size=12) | st.just("x" * MAX_STRING)
+    inner = _optional_inner(tp)
+    if inner is not None:
+        return st.none() | messages_of(inner)
+    if _is_var_tuple(tp):
+        return st.lists(messages_of(typing.get_args(tp)[0]), max_size=4).map(tuple)
+    if typing.get_origin(tp) is tuple:
+        return st.tuples(*map(messages_of, typing.get_args(tp)))
+    hints = typing.get_type_hints(tp)
+    fields = [messages_of(hints[f.name]) for f in dataclasses.fields(tp)]
+    return st.tuples(*fields).map(lambda values: tp(*values))
+
+
+# Invalid values for a primitive wire type: wrong types, non-finite floats, out-of-range ints.
+_BAD = {
+    int: [True, 1.5, MAX_INT + 1, -MAX_INT - 1, 2**64 - 1, "1"],
+    float: [math.nan, math.inf, -math.inf, True, "1.0"],
+    bool: [1, 0, 1.0, "true"],
+    str: [1, 1.5, "x" * (MAX_STRING + 1)],
+}
+
+
+def _not_a(tp: Any) -> Any:
+    """A value of the wrong kind altogether for `tp` (None excepted: it may be optional)."""
+    inner = _optional_inner(tp)
+    if inner is not None:
+        return _not_a(inner)
+    return 1 if tp in (str, bool) else "x"
+
+
+def _corrupt(data: st.DataObject, tp: Any, v: Any) -> Any:
+    """The wire value `v` of type `tp` with one part made invalid."""
+    if tp in _BAD:
+        return data.draw(st.sampled_from(_BAD[tp]))
+    inner = _optional_inner(tp)
+    if inner is not None:
+        return _not_a(inner) if v is None else _corrupt(data, inner, v)
+    if _is_var_tuple(tp):
+        item = typing.get_args(tp)[0]
+        if not v or data.draw(st.booleans()):
+            fits = v and len(msgpack.packb(v[0])) * (MAX_SEQUENCE + 1) < MAX_PAYLOAD_BYTES // 2
+            too_long = [[v[0]] * (MAX_SEQUENCE + 1)] if fits else []
+            return data.draw(st.sampled_from(["x", [*v, _not_a(item)], *too_long]))
+        i = data.draw(st.integers(0, len(v) - 1))
+        return [*v[:i], _corrupt(data, item, v[i]), *v[i + 1 :]]
+    if typing.get_origin(tp) is tuple:
+        items = typing.get_args(tp)
+        wrong_count = [v[:-1], [*v, v[0]], "x"]
+    else:  # a message: its fields as a list, trailing ones with defaults may be left out
+        hints = typing.get_type_hints(tp)
+        fields = dataclasses.fields(tp)
+        items = [hints[f.name] for f in fields]
+        required = sum(f.default is dataclasses.MISSING for f in fields)
+        wrong_count = [*([v[: required - 1]] if required else []), [*v, 0], "x"]
+    if data.draw(st.integers(0, 2)) == 0:
+        return data.draw(st.sampled_from(wrong_count))
+    i = data.draw(st.integers(0, len(items) - 1))
+    return [*v[:i], _corrupt(data, items[i], v[i]), *v[i + 1 :]]
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(MESSAGE_TYPES).flatmap(messages_of))
+def test_every_message_kind_round_trips_to_the_same_bytes(msg):
+    c = Codec("s1")
+    data = c.encode(msg, sender=3, seq=7)
+    r = c.decode(data)
+    assert r is not None and r.msg == msg and (r.kind, r.sender, r.seq) == (msg.KIND, 3, 7)
+    assert c.encode(r.msg, sender=3, seq=7) == data
+
+
+@settings(max_examples=600, deadline=None)
+@given(st.sampled_from(MESSAGE_TYPES).flatmap(messages_of), st.data())
+def test_every_message_kind_drops_an_invalid_part(msg, data):
+    """Wrong types, non-finite floats, ints beyond 2**53, wrong counts anywhere: dropped."""
+    c = Codec("s1")
+    body = msgpack.unpackb(c.encode(msg, sender=1, seq=1))[5]
+    bad = _corrupt(data, type(msg), body)
+    assert c.decode(envelope(msg.KIND, bad)) is None
+    assert dict(c.dropped) == {"invalid": 1}
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.sampled_from(MESSAGE_TYPES).flatmap(messages_of), st.data())
+def test_every_message_kind_refuses_to_encode_an_out_of_range_int(msg, data):
+    hints = typing.get_type_hints(type(msg))
+    ints = [f.name for f in dataclasses.fields(msg) if hints[f.name] is int]
+    if not ints:
+        return
+    name = data.draw(st.sampled_from(ints))
+    big = dataclasses.replace(
+        msg, **{name: data.draw(st.sampled_from([MAX_INT + 1, -MAX_INT - 1]))}
+    )
+    with pytest.raises(ValueError, match="range"):
+        Codec("s1").encode(big, sender=1, seq=1)

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from world.kinematics import VehicleLimits, rollout, step
+from world.kinematics import VehicleLimits, rollout, step, step_one
 
 LIM = VehicleLimits()
 
@@ -100,7 +100,7 @@ def test_rollout_matches_repeated_steps_and_respects_limits(v0, w0, vc, wc):
         prev_v, prev_w = vs[0, k], ws[0, k]
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=500, deadline=None)
 @given(
     xy=st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)),
     phi_v_w=st.tuples(st.floats(-10, 10), st.floats(0, 3), st.floats(-2, 2)),
@@ -110,11 +110,11 @@ def test_rollout_matches_repeated_steps_and_respects_limits(v0, w0, vc, wc):
     ),
     dt=st.floats(0.01, 1.0),
 )
-def test_step_on_plain_floats_equals_a_one_vehicle_array(xy, phi_v_w, cmd, limits, dt):
-    """The world steps its target with `step` on plain floats: the same bits as an array."""
+def test_step_one_equals_step_on_a_one_vehicle_array(xy, phi_v_w, cmd, limits, dt):
+    """The world steps its target with `step_one`: the same bits as `step` on an array."""
     args = (*xy, *phi_v_w, *cmd)
-    scalar = step(*args, limits, dt)
+    one = step_one(*args, limits, dt)
     array = step(*(np.array([a]) for a in args), limits, dt)
-    for s, a in zip(scalar, array, strict=True):
-        assert np.ndim(s) == 0 and float(s) == a[0]
-        assert math.copysign(1.0, s) == math.copysign(1.0, a[0])  # signed zeros too
+    for a, b in zip(one, array, strict=True):
+        assert type(a) is float and a == b[0]
+        assert math.copysign(1.0, a) == math.copysign(1.0, b[0])  # signed zeros too

@@ -15,12 +15,13 @@ what the world will integrate.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from world.geometry import wrap_angle
+from world.geometry import TWO_PI, wrap_angle
 
 Array = NDArray[np.float64]
 
@@ -85,6 +86,35 @@ def ramp(start: float, target: Array, max_change: Array) -> Array:
     """
     d = target[:, None] - start
     return start + np.sign(d) * np.minimum(np.abs(d), max_change)
+
+
+def step_one(
+    x: float,
+    y: float,
+    phi: float,
+    v: float,
+    w: float,
+    v_cmd: float,
+    w_cmd: float,
+    limits: VehicleLimits,
+    dt: float,
+) -> tuple[float, float, float, float, float]:
+    """`step` for a single vehicle in plain floats (the target): same operations, same bits.
+
+    A one-element `step` is a dozen numpy calls (about 25 us against 2 us here, a few
+    per cent of a Table 1 run); here min(max()) is np.clip's comparison (NaN and signed
+    zeros included), % is np.mod's floor modulo, and math.cos/math.sin are the C
+    library's, which numpy's float64 cos/sin call too. tests/test_kinematics.py
+    checks it against `step` on a one-vehicle array, bit for bit.
+    """
+    v_cmd = min(max(v_cmd, 0.0), limits.v_max)
+    w_cmd = min(max(w_cmd, -limits.w_max), limits.w_max)
+    dv_max = limits.a_max * dt
+    dw_max = limits.alpha_max * dt
+    v1 = min(max(v + min(max(v_cmd - v, -dv_max), dv_max), 0.0), limits.v_max)
+    w1 = min(max(w + min(max(w_cmd - w, -dw_max), dw_max), -limits.w_max), limits.w_max)
+    phi1 = math.pi - (math.pi - (phi + w1 * dt)) % TWO_PI
+    return x + v1 * math.cos(phi1) * dt, y + v1 * math.sin(phi1) * dt, phi1, v1, w1
 
 
 def command_profiles(

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from world.gridmap import GridMap
-from world.kinematics import VehicleLimits, step
+from world.kinematics import VehicleLimits, step, step_one
 from world.metrics import (
     EncirclementCriteria,
     EncirclementTracker,
@@ -101,7 +101,7 @@ class World:
             alpha_max=setup.limits.alpha_max,
         )
         self.target_ctl = TargetController(ts.behaviour, self.target_limits)
-        # The target's state in plain floats: one vehicle, stepped by `step`.
+        # The target's state in plain floats: one vehicle, stepped by `step_one`.
         self.tx, self.ty, self.tphi = float(ts.x), float(ts.y), float(ts.heading)
         self.tv, self.tw = float(ts.speed), 0.0
         self.obstacles = ObstacleField.from_specs(
@@ -240,9 +240,8 @@ class World:
                 self._obstacles_xyr(),
                 self.rng,
             )
-            self.tx, self.ty, self.tphi, self.tv, self.tw = map(
-                float,
-                step(self.tx, self.ty, self.tphi, self.tv, self.tw, tv, tw, self.target_limits, dt),
+            self.tx, self.ty, self.tphi, self.tv, self.tw = step_one(
+                self.tx, self.ty, self.tphi, self.tv, self.tw, tv, tw, self.target_limits, dt
             )
         if len(self.obstacles):
             self.obstacles.step(dt, self.rng)

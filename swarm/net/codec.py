@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import types
 import typing
 from collections import Counter
@@ -47,6 +48,7 @@ class Received:
 
 
 Converter = Callable[[Any], Any]
+_call = operator.call  # _call(f, x) is f(x): maps converters over their values
 
 
 def _int(v: Any) -> int:
@@ -108,221 +110,78 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
     if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
             enc, dec = _compile(args[0])
-            row_args = typing.get_args(args[0])
-            if (
-                typing.get_origin(args[0]) is tuple
-                and row_args
-                and all(a is float for a in row_args)
-            ):
-                return (lambda v: [enc(x) for x in v]), _generate_float_rows(len(row_args), dec)
 
             def dec_var(v: Any) -> tuple:
                 if type(v) is not list or len(v) > MAX_SEQUENCE:
                     raise WireError("expected a bounded list")
-                return tuple([dec(x) for x in v])
+                return tuple(map(dec, v))
 
-            return (lambda v: [enc(x) for x in v]), dec_var
+            return (lambda v: list(map(enc, v))), dec_var
         pairs = [_compile(a) for a in args]
         encs = tuple(e for e, _ in pairs)
-
-        def enc_fixed(v: Any) -> list:
-            return [e(x) for e, x in zip(encs, v, strict=True)]
-
         decs = tuple(d for _, d in pairs)
         arity = len(decs)
+
+        def enc_fixed(v: Any) -> list:
+            out = list(map(_call, encs, v))
+            if len(out) != arity or len(v) != arity:
+                raise ValueError(f"expected {arity} values, got {len(v)}")
+            return out
 
         def dec_fixed(v: Any) -> tuple:
             if type(v) is not list or len(v) != arity:
                 raise WireError(f"expected a list of {arity}")
-            return tuple([d(x) for d, x in zip(decs, v, strict=False)])
+            return tuple(map(_call, decs, v))
 
-        if all(a is float for a in args):
-            # All-float tuples (positions, track points) are most of the wire: msgpack
-            # gives back floats, so one pass of type checks replaces a call per item.
-            isfinite = math.isfinite
-
-            def enc_floats(v: Any) -> list:
-                out = list(map(float, v))
-                if len(out) != arity:
-                    raise ValueError(f"expected {arity} values, got {len(out)}")
-                return out
-
-            def dec_floats(v: Any) -> tuple:
-                if type(v) is not list or len(v) != arity:
-                    raise WireError(f"expected a list of {arity}")
-                for x in v:
-                    if type(x) is not float or not isfinite(x):
-                        return dec_fixed(v)  # ints to convert, or an error to raise
-                return tuple(v)
-
-            return enc_floats, dec_floats
         return enc_fixed, dec_fixed
     if dataclasses.is_dataclass(tp):
         return _compile_dataclass(tp)
     raise TypeError(f"unsupported wire type {tp!r}")
 
 
-def _generate_float_rows(arity: int, dec_row: Converter) -> Converter:
-    """Decoder of a variable-length tuple of all-float rows (tracks, point lists).
-
-    These are the bulk of the larger messages. A row of `arity` finite floats is
-    accepted inline (their sum is finite only if each is); any other row goes
-    through `dec_row`, which converts ints or raises, so the result is the same as
-    decoding every row with `dec_row`, without a call per row.
-    """
-    names = ", ".join(f"a{i}" for i in range(arity))
-    lines = [
-        "def dec(v):",
-        "    if type(v) is not list or len(v) > MAX_SEQUENCE:",
-        "        raise WireError('expected a bounded list')",
-        "    out = []",
-        "    append = out.append",
-        "    for row in v:",
-        f"        if type(row) is list and len(row) == {arity}:",
-        f"            {names}, = row",
-        f"            if {' and '.join(f'type(a{i}) is float' for i in range(arity))} and isfinite("
-        f"{' + '.join(f'a{i}' for i in range(arity))}):",
-        f"                append(({names},))",
-        "                continue",
-        "        append(dec_row(row))",
-        "    return tuple(out)",
-    ]
-    ns: dict[str, Any] = {
-        "WireError": WireError,
-        "MAX_SEQUENCE": MAX_SEQUENCE,
-        "isfinite": math.isfinite,
-        "dec_row": dec_row,
-    }
-    exec("\n".join(lines), ns)  # noqa: S102 - code built above from the arity only
-    return ns["dec"]
-
-
 _COMPILED: dict[type, tuple[Converter, Converter]] = {}
 
 
+def _field_values(names: list[str]) -> Callable[[Any], tuple]:
+    """obj -> the values of its attributes `names`, as a tuple (attrgetter gives the bare
+    value for a single name and is not defined for none)."""
+    if len(names) > 1:
+        return operator.attrgetter(*names)
+    if names:
+        get = operator.attrgetter(names[0])
+        return lambda obj: (get(obj),)
+    return lambda obj: ()
+
+
 def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
+    """(to_wire, from_wire) of a message dataclass: its fields as a list in declaration
+    order, each through its own converter; trailing fields that have defaults may be
+    missing on the wire."""
     if cls in _COMPILED:
         return _COMPILED[cls]
     hints = typing.get_type_hints(cls)
-    fields = [f for f in dataclasses.fields(cls)]
-    convs = [_compile(hints[f.name]) for f in fields]
+    fields = dataclasses.fields(cls)
     names = [f.name for f in fields]
+    convs = [_compile(hints[n]) for n in names]
+    encs = tuple(e for e, _ in convs)
+    decs = tuple(d for _, d in convs)
     required = sum(
         1
         for f in fields
         if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
     )
+    values = _field_values(names)
 
-    types_ = [hints[n] for n in names]
-    enc_fields = _generate_encoder(cls, names, types_, [e for e, _ in convs])
-    enc: Converter = enc_fields
-    params = getattr(cls, "__dataclass_params__", None)
-    if params is not None and params.frozen:
-        # A frozen message is often sent many times (the task state in every heartbeat):
-        # remember the last one encoded. Holding it keeps its id from being reused.
-        last: list[Any] = [None, None]
+    def enc(obj: Any) -> list:
+        return list(map(_call, encs, values(obj)))
 
-        def enc_memo(obj: Any) -> list:
-            if obj is last[0]:
-                return last[1]
-            out = enc_fields(obj)
-            last[0], last[1] = obj, out
-            return out
+    def dec(v: Any) -> Any:
+        if type(v) is not list or not required <= len(v) <= len(decs):
+            raise WireError(f"{cls.__name__}: wrong field count")
+        return cls(*map(_call, decs, v))
 
-        enc = enc_memo
-
-    dec = _generate_decoder(cls, types_, [d for _, d in convs], required)
     _COMPILED[cls] = (enc, dec)
     return enc, dec
-
-
-def _generate_encoder(
-    cls: type,
-    names: list[str],
-    types_: list[Any],
-    encs: list[Converter],
-) -> Converter:
-    """The body encoder of one dataclass as generated Python: the field list with
-    `int`, `float` and `bool` applied inline and other fields through their
-    converters, the same values as calling each field's converter in turn.
-    """
-    ns: dict[str, Any] = {}
-    items: list[str] = []
-    for i, (n, tp, e) in enumerate(zip(names, types_, encs, strict=True)):
-        if tp is int:
-            ns["_int_out"] = _int_out
-            items.append(f"_int_out(o.{n})")
-        elif tp in (float, bool):
-            items.append(f"{tp.__name__}(o.{n})")
-        elif tp is str:
-            items.append(f"o.{n}")
-        else:
-            ns[f"e{i}"] = e
-            items.append(f"e{i}(o.{n})")
-    src = f"def enc(o):\n    return [{', '.join(items)}]"
-    exec(src, ns)  # noqa: S102 - code built above from field names and types only
-    return ns["enc"]
-
-
-def _generate_decoder(
-    cls: type, types_: list[Any], decs: list[Converter], required: int
-) -> Converter:
-    """The decoder of one dataclass as generated Python: the checks of `_int`, `_float`,
-    `_bool` and `_str` inlined field by field, other fields through their converters.
-
-    The same checks and the same constructor call (only the fields present, in order)
-    as looping over the converters, without a function call per primitive field.
-    """
-    n_fields = len(decs)
-    ns: dict[str, Any] = {
-        "cls": cls,
-        "WireError": WireError,
-        "isfinite": math.isfinite,
-        "MAX_STRING": MAX_STRING,
-        "MAX_INT": MAX_INT,
-        "_float": _float,
-        "_int": _int,
-        "_bool": _bool,
-    }
-    lines = [
-        "def dec(v):",
-        f"    if type(v) is not list or not ({required} <= len(v) <= {n_fields}):",
-        f"        raise WireError({cls.__name__ + ': wrong field count'!r})",
-        "    n = len(v)",
-    ]
-    args: list[str] = []
-    for i, (tp, d) in enumerate(zip(types_, decs, strict=True)):
-        if i >= required:
-            lines.append(f"    if n == {i}:")
-            lines.append(f"        return cls({', '.join(args)})")
-        a = f"a{i}"
-        lines.append(f"    {a} = v[{i}]")
-        if tp is float:
-            lines += [
-                f"    if type({a}) is not float:",
-                f"        {a} = _float({a})",
-                f"    elif not isfinite({a}):",
-                "        raise WireError('non-finite float')",
-            ]
-        elif tp is int:
-            lines += [
-                f"    if type({a}) is not int or not -MAX_INT <= {a} <= MAX_INT:",
-                f"        _int({a})",
-            ]
-        elif tp is bool:
-            lines += [f"    if type({a}) is not bool:", f"        _bool({a})"]
-        elif tp is str:
-            lines += [
-                f"    if type({a}) is not str or len({a}) > MAX_STRING:",
-                "        raise WireError('expected a short string')",
-            ]
-        else:
-            ns[f"d{i}"] = d
-            lines.append(f"    {a} = d{i}({a})")
-        args.append(a)
-    lines.append(f"    return cls({', '.join(args)})")
-    exec("\n".join(lines), ns)  # noqa: S102 - code built above from field types only
-    return ns["dec"]
 
 
 class DecodeCache:
