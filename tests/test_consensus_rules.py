@@ -351,19 +351,79 @@ def test_follower_lease_ignores_vote_requests() -> None:
     assert resp.msg.granted and n.term == 9
 
 
-def test_peer_lost_hint_starts_election_early() -> None:
+def test_peer_lost_hint_polls_in_rank_order() -> None:
+    """Lowest surviving id first, the others one rank step apart; no term bump yet."""
     n = follower_of(leader=2, term=3)
     assert n.peer_lost(4, 0.2) == [] and n.leader_id == 2  # not our leader: ignored
-    n.peer_lost(2, 0.2)
+    out = n.peer_lost(2, 0.2)
     assert n.leader_id is None and not n.has_quorum
-    assert n.next_deadline < 0.2 + CFG.peer_lost_delay_max_s
-    out = n.tick(0.2 + CFG.peer_lost_delay_max_s)
-    assert sent(out, PreVoteRequest) and n.term == 3  # PreVote: no term bump yet
-    # With no delay, at once; and the lease no longer blocks others' polls.
-    m = RaftNode(1, IDS, ConsensusConfig(peer_lost_delay_max_s=0.0), seed=0)
-    m.receive(Heartbeat(3, 2, 2, 3, 1, None), 0.0)
-    assert sent(m.peer_lost(2, 0.1), PreVoteRequest)
+    assert sent(out, PreVoteRequest) and n.term == 3  # rank 0 of (1, 3, 4, 5): at once
+    step = CFG.peer_lost_rank_step_s
+    for node_id, rank in ((3, 1), (5, 3)):
+        m = follower_of(leader=2, term=3, node_id=node_id)
+        assert m.peer_lost(2, 0.2) == []
+        assert m.next_deadline == pytest.approx(0.2 + rank * step)
+        assert sent(m.tick(0.2 + rank * step), PreVoteRequest)
+    # Ranks ignore other losses: every follower must compute the same ones.
+    m = follower_of(leader=2, term=3, node_id=5)
+    m.peer_lost(4, 0.1)
+    m.peer_lost(2, 0.2)
+    assert m.next_deadline == pytest.approx(0.2 + 3 * step)
+
+
+def test_hint_lifts_the_lease_for_others_polls() -> None:
+    m = follower_of(leader=2, term=3)
+    assert m.receive(PreVoteRequest(4, 5, 3, 1), 0.1) == []  # in lease
+    m.peer_lost(2, 0.1)
     assert m.receive(PreVoteRequest(4, 5, 3, 1), 0.1)[0].msg.granted
+
+
+def test_hinted_poll_waits_for_the_confirm_time() -> None:
+    n = follower_of(leader=2, term=3)
+    n.peer_lost(2, 0.2)
+    assert n.receive(PreVoteResponse(3, 3, True, 4), 0.201) == []
+    assert n.receive(PreVoteResponse(3, 4, True, 4), 0.202) == []  # won, held
+    assert n.pre_candidate and n.term == 3
+    confirm = 0.2 + CFG.peer_lost_confirm_s
+    assert n.next_deadline == pytest.approx(confirm)
+    assert n.tick(confirm - 0.001) == []
+    out = n.tick(confirm)
+    assert sent(out, VoteRequest) and n.role == CANDIDATE and n.term == 4
+
+
+def test_live_leader_refutes_a_false_hint() -> None:
+    """A leader in its lease answers a pre-vote with a heartbeat; the poller stands down."""
+    lead = RaftNode(1, IDS, CFG, seed=1)
+    make_leader(lead)
+    t = CFG.election_timeout_max_s
+    for p in (2, 3):
+        lead.receive(HeartbeatAck(lead.term, p, True, 1, t), t)
+    term = lead.term
+    n = follower_of(leader=1, term=term, node_id=2, now=t)
+    (poll,) = n.peer_lost(1, t + 0.01)
+    (refute,) = lead.receive(poll.msg, t + 0.011)
+    assert isinstance(refute.msg, Heartbeat) and refute.to is None
+    n.receive(PreVoteResponse(term, 3, True, term + 1), t + 0.012)
+    n.receive(PreVoteResponse(term, 4, True, term + 1), t + 0.012)
+    n.receive(refute.msg, t + 0.013)
+    assert not n.pre_candidate and n.leader_id == 1 and n.has_quorum
+    assert n.tick(t + 0.01 + CFG.peer_lost_confirm_s) == [] and n.term == term
+
+
+def test_without_hint_a_won_poll_is_not_held() -> None:
+    n = follower_of(leader=2, term=3)
+    n.tick(LATE)
+    n.receive(PreVoteResponse(3, 3, True, 4), LATE)
+    out = n.receive(PreVoteResponse(3, 4, True, 4), LATE)
+    assert sent(out, VoteRequest) and n.term == 4
+
+
+def test_random_spread_still_available() -> None:
+    cfg = ConsensusConfig(peer_lost_delay_max_s=0.3, peer_lost_rank_step_s=0.0)
+    n = RaftNode(1, IDS, cfg, seed=0)
+    n.receive(Heartbeat(3, 2, 2, 3, 1, None), 0.0)
+    n.peer_lost(2, 0.1)
+    assert 0.1 <= n.next_deadline < 0.4
 
 
 def test_prevote_poller_stands_aside_for_more_up_to_date_poller() -> None:
@@ -434,6 +494,7 @@ class Cluster:
     def __init__(self, config: ConsensusConfig = CFG, latency: float = 0.02, seed: int = 0):
         self.nodes = {i: RaftNode(i, IDS, config, seed=seed) for i in IDS}
         self.latency = latency
+        self.extra: dict[int, float] = {}  # added one-way latency to and from a node
         self.now = 0.0
         self.queue: list[tuple[float, int, int, int, object]] = []
         self.seq = 0
@@ -445,7 +506,8 @@ class Cluster:
             for dst in [j for j in IDS if j != src] if e.to is None else [e.to]:
                 if frozenset((src, dst)) not in self.cut:
                     self.seq += 1
-                    heapq.heappush(self.queue, (self.now + self.latency, self.seq, src, dst, e.msg))
+                    delay = self.latency + self.extra.get(src, 0.0) + self.extra.get(dst, 0.0)
+                    heapq.heappush(self.queue, (self.now + delay, self.seq, src, dst, e.msg))
 
     def run(self, duration: float, dt: float = 0.01) -> None:
         end = self.now + duration
@@ -567,3 +629,45 @@ def test_no_quorum_no_leader_and_survivors_keep_last_task(leader_survives: bool)
     c.run(10.0)
     (new,) = c.leaders()
     assert c.nodes[new].has_quorum and c.nodes[new].task == task(7)
+
+
+def hint_all(c: Cluster, lost: int) -> None:
+    """Every live follower hears that `lost`'s liveliness token vanished."""
+    for i in IDS:
+        if i != lost and i not in c.down:
+            c._send(i, c.nodes[i].peer_lost(lost, c.now))
+
+
+@pytest.mark.parametrize("phase", [0.0, 0.013, 0.031, 0.05, 0.077, 0.099])
+def test_false_hint_while_leader_heartbeats_starts_no_election(phase: float) -> None:
+    """A liveliness loss of a leader whose traffic goes on changes no role, term or plan.
+
+    The leader's links are slower than the others' (2 ms against 1 ms), so the
+    poll's grants arrive before the leader's answer: only the confirm wait
+    keeps the poll from turning into an election.
+    """
+    c = Cluster(latency=0.001)
+    lead = elected(c)
+    c.extra[lead] = 0.0015
+    c.propose(task(1))
+    c.run(0.5 + phase, dt=0.001)
+    terms = {i: n.term for i, n in c.nodes.items()}
+    hint_all(c, lead)
+    c.run(2.0, dt=0.001)
+    assert c.leaders() == [lead]
+    assert {i: n.term for i, n in c.nodes.items()} == terms
+    assert all(n.task == task(1) and n.leader_id == lead for n in c.nodes.values())
+
+
+def test_true_hint_elects_the_lowest_survivor_within_a_few_round_trips() -> None:
+    c = Cluster(latency=0.002)
+    lead = elected(c)
+    c.run(0.05, dt=0.001)
+    c.crash(lead)
+    c.run(0.002, dt=0.001)  # the token vanishes one hop later
+    t0 = c.now
+    hint_all(c, lead)
+    while not c.leaders() and c.now < t0 + 1.0:
+        c.run(0.001, dt=0.001)
+    assert c.leaders() == [min(i for i in IDS if i != lead)]
+    assert c.now - t0 < CFG.peer_lost_confirm_s + 6 * 0.002 + 0.002

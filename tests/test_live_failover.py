@@ -18,9 +18,9 @@ from tests.live_swarm import LiveSwarm, swarm_pids, wait_for
 pytestmark = pytest.mark.live
 
 SPEED = 2.0
-# SIGKILL -> the token vanishes (ms) -> a follower campaigns within peer_lost_delay_max_s
-# (2 s sim = 1 s wall at speed 2) -> PreVote + vote (ms). 6 s wall leaves room for a
-# loaded machine and one split vote.
+# SIGKILL -> the token vanishes (ms) -> the lowest surviving id polls at once, the next
+# ones peer_lost_rank_step_s apart, and waits peer_lost_confirm_s -> vote (ms). 6 s wall
+# leaves room for a loaded machine and one split vote.
 FAILOVER_BOUND_S = 6.0
 
 

@@ -16,12 +16,18 @@ We keep etcd's 100 ms heartbeat but not its 1000 ms election timeout:
   on loss-free links with up to 0.6 s delay): 18 % of elections split with
   [1, 2) s against 6 % here, and the slowest recovery after a heal fell from
   7.6 s to 6.9 s; failover p50 rose from 2.2 s to 2.4 s.
-- peer_lost_delay_max_s = 0.3 s. A liveliness hint (the transport saw the
-  leader's process vanish) replaces the minimum timeout, whose job is to be
-  sure the leader is gone, but keeps a random spread, or every follower would
-  stand at the same instant. 0.3 s is wide against a loopback or LAN round trip
-  (a few ms), so a split vote is rare, and it keeps a killed leader's failover
-  near 100 ms live (`swarm bench live`); a split costs one election timeout.
+- Liveliness hints (the transport saw the leader's token vanish) replace the
+  minimum timeout, whose job is to be sure the leader is gone, with two
+  cheaper checks. The surviving followers poll in a fixed order, lowest id
+  first, peer_lost_rank_step_s apart, instead of all at a random instant; and
+  a poll started on a hint becomes a candidacy only after
+  peer_lost_confirm_s without word from the leader. A live leader answers
+  every pre-vote request in its lease with an immediate heartbeat, so a false
+  hint (a transport flap, a token the mesh lost while the leader's traffic
+  goes on) is refuted within one round trip and starts no election. Both are
+  20 ms: over five times a loopback or LAN round trip (a few ms), small
+  against the 100 ms of a heartbeat; raise them with injected latency. A
+  random spread (peer_lost_delay_max_s, 0 by default) is still available.
 
 Failover (typically 2-4 s with the hint on such links) is short against a hunt
 of hundreds of seconds.
@@ -68,13 +74,29 @@ class ConsensusConfig:
         " three times the worst one-way delay, keeps split votes rare (our choice)",
     )
     peer_lost_delay_max_s: float = param(
-        0.3,
+        0.0,
         min=0.0,
         max=60.0,
         unit="s",
-        help="after the transport reports the leader's liveliness token gone, campaign after a"
-        " random delay in [0, this) instead of a full timeout; 0 means at once. The spread"
-        " keeps followers from all standing together (our choice; see the module doc)",
+        help="after a liveliness hint, add a random delay in [0, this) to the ranked one;"
+        " 0 (the default) polls in the fixed rank order alone (our choice; see the module doc)",
+    )
+    peer_lost_rank_step_s: float = param(
+        0.02,
+        min=0.0,
+        max=60.0,
+        unit="s",
+        help="after a liveliness hint, the surviving followers poll lowest id first, this far"
+        " apart, so one stands alone; one round trip or more (our choice; see the module doc)",
+    )
+    peer_lost_confirm_s: float = param(
+        0.02,
+        min=0.0,
+        max=60.0,
+        unit="s",
+        help="a poll started on a liveliness hint becomes a candidacy only after this long"
+        " without a heartbeat; a live leader answers pre-votes at once, so a false hint is"
+        " refuted if this exceeds the round trip to the leader (our choice)",
     )
     vote_retry_s: float = param(
         0.25,

@@ -183,6 +183,8 @@ class RaftNode:
                 self._next_heartbeat = now + cfg.heartbeat_s
                 return [self._heartbeat()]
             return []
+        if self._poll_won and now >= self._confirm_at:
+            return self._become_candidate(now)
         if now >= self._election_deadline:
             return self._campaign(now)
         if now >= self._retry_at and (self._pre_candidate or self._role == CANDIDATE):
@@ -205,9 +207,14 @@ class RaftNode:
     def peer_lost(self, peer_id: int, now: float) -> list[Envelope]:
         """The transport saw `peer_id`'s liveliness token vanish.
 
-        A follower whose leader vanished drops the leader (and its lease) and
-        campaigns within peer_lost_delay_max_s instead of waiting a whole
-        election timeout; PreVote keeps this safe if the hint was wrong.
+        A hint, not a fact: the transport is not authenticated. A follower
+        whose leader vanished drops the leader's lease and polls in rank
+        order (lowest id but the leader's first, peer_lost_rank_step_s apart)
+        instead of waiting a whole election timeout. The ranks ignore who else
+        may be down: every follower must compute the same ones, or two would
+        poll together and split the vote. The poll turns into a candidacy only
+        after peer_lost_confirm_s without a heartbeat, and a live leader
+        answers the poll with one, so a false hint starts no election.
         """
         if not self._ready(now):
             return []
@@ -215,7 +222,12 @@ class RaftNode:
             return []
         self._leader_id = None
         self._heard_leader_at = _NEVER
-        delay = self._rand() * self._cfg.peer_lost_delay_max_s
+        self._hinted = True
+        cfg = self._cfg
+        rank = sum(1 for m in self._members if m < self._id and m != peer_id)
+        delay = rank * cfg.peer_lost_rank_step_s
+        if cfg.peer_lost_delay_max_s > 0.0:
+            delay += self._rand() * cfg.peer_lost_delay_max_s
         self._election_deadline = max(self._barred_until, min(self._election_deadline, now + delay))
         return self.tick(now)
 
@@ -333,6 +345,8 @@ class RaftNode:
             return self._now
         if self._role == LEADER:
             return self._next_heartbeat
+        if self._poll_won:
+            return self._confirm_at
         if self._pre_candidate or self._role == CANDIDATE:
             return min(self._election_deadline, self._retry_at)
         return self._election_deadline
@@ -390,6 +404,9 @@ class RaftNode:
         self._timeout = self._cfg.election_timeout_min_s
         self._barred_until = _NEVER
         self._armed = False
+        self._hinted = False  # our leader's liveliness was lost, no heartbeat since
+        self._confirm_at = _NEVER  # a hinted poll may not conclude before this
+        self._poll_won = False  # a hinted poll won, waiting for _confirm_at
 
     def _ready(self, now: float) -> bool:
         if not self._up or not self._cfg.enabled:
@@ -415,6 +432,7 @@ class RaftNode:
             self._voted_for = None
         self._role = FOLLOWER
         self._pre_candidate = False
+        self._poll_won = False
         self._leader_id = leader
         self._votes = set()
         self._rejects = set()
@@ -428,6 +446,8 @@ class RaftNode:
             return self._become_candidate(now)
         self._role = FOLLOWER
         self._pre_candidate = True
+        self._poll_won = False
+        self._confirm_at = now + self._cfg.peer_lost_confirm_s if self._hinted else _NEVER
         self._votes = {self._id}
         self._rejects = set()
         if len(self._votes) >= self._quorum:
@@ -441,6 +461,8 @@ class RaftNode:
         self._voted_for = self._id
         self._role = CANDIDATE
         self._pre_candidate = False
+        self._poll_won = False
+        self._hinted = False
         self._leader_id = None
         self._votes = {self._id}
         self._rejects = set()
@@ -477,6 +499,8 @@ class RaftNode:
     def _become_leader(self, now: float) -> list[Envelope]:
         self._role = LEADER
         self._pre_candidate = False
+        self._poll_won = False
+        self._hinted = False
         self._leader_id = self._id
         self._leader_since = now
         self._last_ack = {}
@@ -531,6 +555,9 @@ class RaftNode:
     # --- message handlers -----------------------------------------------------------
     def _on_prevote_request(self, m: PreVoteRequest, now: float) -> list[Envelope]:
         if self._in_lease(now):
+            if self._role == LEADER:
+                # Refute at once: the poller may have acted on a false liveliness hint.
+                return [self._heartbeat()]
             return []
         if self._pre_candidate and (m.task_term, m.task_version) > (
             self._task_term,
@@ -539,6 +566,7 @@ class RaftNode:
             # Our addition: stand aside for a strictly more up-to-date poller. It
             # can win every vote we could and more; competing only splits the vote.
             self._pre_candidate = False
+            self._poll_won = False
         grant = m.term > self._term and self._up_to_date(m.task_term, m.task_version)
         return [Envelope(m.sender, PreVoteResponse(self._term, self._id, grant, m.term))]
 
@@ -551,11 +579,15 @@ class RaftNode:
         if m.granted:
             self._votes.add(m.sender)
             if len(self._votes) >= self._quorum:
+                if now < self._confirm_at:
+                    self._poll_won = True  # hinted: give a live leader time to refute
+                    return []
                 return self._become_candidate(now)
         else:
             self._rejects.add(m.sender)
             if len(self._rejects) >= self._quorum:
                 self._pre_candidate = False  # lost the poll; wait for the timer
+                self._poll_won = False
         return []
 
     def _on_vote_request(self, m: VoteRequest, now: float) -> list[Envelope]:
@@ -604,6 +636,7 @@ class RaftNode:
             self._arm_election(now)
         self._leader_id = m.sender
         self._heard_leader_at = now
+        self._hinted = False
         if (m.task_term, m.task_version) > (self._task_term, self._task_version):
             self._task = m.task
             self._task_term = m.task_term

@@ -272,6 +272,8 @@ def _consensus_settings(path: Any, overrides: list[str]) -> dict[str, Any]:
         "heartbeat_s": c.heartbeat_s,
         "election_timeout_s": [c.election_timeout_min_s, c.election_timeout_max_s],
         "peer_lost_delay_max_s": c.peer_lost_delay_max_s,
+        "peer_lost_rank_step_s": c.peer_lost_rank_step_s,
+        "peer_lost_confirm_s": c.peer_lost_confirm_s,
         "prevote": c.prevote,
         "check_quorum": c.check_quorum,
     }
@@ -308,7 +310,8 @@ def format_live_bench(r: dict[str, Any]) -> str:
         f"  CPU of the processes     {r['cpu_percent']} % of one core  "
         + " ".join(f"{n} {v}" for n, v in r["cpu"]["per_process"].items()),
         f"  consensus: heartbeat {st['heartbeat_s']} s, election timeout "
-        f"{st['election_timeout_s']} s, peer-lost delay < {st['peer_lost_delay_max_s']} s,"
+        f"{st['election_timeout_s']} s, peer-lost rank step {st.get('peer_lost_rank_step_s')} s,"
+        f" confirm {st.get('peer_lost_confirm_s')} s,"
         f" Raft state {st.get('raft_state', 'fsync')}",
     ]
     return "\n".join(lines)
