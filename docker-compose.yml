@@ -1,6 +1,9 @@
 # A router, the world and five AUVs, each in its own container, talking over Zenoh
 # through the router (the multi-host layout on one Docker network): every node connects
-# to the router and listens on its own address, so peers meet through it.
+# to the router and listens on its own address, so peers meet through it. Two layers of
+# authentication, both from the one key in swarm.env: --zenoh-auth makes the router and
+# every node open Zenoh transports only to sessions with the user and password derived
+# from the key, and every message is HMAC-tagged with it (README, "Security model").
 # Docker is NOT needed for the default: `swarm launch` runs the same swarm locally.
 #
 #   python3 -c "import secrets; print('SWARM_KEY=' + secrets.token_hex(32))" > swarm.env
@@ -32,7 +35,7 @@ services:
   router:
     <<: *node
     depends_on: []
-    command: ["router", "--listen", "tcp/0.0.0.0:7447"]
+    command: ["router", "--listen", "tcp/0.0.0.0:7447", "--zenoh-auth"]
     ports:
       - "7447:7447"     # lets nodes/CLI on the host join through the router
 
@@ -48,6 +51,7 @@ services:
       - tcp/router:7447
       - --listen        # each node also listens (own container, own address): peers
       - tcp/0.0.0.0:7448  # learn each other through the router and link directly
+      - --zenoh-auth    # transports only with the swarm's credentials (from SWARM_KEY)
       - --rerun
       - ${RERUN:-web}   # or save:/app/recordings/compose.rrd (volume below), or off
       - --speed
@@ -65,31 +69,31 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "1", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
-              "--plans",
+              "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
   auv2:
     <<: *node
     command: ["node", "auv", "--id", "2", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
-              "--plans",
+              "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
   auv3:
     <<: *node
     command: ["node", "auv", "--id", "3", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
-              "--plans",
+              "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
   auv4:
     <<: *node
     command: ["node", "auv", "--id", "4", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
-              "--plans",
+              "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
   auv5:
     <<: *node
     command: ["node", "auv", "--id", "5", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tcp/router:7447", "--listen", "tcp/0.0.0.0:7448",
-              "--plans",
+              "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
 
 volumes:

@@ -51,6 +51,7 @@ from swarm.live.common import (
     node_seed,
     parse_partition,
     run_node,
+    transport_key,
 )
 from swarm.live.options import AuvOptions
 from swarm.live.raft_store import RaftStore, StateFileError, state_file_path
@@ -159,6 +160,7 @@ class AuvNode:
         method = opts.method or s.method
         params = agent_params(s, self.id, method, self.seed, publish_plan=opts.plans)
         self.auth = load_auth(opts, f"AUV{self.id}")  # a bad key stops us before anything opens
+        zenoh_key = transport_key(opts, self.auth)
         self.store = self._open_store(opts)
         hard_state, lost_state = self._restore(opts)
         self.agent = AuvAgent(params, loaded.chart, hard_state=hard_state, lost_state=lost_state)
@@ -170,7 +172,9 @@ class AuvNode:
         )
         if opts.partition:
             self.faults.partition(parse_partition(opts.partition))
-        self.session = open_session(opts.listen, opts.connect, mode=opts.zenoh_mode)
+        self.session = open_session(
+            opts.listen, opts.connect, mode=opts.zenoh_mode, transport_key=zenoh_key
+        )
         self.bus = ZenohBus(
             self.session,
             self.id,

@@ -40,6 +40,13 @@ def add_node_options(p: argparse.ArgumentParser, methods: list[str]) -> None:
         " and checked with it; `swarm launch` makes one per swarm. Without it, $SWARM_KEY (64 hex"
         " digits) is used; without either, messages are not authenticated (warned at start)",
     )
+    p.add_argument(
+        "--zenoh-auth",
+        action="store_true",
+        help="also authenticate Zenoh transports with a user and password derived from the"
+        " swarm's key, so sessions without it cannot even join the mesh (the multi-host"
+        " layout; every node and the `swarm router` need it); needs the key",
+    )
     p.add_argument("--method", choices=methods, default=None, help="hunting method")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
     p.add_argument(
@@ -155,6 +162,15 @@ def load_auth(opts: NodeOptions, who: str) -> SwarmAuth | None:
         file=sys.stderr,
     )
     return None
+
+
+def transport_key(opts: NodeOptions, auth: SwarmAuth | None) -> bytes | None:
+    """The key Zenoh's transport authentication derives from, if --zenoh-auth asks for it."""
+    if not opts.zenoh_auth:
+        return None
+    if auth is None:
+        raise ValueError(f"--zenoh-auth needs the swarm's key: --key-file or ${KEY_ENV}")
+    return auth.key
 
 
 def node_seed(seed: int, node: int, salt: int) -> int:

@@ -38,6 +38,7 @@ class NodeOptions:
     overrides: tuple[str, ...] = ()  # KEY=VALUE scenario overrides (--set)
     parent_fd: int | None = None  # read end of the launcher's lifetime pipe
     key_file: str | None = None  # the swarm's key; None: messages are not authenticated
+    zenoh_auth: bool = False  # also authenticate Zenoh transports (user/password from the key)
 
     def __post_init__(self) -> None:
         if not (self.speed > 0 and math.isfinite(self.speed)):

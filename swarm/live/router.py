@@ -3,7 +3,9 @@
 Nodes on other machines start with `--connect tcp/<router-host>:7447`; the
 router forwards between them. No separate zenohd binary is needed: a session
 opened in router mode is a router. Multicast scouting stays off unless asked
-for, so a router only serves the nodes that connect to it.
+for, so a router only serves the nodes that connect to it. With a transport
+key (`--zenoh-auth`) it only opens transports to sessions that know the
+swarm's user and password (`swarm.net.transport_auth`).
 """
 
 from __future__ import annotations
@@ -17,9 +19,16 @@ from swarm.net.zenohbus import open_session
 DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
 
 
-def run_router(listen: list[str], connect: list[str], multicast: bool = False) -> int:
+def run_router(
+    listen: list[str],
+    connect: list[str],
+    multicast: bool = False,
+    transport_key: bytes | None = None,
+) -> int:
     eps = listen or [DEFAULT_LISTEN]
-    session = open_session(eps, connect, mode="router", multicast=multicast)
+    session = open_session(
+        eps, connect, mode="router", multicast=multicast, transport_key=transport_key
+    )
     done = threading.Event()
 
     def on_signal(signum: int, _frame: object) -> None:
@@ -28,7 +37,10 @@ def run_router(listen: list[str], connect: list[str], multicast: bool = False) -
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
     print(
-        f"zenoh router {session.zid()} listening on {', '.join(eps)}", file=sys.stderr, flush=True
+        f"zenoh router {session.zid()} listening on {', '.join(eps)}"
+        + (" (transport authentication on)" if transport_key is not None else ""),
+        file=sys.stderr,
+        flush=True,
     )
     try:
         while not done.wait(0.5):

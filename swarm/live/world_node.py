@@ -45,6 +45,7 @@ from swarm.live.common import (
     node_seed,
     parse_partition,
     run_node,
+    transport_key,
 )
 from swarm.live.options import WorldOptions
 from swarm.mission.hosts import WorldHost
@@ -116,7 +117,10 @@ class WorldNode:
         if opts.partition:
             self.faults.partition(parse_partition(opts.partition))
         auth = load_auth(opts, "world")  # a bad key stops the node before anything opens
-        self.session = open_session(opts.listen, opts.connect, mode=opts.zenoh_mode)
+        zenoh_key = transport_key(opts, auth)
+        self.session = open_session(
+            opts.listen, opts.connect, mode=opts.zenoh_mode, transport_key=zenoh_key
+        )
         self.bus = ZenohBus(
             self.session,
             WORLD_ID,

@@ -40,6 +40,7 @@ import zenoh
 
 from swarm.net.bus import WORLD_ID, Handler, Keys
 from swarm.net.faults import FaultModel
+from swarm.net.transport_auth import usrpwd_settings
 
 Clock = Callable[[], float]
 PeerCallback = Callable[[int], None]
@@ -52,13 +53,17 @@ def open_session(
     connect: Sequence[str] = (),
     mode: str = "peer",
     multicast: bool = False,
+    transport_key: bytes | None = None,
 ) -> zenoh.Session:
     """Open a Zenoh session on explicit endpoints.
 
     Multicast scouting is off by default so that two swarms (or two test runs)
     on one machine never discover each other: a node only talks to the
-    endpoints it is given (and what they gossip). Zenoh's own logging stays off
-    unless RUST_LOG asks for it.
+    endpoints it is given (and what they gossip). With `transport_key` (the
+    swarm's key) the session authenticates its transports with the user and
+    password derived from it, and accepts only sessions that do the same
+    (`swarm.net.transport_auth`). Zenoh's own logging stays off unless RUST_LOG
+    asks for it.
     """
     zenoh.try_init_log_from_env()
     c = zenoh.Config()
@@ -66,7 +71,11 @@ def open_session(
     c.insert_json5("listen/endpoints", json.dumps(list(listen)))
     c.insert_json5("connect/endpoints", json.dumps([e for e in connect if e not in listen]))
     c.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
-    return zenoh.open(c)
+    if transport_key is None:
+        return zenoh.open(c)
+    with usrpwd_settings(transport_key) as usrpwd:
+        c.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
+        return zenoh.open(c)  # Zenoh reads the dictionary file here, once
 
 
 def src_of(key: str) -> int | None:
