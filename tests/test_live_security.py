@@ -2,7 +2,8 @@
 
 One extra Zenoh session that knows the loopback endpoints (as any process on
 the machine can) publishes forged messages of every kind, replays a genuine
-heartbeat it captured, and tries to drag an AUV's clock forward. Nothing
+heartbeat it captured, tries to drag an AUV's clock forward, and declares and
+withdraws liveliness tokens under the leader's and a follower's ids. Nothing
 changes: every node keeps its role and term, the plan stays the leader's, the
 AUVs keep moving, and every attempt shows in the nodes' drop counters.
 """
@@ -117,6 +118,12 @@ def test_forged_replayed_and_clock_dragging_messages_change_nothing(tmp_path):
                 10**6 + k, t + 29.0 * (k + 1), 0.0, 0.0, 0.0, 0.0, 0.0, (), None, False
             )
             session.put(keys.obs(victim), forger.encode(obs, 0, seq + 2 + k))
+
+        for _ in range(5):  # liveliness tokens under the leader's and a follower's id, withdrawn
+            tokens = [session.liveliness().declare_token(keys.alive(a)) for a in (lead, victim)]
+            time.sleep(0.05)
+            for token in tokens:
+                token.undeclare()
 
         def counted() -> bool:
             return dropped(sw, "bad_tag") >= 5 and dropped(sw, "replayed") >= 4

@@ -36,9 +36,10 @@ from typing import Any
 import numpy as np
 
 from swarm.mission.paths import child_env, resolve_scenario
+from swarm.net.authcodec import make_codec
 from swarm.net.messages import NodeStatus, RestartRequest, status_key
 from swarm.ops import registry
-from swarm.ops.client import SwarmClient
+from swarm.ops.client import SwarmClient, auth_of
 
 SETTLE_S = 1.0  # the swarm must agree this long before the next fault
 FAILOVER_TIMEOUT_S = 20.0
@@ -169,9 +170,12 @@ async def _bench(
         client = SwarmClient(entry, asyncio.get_running_loop())
         lat: list[float] = []
         collect = {"on": False}
+        # A codec of its own: the client's would take the client's own decode of the same
+        # status for a replay and drop it here.
+        tap = make_codec(entry["swarm"], auth_of(entry))
 
         def on_node(key: str, payload: bytes) -> None:
-            r = client.codec.decode(payload) if collect["on"] else None
+            r = tap.decode(payload) if collect["on"] else None
             if r is not None and isinstance(r.msg, NodeStatus):
                 lat.extend(r.msg.latency_ms)
 
