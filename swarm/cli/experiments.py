@@ -3,8 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from swarm.cli.common import UserError
+
+if TYPE_CHECKING:
+    from swarm.lab.campaign_file import CampaignSpec
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -14,29 +20,48 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         description="Run every paper scenario with the methods the paper compares there over N "
         "seeds (noise and small initial-state perturbations), plus message loss/latency, swarm "
         "size and assignment sweeps on table 1, in parallel worker processes. Writes "
-        "DIR/report.md, DIR/runs.jsonl and PNG figures. Deterministic per seed.",
+        "DIR/campaign.json (the plan) first, appends each run to DIR/runs.jsonl as it finishes "
+        "(a run that raises is a failed line, not the end), then DIR/report.md and PNG "
+        "figures. Deterministic per seed. Ctrl-C or SIGTERM stops the workers and keeps the "
+        "finished runs; --resume DIR runs the rest.",
     )
-    x.add_argument("--runs", type=int, default=10, help="seeds per configuration (default 10)")
+    x.add_argument("--runs", type=int, default=None, help="seeds per configuration (default 10)")
     x.add_argument(
         "--jobs", type=int, default=None, help="worker processes (default: the number of CPUs)"
     )
-    x.add_argument("--out", default="experiments", help="output directory (default experiments/)")
+    x.add_argument(
+        "--out",
+        default=None,
+        help="output directory (default experiments/); an earlier campaign there is replaced",
+    )
+    x.add_argument(
+        "--resume",
+        metavar="DIR",
+        default=None,
+        help="finish the campaign in DIR: run the jobs that have no line in DIR/runs.jsonl "
+        "and the ones that failed, then write the report. Its arguments come from "
+        "DIR/campaign.json; any of --runs --scenarios --experiments --quick --until given "
+        "must match them",
+    )
     x.add_argument(
         "--scenarios",
         nargs="+",
-        default=[],
+        default=None,
         metavar="NAME",
         help="only these scenarios (table1 table3 table5 table5_2kn table7); sweeps use table1",
     )
     x.add_argument(
         "--experiments",
         nargs="+",
-        default=[],
+        default=None,
         metavar="NAME",
         help="only these experiments: paper loss latency scale assignment (default all)",
     )
     x.add_argument(
-        "--quick", action="store_true", help="a smaller grid: 2 loss, 2 latency, 2 swarm sizes"
+        "--quick",
+        action="store_true",
+        default=None,
+        help="a smaller grid: 2 loss, 2 latency, 2 swarm sizes",
     )
     x.add_argument(
         "--until",
@@ -49,35 +74,63 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     x.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from swarm.lab.campaign import CampaignError, run_campaign
+def _asked_spec(args: argparse.Namespace, base: CampaignSpec | None) -> CampaignSpec:
+    """The campaign the options ask for; options not given come from `base` (a resume)."""
+    from swarm.lab.campaign_file import CampaignSpec
     from swarm.lab.tables import EXPERIMENTS, PAPER_TABLES
 
     known = sorted({s for s, _ in PAPER_TABLES.values()})
-    scenarios = [s for a in args.scenarios for s in a.split(",") if s]
+    if args.scenarios is None:
+        scenarios = list(base.scenarios or []) if base else []
+    else:
+        scenarios = [s for a in args.scenarios for s in a.split(",") if s]
     for s in scenarios:
         if s not in known:
             raise UserError(f"--scenarios: unknown scenario {s!r}; choose from {', '.join(known)}")
-    experiments = [e for a in args.experiments for e in a.split(",") if e] or list(EXPERIMENTS)
+    if args.experiments is None:
+        experiments = list(base.experiments) if base else list(EXPERIMENTS)
+    else:
+        experiments = [e for a in args.experiments for e in a.split(",") if e] or list(EXPERIMENTS)
     for e in experiments:
         if e not in EXPERIMENTS:
             raise UserError(
                 f"--experiments: unknown experiment {e!r}; choose from {', '.join(EXPERIMENTS)}"
             )
-    if args.runs < 1 or (args.jobs is not None and args.jobs < 1):
+    runs = args.runs if args.runs is not None else (base.runs if base else 10)
+    quick = args.quick if args.quick is not None else (base.quick if base else False)
+    until = args.until if args.until is not None else (base.until_s if base else None)
+    return CampaignSpec.of(runs, scenarios or None, experiments, quick, until)
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarm.lab.campaign import CampaignError, CampaignStopped, run_campaign
+    from swarm.lab.campaign_file import CampaignFileError, check_matches, read_campaign
+    from swarm.lab.run_log import RunLogError
+
+    if (args.runs is not None and args.runs < 1) or (args.jobs is not None and args.jobs < 1):
         raise UserError("--runs and --jobs must be at least 1")
     try:
+        if args.resume is not None:
+            out = Path(args.resume)
+            if args.out is not None and Path(args.out).resolve() != out.resolve():
+                raise UserError(f"--resume {out} and --out {args.out} name different directories")
+            stored, _ = read_campaign(out)
+            spec = _asked_spec(args, stored)
+            check_matches(out, stored, spec)
+        else:
+            out = Path(args.out if args.out is not None else "experiments")
+            spec = _asked_spec(args, None)
         camp = run_campaign(
-            args.out,
-            runs=args.runs,
+            out,
+            spec,
             workers=args.jobs,
-            scenarios=scenarios or None,
-            experiments=experiments,
-            quick=args.quick,
-            until_s=args.until,
             progress=not args.no_progress,
+            resume=args.resume is not None,
         )
-    except CampaignError as e:
+    except (CampaignError, CampaignFileError, RunLogError) as e:
         raise UserError(str(e)) from None
+    except CampaignStopped as e:
+        print(f"swarm: {e}", file=sys.stderr)
+        return e.exit_code
     print(f"wrote {len(camp.files)} files to {camp.out_dir} (report: {camp.out_dir / 'report.md'})")
     return 0

@@ -9,6 +9,14 @@ processes (`concurrent.futures.ProcessPoolExecutor`); a job's result depends on
 nothing but the job, so the output is the same whatever the number of workers
 or the order they finish in (apart from `wall_time_s`).
 
+A campaign keeps what it finished: DIR/campaign.json (the plan) is written
+first, every finished run goes to DIR/runs.jsonl at once (`run_log`), a run
+that raises is a failed line rather than the campaign's end, SIGINT and
+SIGTERM stop the workers and leave whole lines, and `resume` runs only the
+jobs without a line (failed ones again). The report is always computed from
+runs.jsonl and the trace files, so a resumed campaign reports what an
+uninterrupted one does.
+
 Experiments:
 - paper: each paper table's scenario with the methods the paper compares there;
 - loss / latency: table 1 with `proposed` over inter-AUV message loss and latency;
@@ -21,118 +29,188 @@ listed under each experiment that uses them.
 from __future__ import annotations
 
 import os
-import sys
+import signal
 import time
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarm.lab.jobs import Campaign, Job, RunOutput, plan_entries, run_job, run_key
-from swarm.lab.report import write_outputs
-from swarm.lab.tables import EXPERIMENTS, FULL_GRID, QUICK_GRID
+from swarm.lab.campaign_file import CampaignSpec, read_campaign, write_campaign
+from swarm.lab.jobs import (
+    Campaign,
+    Entry,
+    Job,
+    RunOutput,
+    entry_key,
+    is_failed,
+    plan_entries,
+    record_key,
+    run_key,
+    run_record,
+)
+from swarm.lab.pool import Stopped, WorkerDied, run_jobs, stop_on_signals
+from swarm.lab.progress import ProgressBar
+from swarm.lab.report import REPORT_FILE, write_outputs
+from swarm.lab.run_log import RunLog, read_runs, rewrite_runs
+from swarm.lab.tables import FULL_GRID, QUICK_GRID
+from swarm.lab.trace_files import TRACE_DIR, load_trace, save_trace
+
+RUNS_FILE = "runs.jsonl"
 
 
 class CampaignError(ValueError):
     """A campaign that cannot be run as asked (the CLI prints it as a usage error)."""
 
 
-class ProgressBar:
-    """One line on stderr: a bar, done/total, failures to encircle, elapsed and ETA."""
+class CampaignStopped(Exception):
+    """The campaign stopped before its last run; what it finished is in runs.jsonl."""
 
-    def __init__(self, total: int, stream: Any = None, width: int = 28) -> None:
-        self.total = total
-        self.stream = stream if stream is not None else sys.stderr
-        self.width = width
-        self.t0 = time.monotonic()
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._last_line_pct = -1
-
-    def update(self, done: int, failed: int) -> None:
-        frac = done / self.total if self.total else 1.0
-        elapsed = time.monotonic() - self.t0
-        eta = elapsed / done * (self.total - done) if done else float("nan")
-        fill = int(round(frac * self.width))
-        bar = "#" * fill + "." * (self.width - fill)
-        eta_s = "--:--" if eta != eta else f"{int(eta) // 60:02d}:{int(eta) % 60:02d}"
-        line = (
-            f"[{bar}] {done}/{self.total} runs, {failed} not encircled, "
-            f"{int(elapsed) // 60:02d}:{int(elapsed) % 60:02d} elapsed, eta {eta_s}"
-        )
-        if self.tty:
-            print("\r" + line, end="", file=self.stream, flush=True)
-        else:  # a log file: a line every 10%
-            pct = int(frac * 10)
-            if pct != self._last_line_pct:
-                self._last_line_pct = pct
-                print(line, file=self.stream, flush=True)
-
-    def close(self) -> None:
-        if self.tty:
-            print(file=self.stream, flush=True)
+    def __init__(self, message: str, exit_code: int) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
-def run_jobs(
-    jobs: Iterable[Job],
-    workers: int,
-    on_done: Callable[[int, int], None] | None = None,
-) -> dict[Job, RunOutput]:
-    """Run distinct jobs on `workers` processes (in this process if workers <= 1)."""
-    todo = list(dict.fromkeys(jobs))
-    # Long jobs first (more AUVs, traces) so the pool does not end on one straggler.
-    todo.sort(key=lambda j: (-(j.auvs or 5), not j.trace))
-    out: dict[Job, RunOutput] = {}
-    failed = 0
-
-    def note(job: Job, res: RunOutput) -> None:
-        nonlocal failed
-        out[job] = res
-        failed += not res.result["success"]
-        if on_done is not None:
-            on_done(len(out), failed)
-
-    if workers <= 1:
-        for job in todo:
-            note(job, run_job(job))
-        return out
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        pending: dict[Future[RunOutput], Job] = {pool.submit(run_job, j): j for j in todo}
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                note(pending.pop(fut), fut.result())
-    return out
-
-
-def run_campaign(
-    out_dir: str | Path,
-    runs: int = 10,
-    workers: int | None = None,
-    scenarios: Sequence[str] | None = None,
-    experiments: Sequence[str] = EXPERIMENTS,
-    quick: bool = False,
-    until_s: float | None = None,
-    progress: bool = True,
-) -> Campaign:
-    """Plan, run and write a whole campaign: runs.jsonl, report.md and the figures."""
-    grid = QUICK_GRID if quick else FULL_GRID
-    entries = plan_entries(runs, scenarios, experiments, grid, until_s=until_s)
-    if not entries:
-        raise CampaignError("nothing to run: no experiment uses the chosen scenarios")
-    workers = workers or os.cpu_count() or 1
+def plan(spec: CampaignSpec) -> tuple[list[Entry], list[Job]]:
+    """The campaign's entries in report order and its distinct jobs (traced if any entry is)."""
+    grid = QUICK_GRID if spec.quick else FULL_GRID
+    entries = plan_entries(spec.runs, spec.scenarios, spec.experiments, grid, until_s=spec.until_s)
     trace_jobs = {run_key(e.job) for e in entries if e.job.trace}
     jobs = [
         Job(k.scenario, k.method, k.seed, k.overrides, k.auvs, k.until_s, trace=k in trace_jobs)
         for k in dict.fromkeys(run_key(e.job) for e in entries)
     ]
-    bar = ProgressBar(len(jobs)) if progress else None
+    return entries, jobs
+
+
+def _entries_by_run(entries: Sequence[Entry]) -> dict[Job, list[Entry]]:
+    out: dict[Job, list[Entry]] = {}
+    for e in entries:
+        out.setdefault(run_key(e.job), []).append(e)
+    return out
+
+
+def reusable_records(
+    records: Sequence[dict[str, Any]], entries: Sequence[Entry], jobs: Sequence[Job], out: Path
+) -> list[dict[str, Any]]:
+    """The lines of runs that need not run again: every entry of the run has an ok line
+    (a kill between a run's lines leaves it partial) and a traced run has its trace file."""
+    latest = {record_key(r): r for r in records}  # a later line of an entry wins
+    by_run = _entries_by_run(entries)
+    kept: list[dict[str, Any]] = []
+    for job in jobs:
+        recs = [latest.get(entry_key(e)) for e in by_run[run_key(job)]]
+        if any(r is None or is_failed(r) for r in recs):
+            continue
+        if job.trace and load_trace(out, job) is None:
+            continue
+        kept += [r for r in recs if r is not None]
+    return kept
+
+
+def load_campaign(
+    out: Path,
+    spec: CampaignSpec,
+    entries: list[Entry],
+    jobs: Sequence[Job],
+    workers: int,
+    wall_s: float,
+) -> Campaign:
+    """The campaign as runs.jsonl and the trace files hold it (what the report is made of)."""
+    records = {record_key(r): r for r in read_runs(out / RUNS_FILE)}
+    missing = [e for e in entries if entry_key(e) not in records]
+    if missing:
+        raise CampaignError(f"{out / RUNS_FILE} lacks {len(missing)} of the campaign's lines")
+    traces = {}
+    for job in jobs:
+        tr = load_trace(out, job) if job.trace else None
+        if tr is not None:
+            traces[run_key(job)] = tr
+    grid = QUICK_GRID if spec.quick else FULL_GRID
+    return Campaign(entries, records, traces, out, spec.runs, spec.quick, grid, workers, wall_s)
+
+
+def _start_fresh(out: Path, spec: CampaignSpec, jobs: list[Job]) -> None:
+    """Forget an earlier campaign in `out`: its plan, lines, traces and report."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / REPORT_FILE).unlink(missing_ok=True)
+    for old in (out / TRACE_DIR).glob("*.npz"):
+        old.unlink()
+    write_campaign(out, spec, jobs)
+    rewrite_runs(out / RUNS_FILE, [])
+
+
+def run_campaign(
+    out_dir: str | Path,
+    spec: CampaignSpec,
+    workers: int | None = None,
+    progress: bool = True,
+    resume: bool = False,
+) -> Campaign:
+    """Plan, run (or finish, with `resume`) and write a campaign: runs.jsonl, report.md, figures.
+
+    Raises CampaignStopped after SIGINT, SIGTERM or a dead worker, with every
+    finished run in runs.jsonl.
+    """
+    entries, jobs = plan(spec)
+    if not entries:
+        raise CampaignError("nothing to run: no experiment uses the chosen scenarios")
+    out = Path(out_dir)
+    workers = workers or os.cpu_count() or 1
+    runs_path = out / RUNS_FILE
+    if resume:
+        _, stored_jobs = read_campaign(out)
+        if stored_jobs != jobs:
+            raise CampaignError(
+                f"--resume {out}: this swarm plans other jobs from the same arguments "
+                "(campaign.json was written by another version)"
+            )
+        kept = reusable_records(read_runs(runs_path), entries, jobs, out)
+        rewrite_runs(runs_path, kept)
+    else:
+        _start_fresh(out, spec, jobs)
+        kept = []
+    done_runs = {record_key(r)[1] for r in kept}
+    todo = [j for j in jobs if run_key(j) not in done_runs]
+    # Long jobs first (more AUVs, traces) so the pool does not end on one straggler.
+    todo.sort(key=lambda j: (-(j.auvs or 5), not j.trace))
+    by_run = _entries_by_run(entries)
+    done = len(jobs) - len(todo)
+    not_encircled = len({record_key(r)[1] for r in kept if not r["success"]})
+    failed = 0
+    bar = ProgressBar(len(jobs), done) if progress else None
+
+    def note(job: Job, res: RunOutput) -> None:
+        nonlocal done, not_encircled, failed
+        if res.trace is not None:
+            save_trace(out, job, res.trace)  # before the lines: a line means a whole trace
+        log.append([run_record(e, res) for e in by_run[run_key(job)]])
+        done += 1
+        failed += res.error is not None
+        not_encircled += res.error is None and not res.result["success"]
+        if bar:
+            bar.update(done, not_encircled, failed)
+
     t0 = time.monotonic()
-    done = run_jobs(jobs, workers, bar.update if bar else None)
-    if bar:
-        bar.close()
-    outputs = {run_key(j): r for j, r in done.items()}
-    camp = Campaign(
-        entries, outputs, Path(out_dir), runs, quick, grid, workers, time.monotonic() - t0
-    )
+    try:
+        with RunLog(runs_path) as log, stop_on_signals():
+            run_jobs(todo, workers, note)
+    except Stopped as e:
+        raise CampaignStopped(
+            f"stopped by {signal.Signals(e.signum).name}: {_kept(done, len(jobs), out)}",
+            128 + e.signum,
+        ) from None
+    except WorkerDied as e:
+        raise CampaignStopped(f"{e}: {_kept(done, len(jobs), out)}", 1) from None
+    finally:
+        if bar:
+            bar.close()
+    camp = load_campaign(out, spec, entries, jobs, workers, time.monotonic() - t0)
     write_outputs(camp)
     return camp
+
+
+def _kept(done: int, total: int, out: Path) -> str:
+    return (
+        f"{done} of {total} runs are in {out / RUNS_FILE}; "
+        f"`swarm experiments --resume {out}` runs the rest"
+    )

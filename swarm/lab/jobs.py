@@ -115,8 +115,11 @@ def run_key(job: Job) -> Job:
 
 @dataclass
 class RunOutput:
+    """What a worker hands back: the run's JSON, or the error that stopped it."""
+
     result: dict[str, Any]
     trace: Trace | None = None
+    error: dict[str, str] | None = None  # {"type": ..., "message": ...} of a job that raised
 
 
 def run_job(job: Job) -> RunOutput:
@@ -133,12 +136,69 @@ def run_job(job: Job) -> RunOutput:
     return RunOutput(result, run.trace)
 
 
+def run_job_safe(job: Job) -> RunOutput:
+    """`run_job` with an exception as a failed output: one bad run does not end a campaign."""
+    try:
+        return run_job(job)
+    except Exception as e:  # noqa: BLE001 - any error of one run is that run's result
+        return RunOutput({}, None, {"type": type(e).__name__, "message": str(e)})
+
+
+EntryKey = tuple[str, Job, tuple[tuple[str, Any], ...]]
+
+
+def entry_key(e: Entry) -> EntryKey:
+    """What identifies an entry's line in runs.jsonl."""
+    return (e.experiment, run_key(e.job), e.param)
+
+
+def run_record(e: Entry, out: RunOutput) -> dict[str, Any]:
+    """One runs.jsonl line: the run's JSON (or its error) with what it was part of."""
+    head = {
+        "experiment": e.experiment,
+        "scenario_file": e.job.scenario,
+        "method": e.job.method,
+        "seed": e.job.seed,
+        "param": dict(e.param),
+        "overrides": json.loads(e.job.overrides),
+        "auvs": e.job.auvs,
+        "until_s": e.job.until_s,
+    }
+    if out.error is not None:
+        return {**head, "status": "failed", "error": out.error}
+    res = out.result
+    return {
+        **head,
+        "status": "ok",
+        "scenario": res["scenario"],
+        **{k: v for k, v in res.items() if k not in ("scenario", "method", "seed")},
+    }
+
+
+def record_key(rec: dict[str, Any]) -> EntryKey:
+    """The entry a runs.jsonl line belongs to (inverse of `run_record`'s head)."""
+    job = Job(
+        rec["scenario_file"],
+        rec["method"],
+        int(rec["seed"]),
+        _canon(rec["overrides"]),
+        rec["auvs"],
+        rec["until_s"],
+    )
+    return (rec["experiment"], job, tuple(rec["param"].items()))
+
+
+def is_failed(rec: dict[str, Any]) -> bool:
+    return rec.get("status") == "failed"
+
+
 @dataclass
 class Campaign:
-    """The outcome of `run_campaign`: every entry's run, and where it was written."""
+    """A campaign as the report reads it: every entry's runs.jsonl line and the kept traces."""
 
     entries: list[Entry]
-    outputs: dict[Job, RunOutput]
+    records: dict[EntryKey, dict[str, Any]]
+    traces: dict[Job, Trace]
     out_dir: Path
     runs: int
     quick: bool
@@ -148,21 +208,14 @@ class Campaign:
     files: list[Path] = field(default_factory=list)
 
     def result(self, e: Entry) -> dict[str, Any]:
-        return self.outputs[run_key(e.job)].result
+        return self.records[entry_key(e)]
+
+    def failed(self, e: Entry) -> bool:
+        return is_failed(self.result(e))
 
     def trace(self, e: Entry) -> Trace | None:
-        return self.outputs[run_key(e.job)].trace
+        return self.traces.get(run_key(e.job))
 
-
-def run_record(e: Entry, result: dict[str, Any]) -> dict[str, Any]:
-    """One runs.jsonl line: the run's JSON with what it was part of."""
-    return {
-        "experiment": e.experiment,
-        "scenario": result["scenario"],
-        "scenario_file": e.job.scenario,
-        "method": e.job.method,
-        "seed": e.job.seed,
-        "param": dict(e.param),
-        "overrides": json.loads(e.job.overrides),
-        **{k: v for k, v in result.items() if k not in ("scenario", "method", "seed")},
-    }
+    @property
+    def distinct_runs(self) -> int:
+        return len({run_key(e.job) for e in self.entries})

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from swarm.lab.atomic import atomic_path  # noqa: E402
 from swarm.mission.trace import Trace  # noqa: E402
 from world.gridmap import GridMap  # noqa: E402
 
@@ -260,8 +261,11 @@ def plot_panels(panels: Sequence[Panel], path: str | Path, title: str, ncols: in
 
 
 def _save(fig: plt.Figure, path: str | Path) -> Path:
+    """Save atomically: a figure rewritten by a resume is the old one or the new one."""
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
+    try:
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp)
+    finally:
+        plt.close(fig)
     return out

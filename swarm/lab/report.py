@@ -1,7 +1,10 @@
-"""Writing a campaign of `swarm experiments`: runs.jsonl, report.md and the PNG figures.
+"""Writing a campaign of `swarm experiments`: report.md and the PNG figures.
 
-The report's numbers are computed here from the same run dictionaries that
-are written to runs.jsonl, with the formats below (the tests parse them back):
+The report's numbers are computed here from the lines of runs.jsonl (which
+the campaign writes as runs finish), grouped in the plan's order and sorted
+by seed, so they do not depend on the order the runs finished in. Runs that
+failed with an error are left out of the statistics and listed at the end.
+Every file is written atomically. Formats (the tests parse them back):
 
     success   "k/n (p%; 95% CI lo-hi%)"            Wilson score interval
     cost      "mean ± std (median m, IQR q1-q3)"   over all runs
@@ -10,17 +13,18 @@ are written to runs.jsonl, with the formats below (the tests parse them back):
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarm.lab.jobs import Campaign, Entry, run_record
+from swarm.lab.atomic import atomic_write
+from swarm.lab.jobs import Campaign, Entry
 from swarm.lab.plots import Bar, Panel, Series, plot_grouped_bars, plot_panels, plot_trajectories
 from swarm.lab.stats import Rate, Spread, rate, spread
 from swarm.lab.tables import PAPER_RESULTS, PAPER_TABLES, PERTURB, TABLE_NOTES
 
 Row = list[dict[str, Any]]
+REPORT_FILE = "report.md"
 
 
 # --- formatting ---------------------------------------------------------------------
@@ -67,10 +71,10 @@ METRIC_HEADER = ["success", "travel distance (m)", "turning cost (rad)", "captur
 
 # --- grouping -----------------------------------------------------------------------
 def groups(camp: Campaign, experiment: str) -> dict[tuple[Any, ...], Row]:
-    """(scenario file, method, param) -> that group's run dicts, in seed order."""
+    """(scenario file, method, param) -> that group's completed run dicts, in seed order."""
     out: dict[tuple[Any, ...], Row] = {}
     for e in camp.entries:
-        if e.experiment == experiment:
+        if e.experiment == experiment and not camp.failed(e):
             out.setdefault((e.job.scenario, e.job.method, e.param), []).append(camp.result(e))
     for rows in out.values():
         rows.sort(key=lambda r: r["seed"])
@@ -90,36 +94,74 @@ def _first_trace_entry(camp: Campaign, scenario: str, method: str) -> Entry | No
 
 
 # --- the outputs ------------------------------------------------------------------
-def write_runs(camp: Campaign, path: Path) -> Path:
-
-    with path.open("w", encoding="utf-8") as f:
-        for e in camp.entries:
-            f.write(json.dumps(run_record(e, camp.result(e))) + "\n")
-    return path
-
-
 def write_outputs(camp: Campaign) -> list[Path]:
-    """Write runs.jsonl, the figures and report.md into camp.out_dir; returns the files."""
+    """Write the figures and report.md into camp.out_dir; returns the files (runs.jsonl first)."""
     out = camp.out_dir
     out.mkdir(parents=True, exist_ok=True)
-    files = [write_runs(camp, out / "runs.jsonl")]
+    files = [out / "runs.jsonl"]
     sections: list[str] = [_header(camp)]
     for fn in (_paper_section, _loss_latency_section, _scale_section, _assignment_section):
         text, figs = fn(camp)
         if text:
             sections.append(text)
             files += figs
-    report = out / "report.md"
-    report.write_text("\n\n".join(sections) + "\n", encoding="utf-8")
-    files.append(report)
+    failed = _failed_section(camp)
+    if failed:
+        sections.append(failed)
+    files.append(atomic_write(out / REPORT_FILE, "\n\n".join(sections) + "\n"))
     camp.files = files
     return files
+
+
+def _failed_entries(camp: Campaign) -> list[Entry]:
+    return [e for e in camp.entries if camp.failed(e)]
+
+
+def _failed_section(camp: Campaign) -> str:
+    failed = _failed_entries(camp)
+    if not failed:
+        return ""
+    rows = []
+    for e in failed:
+        err = camp.result(e)["error"]
+        param = ", ".join(f"{k}={v}" for k, v in e.param) or "-"
+        message = " ".join(err["message"].split()).replace("|", "\\|")
+        rows.append(
+            [
+                e.experiment,
+                e.job.scenario,
+                e.job.method,
+                str(e.job.seed),
+                param,
+                f"{err['type']}: {message}",
+            ]
+        )
+    return "\n\n".join(
+        [
+            f"## Failed runs ({len(rows)})",
+            "These runs raised an error and are left out of the statistics above; "
+            "`swarm experiments --resume DIR` runs them again.",
+            table(["experiment", "scenario", "method", "seed", "param", "error"], rows),
+        ]
+    )
 
 
 def _header(camp: Campaign) -> str:
 
     p = PERTURB["perturb"]
-    n_runs = len(camp.outputs)
+    n_runs = camp.distinct_runs
+    failed = {
+        (e.job.scenario, e.job.method, e.job.seed, e.job.overrides, e.job.auvs)
+        for e in _failed_entries(camp)
+    }
+    failed_line = (
+        [
+            f"- {len(failed)} of the {n_runs} runs failed with an error: they are left out of the "
+            "statistics and listed under 'Failed runs'."
+        ]
+        if failed
+        else []
+    )
     return "\n".join(
         [
             "# Experiments: the paper's comparisons with Monte-Carlo statistics",
@@ -140,6 +182,7 @@ def _header(camp: Campaign) -> str:
             "paper.",
             "- The paper reports one run per method; its numbers are given beside ours.",
             "- Every run's JSON is in `runs.jsonl` (one line per experiment that uses it).",
+            *failed_line,
         ]
     )
 
