@@ -4,7 +4,8 @@ The campaign's process owns the signals: workers ignore SIGINT (a Ctrl-C in
 a terminal reaches the whole process group) and keep the default SIGTERM,
 while the parent turns SIGINT and SIGTERM into `Stopped`. On the way out,
 for whatever reason, the parent terminates (then kills) every worker it
-started, so no pool process outlives it. Each finished job is handed to
+started, so no pool process outlives it; a parent killed outright (SIGKILL)
+cannot, so each worker also leaves by itself once its parent is gone. Each finished job is handed to
 `on_done` in the parent as it completes, so its caller can make it durable
 before the next one.
 """
@@ -13,8 +14,10 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import os
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -23,6 +26,7 @@ from types import FrameType
 from swarm.lab.jobs import Job, RunOutput, run_job_safe
 
 STOP_GRACE_S = 5.0  # how long a terminated worker may take before it is killed
+PARENT_POLL_S = 0.5  # how often a worker checks that the campaign's process is alive
 
 
 class Stopped(BaseException):
@@ -38,9 +42,17 @@ class WorkerDied(RuntimeError):
     """A worker process ended without answering (killed, out of memory)."""
 
 
-def _worker_init() -> None:
+def _worker_init(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
+
+
+def _exit_with_parent(parent: int) -> None:
+    """A parent killed hard (SIGKILL, OOM) cannot stop its workers; they notice and leave."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
 
 
 @contextlib.contextmanager
@@ -99,7 +111,9 @@ def run_jobs(
             on_done(job, run_job_safe(job))
         return
     before = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+    pool = ProcessPoolExecutor(
+        max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),)
+    )
     clean = False
     try:
         pending: dict[Future[RunOutput], Job] = {pool.submit(run_job_safe, j): j for j in todo}
