@@ -121,13 +121,14 @@ def test_registry_finds_live_entries_and_drops_stale(tmp_path, monkeypatch):
     monkeypatch.setenv("SWARM_RUNTIME_DIR", str(tmp_path))
     with pytest.raises(LookupError, match="no running swarm"):
         registry.find(None)
-    registry.write({"swarm": "a", "launcher_pid": os.getpid(), "endpoints": {"world": "tcp/x:1"}})
+    me = registry.launcher_identity(os.getpid())
+    registry.write({"swarm": "a", **me, "endpoints": {"world": "tcp/x:1"}})
     assert registry.find(None)["swarm"] == "a"
-    registry.write({"swarm": "b", "launcher_pid": os.getpid()})
+    registry.write({"swarm": "b", **me})
     with pytest.raises(LookupError, match="several"):
         registry.find(None)
     assert registry.find("b")["swarm"] == "b"
-    registry.write({"swarm": "dead", "launcher_pid": 2**22 + 12345})
+    registry.write({"swarm": "dead", "launcher_pid": 2**22, "launcher_start": None})
     assert registry.read("dead") is None and not (tmp_path / "dead.json").exists()
     assert registry.endpoints(registry.find("a")) == ["tcp/x:1"]
 

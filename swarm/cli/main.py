@@ -72,10 +72,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USAGE
     from swarm.mission.config import ConfigError
+    from swarm.mission.rundir import RunDirError
 
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, UserError) as e:
+    except (ConfigError, RunDirError, UserError) as e:
         print(f"swarm: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -35,6 +35,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Protocol
 
 from agents.methods import get_method
@@ -48,6 +49,7 @@ from swarm.live.common import (
     transport_key,
 )
 from swarm.live.options import WorldOptions
+from swarm.mission.files import write_private
 from swarm.mission.hosts import WorldHost
 from swarm.mission.supervisor import MissionSupervisor, outcome_of
 from swarm.mission.wiring import world_setup
@@ -316,10 +318,7 @@ class WorldNode:
         }
         text = json.dumps(out)
         if self.opts.result_file:
-            tmp = self.opts.result_file + ".tmp"
-            with open(tmp, "w", encoding="utf-8") as f:
-                f.write(text)
-            os.replace(tmp, self.opts.result_file)
+            write_private(Path(self.opts.result_file), text.encode("utf-8"))
         else:
             print(text, flush=True)
         return lifetime.exit_code if interrupted else 0

@@ -10,6 +10,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from swarm.mission.rundir import ensure_private_dir
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = REPO_ROOT / "configs"
 DEFAULT_SCENARIO = Path("configs") / "table1.toml"
@@ -40,7 +42,11 @@ def resolve_scenario(arg: str | None) -> Path:
 
 
 def runtime_dir() -> Path:
-    """$SWARM_RUNTIME_DIR, else $XDG_RUNTIME_DIR/auv-swarm, else /tmp/auv-swarm-<uid>."""
+    """$SWARM_RUNTIME_DIR, else $XDG_RUNTIME_DIR/auv-swarm, else /tmp/auv-swarm-<uid>.
+
+    Created 0700 if missing; RunDirError if it is a symlink, someone else's or
+    open to group or others (see swarm.mission.rundir).
+    """
     env = os.environ.get("SWARM_RUNTIME_DIR")
     if env:
         d = Path(env)
@@ -48,8 +54,7 @@ def runtime_dir() -> Path:
         d = Path(os.environ["XDG_RUNTIME_DIR"]) / "auv-swarm"
     else:
         d = Path(tempfile.gettempdir()) / f"auv-swarm-{os.getuid()}"
-    d.mkdir(mode=0o700, parents=True, exist_ok=True)
-    return d
+    return ensure_private_dir(d)
 
 
 def child_env() -> dict[str, str]:

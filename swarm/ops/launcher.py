@@ -25,10 +25,11 @@ import time
 from swarm.live.common import parse_overrides, parse_partition
 from swarm.live.raft_store import clear_state_files
 from swarm.mission.paths import resolve_scenario, runtime_dir
+from swarm.mission.rundir import ensure_private_dir
 from swarm.mission.scenario import load_scenario
 from swarm.net.auth import SwarmAuth, generate_key, write_key
 from swarm.net.bus import Keys
-from swarm.ops import registry
+from swarm.ops import registry, reservation
 from swarm.ops.console import Console
 from swarm.ops.monitor import Monitor, View
 from swarm.ops.options import LaunchOptions
@@ -87,13 +88,15 @@ class Launcher:
         self.ids = [a.id for a in self.loaded.config.auvs]
         self.swarm = opts.swarm or f"{self.loaded.name}-{secrets.token_hex(3)}"
         self.keys = Keys(self.swarm)  # validates the name
-        if registry.read(self.swarm) is not None:
-            raise LaunchError(f"a swarm named {self.swarm!r} is already running")
         if opts.partition:
             parse_partition(opts.partition)
+        # Everything is checked: hold the name for this launcher's life before using it.
+        try:
+            self.reservation = reservation.reserve(self.swarm)
+        except reservation.NameInUse as e:
+            raise LaunchError(str(e)) from None
         ports = free_ports(2 + len(self.ids))
-        self.logdir = runtime_dir() / self.swarm
-        self.logdir.mkdir(mode=0o700, exist_ok=True)
+        self.logdir = ensure_private_dir(runtime_dir() / self.swarm)
         clear_state_files(self.logdir)  # a new launch is a new cluster: every AUV starts at term 0
         # A fresh key per launch, handed to the children as a private file (never argv).
         self.auth = SwarmAuth(generate_key())
@@ -121,7 +124,7 @@ class Launcher:
             {
                 "swarm": self.swarm,
                 "scenario": str(self.scenario),
-                "launcher_pid": os.getpid(),
+                **registry.launcher_identity(os.getpid()),
                 "started": time.time(),
                 "speed": self.opts.speed,
                 "ids": self.ids,
@@ -193,6 +196,7 @@ class Launcher:
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 loop.remove_signal_handler(sig)
             registry.remove(self.swarm)
+            self.reservation.release()
             self.monitor.close()
         return self.console.report(
             self.swarm,

@@ -1,32 +1,50 @@
 """Where running swarms are written down, so `swarm status/kill/restart/netem` can find them.
 
 `swarm launch` writes one JSON file per swarm (its endpoints, the pids of its
-processes, the scenario and the launcher's pid) into a per-user runtime
-directory and removes it on exit. A file whose launcher is gone (a SIGKILLed
-launcher cannot clean up) is stale and is ignored and removed by readers.
+processes, the scenario, and the launcher's pid and start time) into the
+per-user run directory (checked private: swarm.mission.rundir) and removes it
+on exit. Each write goes through a fresh temporary file renamed over the entry
+(swarm.mission.files), so a reader never sees half an entry and a planted name
+is never written through. An entry whose launcher is gone (a SIGKILLed launcher
+cannot clean up) or whose pid now names another process (same pid, other start
+time) is stale: readers ignore it, and remove it when no launcher holds the
+name. A malformed entry is skipped with a one-line warning naming the file.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
-import os
+import sys
 from pathlib import Path
 from typing import Any
 
+from swarm.mission.files import UnreadableFile, read_regular, write_private
 from swarm.mission.paths import runtime_dir
+from swarm.ops import reservation
+from swarm.ops.process import PID_MAX, same_process, start_time
+from swarm.ops.process import pid_alive as pid_alive
+
+MAX_ENTRY_BYTES = 1 << 20  # an entry is a few KB even for the largest live swarm
+
+
+class MalformedEntry(ValueError):
+    """An entry file that is not what `swarm launch` writes; str() says what is wrong."""
 
 
 def path_of(swarm: str) -> Path:
     return runtime_dir() / f"{swarm}.json"
 
 
+def launcher_identity(pid: int) -> dict[str, Any]:
+    """The entry fields that name the launcher process: its pid and start time."""
+    return {"launcher_pid": pid, "launcher_start": start_time(pid)}
+
+
 def write(entry: dict[str, Any]) -> Path:
     """Atomically (re)write a swarm's entry."""
     p = path_of(entry["swarm"])
-    tmp = p.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(entry, indent=1), encoding="utf-8")
-    os.replace(tmp, p)
+    write_private(p, json.dumps(entry, indent=1).encode("utf-8"))
     return p
 
 
@@ -35,31 +53,57 @@ def remove(swarm: str) -> None:
         path_of(swarm).unlink()
 
 
-def pid_alive(pid: int) -> bool:
+def parse_entry(raw: bytes, swarm: str) -> dict[str, Any]:
+    """The entry in `raw`, checked for the fields readers rely on; MalformedEntry if not."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    # A zombie has exited; it only waits for its parent to reap it.
-    with contextlib.suppress(OSError):
-        stat = Path(f"/proc/{pid}/stat").read_text()
-        if stat.rsplit(")", 1)[1].split()[0] == "Z":
-            return False
-    return True
+        entry = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise MalformedEntry("not JSON") from None
+    if not isinstance(entry, dict):
+        raise MalformedEntry("not a JSON object")
+    if entry.get("swarm") != swarm:
+        raise MalformedEntry(f"its swarm field is {entry.get('swarm')!r}, not {swarm!r}")
+    if "launcher_start" not in entry:
+        raise MalformedEntry("launcher_start is missing")
+    pid, start = entry.get("launcher_pid"), entry["launcher_start"]
+    if type(pid) is not int or not 0 < pid <= PID_MAX:
+        raise MalformedEntry(f"launcher_pid is {pid!r}, expected a pid")
+    if start is not None and type(start) is not int:
+        raise MalformedEntry(f"launcher_start is {start!r}, expected an integer")
+    for key in ("endpoints", "pids"):
+        if not isinstance(entry.get(key, {}), dict):
+            raise MalformedEntry(f"{key} is not an object")
+    return entry
+
+
+def _warn(p: Path, why: object) -> None:
+    print(f"swarm: warning: skipping malformed registry entry {p}: {why}", file=sys.stderr)
+
+
+def _remove_stale(swarm: str, p: Path) -> None:
+    """Remove a stale entry unless a launcher holds the name (it may be writing a new one)."""
+    held = reservation.try_reserve(swarm)
+    if held is None:
+        return
+    try:
+        with contextlib.suppress(FileNotFoundError):
+            p.unlink()
+    finally:
+        held.release()
 
 
 def read(swarm: str) -> dict[str, Any] | None:
-    """The live entry of one swarm, or None (missing or stale; stale files are removed)."""
+    """The live entry of one swarm, or None (missing, stale or malformed)."""
     p = path_of(swarm)
     try:
-        entry = json.loads(p.read_text(encoding="utf-8"))
-    except (FileNotFoundError, json.JSONDecodeError):
+        entry = parse_entry(read_regular(p, MAX_ENTRY_BYTES, follow_symlinks=False), swarm)
+    except FileNotFoundError:
         return None
-    if not isinstance(entry, dict) or not pid_alive(int(entry.get("launcher_pid", -1))):
-        with contextlib.suppress(FileNotFoundError):
-            p.unlink()
+    except (MalformedEntry, UnreadableFile) as e:
+        _warn(p, e)
+        return None
+    if not same_process(entry["launcher_pid"], entry["launcher_start"]):
+        _remove_stale(swarm, p)
         return None
     return entry
 
