@@ -29,6 +29,11 @@ from scipy.ndimage import distance_transform_edt
 
 Array = NDArray[np.float64]
 
+# At most 4,000,000 cells (2000 x 2000, 16 times the paper's 500 x 500 maps): the
+# clearance field is 8 bytes a cell, and parsing goes through Python strings, so a
+# bigger grid costs seconds and hundreds of MB before the first tick.
+MAX_CELLS = 4_000_000
+
 
 class MapFormatError(ValueError):
     """The map text is not a valid grid (message says where and why)."""
@@ -176,9 +181,11 @@ class GridMap:
                 try:
                     resolution = float(value)
                 except ValueError:
+                    resolution = float("nan")
+                if not (resolution > 0 and np.isfinite(resolution)):
                     raise MapFormatError(
-                        f"{source}:{lineno}: resolution_m must be a number, got {value!r}"
-                    ) from None
+                        f"{source}:{lineno}: resolution_m must be a number > 0, got {value!r}"
+                    )
                 continue
             if not line:
                 continue
@@ -193,6 +200,8 @@ class GridMap:
                     f"{source}:{lineno}: row has {len(line)} cells, expected {len(rows[0])}"
                 )
             rows.append(line)
+            if len(rows) * len(line) > MAX_CELLS:
+                raise MapFormatError(f"{source}:{lineno}: more than {MAX_CELLS:,} cells")
         if resolution is None:
             raise MapFormatError(
                 f"{source}: missing header line 'resolution_m = <metres per cell>'"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from swarm.cli.common import UserError, method_names
+from swarm.ops.limits import MAX_LIVE_AUVS, WHY
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -15,7 +16,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="start a live swarm: the world and one process per AUV over Zenoh",
         description="Start the world and one process per AUV on loopback (Zenoh peer mode on "
         "explicit endpoints), show a live status line, print the mission's result. Ctrl-C stops "
-        "every process.",
+        f"every process. At most {MAX_LIVE_AUVS} AUVs ({WHY}). Every option and the scenario "
+        "(map files up to 16 MiB and 4,000,000 cells) are checked before anything starts; the "
+        "run directory must be yours, not a symlink, mode 0700.",
     )
     la.add_argument(
         "scenario", nargs="?", default=None, help="scenario file (default configs/table1.toml)"

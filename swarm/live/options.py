@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
+
+from swarm.live import checks
 
 ZenohMode = Literal["peer", "client"]
 RaftStateMode = Literal["fsync", "off"]
@@ -41,8 +42,11 @@ class NodeOptions:
     zenoh_auth: bool = False  # also authenticate Zenoh transports (user/password from the key)
 
     def __post_init__(self) -> None:
-        if not (self.speed > 0 and math.isfinite(self.speed)):
-            raise ValueError(f"--speed: expected a positive number, got {self.speed}")
+        checks.positive("--speed", self.speed)
+        checks.faults(self.latency, self.jitter, self.loss)
+        checks.seed("--seed", self.seed)
+        if self.parent_fd is not None and self.parent_fd < 0:
+            raise ValueError(f"--parent-fd: expected a file descriptor >= 0, got {self.parent_fd}")
 
     @property
     def zenoh_mode(self) -> ZenohMode:
@@ -62,6 +66,12 @@ class WorldOptions(NodeOptions):
     result_file: str | None = None  # write the result JSON here, not stdout
     join_timeout: float = 30.0  # wall seconds to wait for every AUV before starting
     keep_running: bool = False  # run until `duration` even after the mission's end
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        checks.rerun_mode("--rerun", self.rerun)
+        checks.positive("--duration", self.duration)
+        checks.positive("--join-timeout", self.join_timeout)
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,8 @@ from agents.hunting.formation import HuntingConfig
 from agents.methods import METHODS
 from agents.planner.config import PlannerConfig
 from swarm.mission.config import ConfigError, build
+from swarm.mission.files import UnreadableFile, read_regular
+from swarm.net.codec import MAX_INT
 from swarm.net.faults import FaultSchedule, LinkFaults, parse_fault_events
 from world.gridmap import GridMap, MapFormatError
 from world.metrics import EncirclementCriteria
@@ -26,6 +28,10 @@ from world.obstacles import DynamicObstacleSpec
 from world.params import param
 from world.sonar import SonarConfig
 from world.target import TargetConfig
+
+# A run's seed travels in the world's result message, whose ints the wire bounds to
+# 2**53 (swarm.net.codec.MAX_INT); numpy's SeedSequence takes any int >= 0.
+MAX_SEED = MAX_INT
 
 KNOT = 0.514444  # m/s
 
@@ -203,7 +209,7 @@ class FailureSpec:
 class Scenario:
     name: str = param("", help="scenario name (defaults to the file name)")
     description: str = param("", help="one line on what the scenario tests")
-    seed: int = param(1, min=0, help="default random seed")
+    seed: int = param(1, min=0, max=MAX_SEED, help="default random seed (0 to 2**53)")
     method: str = param("proposed", choices=tuple(METHODS), help="default hunting method")
     world: WorldSection = field(default_factory=WorldSection)
     vehicle: VehicleSection = field(default_factory=VehicleSection)
@@ -235,14 +241,22 @@ class LoadedScenario:
         return self.config.name or Path(self.path).stem
 
 
+# Scenario files are a few KB; maps are text grids of at most world.gridmap.MAX_CELLS
+# cells (one byte each plus a newline per row), with room for comments.
+MAX_SCENARIO_BYTES = 1 << 20
+MAX_MAP_BYTES = 16 << 20
+
+
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> LoadedScenario:
     """Read, validate and assemble a scenario; raises ConfigError on any problem."""
     p = Path(path)
     file = str(path)
     try:
-        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+        raw = tomllib.loads(read_regular(p, MAX_SCENARIO_BYTES).decode("utf-8"))
     except FileNotFoundError:
         raise ConfigError(file, "", "file not found") from None
+    except UnreadableFile as e:
+        raise ConfigError(file, "", str(e)) from None
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(file, "", f"cannot read: {e}") from None
     except tomllib.TOMLDecodeError as e:
@@ -260,9 +274,14 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
         raise ConfigError(file, "world.map", "missing; expected the path of a map file")
     map_path = (p.parent / config.world.map).resolve()
     try:
-        chart = GridMap.from_text(map_path.read_text(encoding="utf-8"), source=str(map_path))
+        text = read_regular(map_path, MAX_MAP_BYTES).decode("utf-8")
+        chart = GridMap.from_text(text, source=str(map_path))
     except FileNotFoundError:
         raise ConfigError(file, "world.map", f"map file not found: {map_path}") from None
+    except UnreadableFile as e:
+        raise ConfigError(file, "world.map", f"bad map: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(file, "world.map", f"cannot read the map: {e}") from None
     except MapFormatError as e:
         raise ConfigError(file, "world.map", f"bad map: {e}") from None
     if chart.resolution > 1.0:

@@ -31,6 +31,7 @@ from swarm.net.auth import SwarmAuth, generate_key, write_key
 from swarm.net.bus import Keys
 from swarm.ops import registry, reservation
 from swarm.ops.console import Console
+from swarm.ops.limits import check_live_auvs
 from swarm.ops.monitor import Monitor, View
 from swarm.ops.options import LaunchOptions
 from swarm.ops.plan import endpoint, key_file_path, plan_launch
@@ -88,6 +89,7 @@ class Launcher:
         self.ids = [a.id for a in self.loaded.config.auvs]
         self.swarm = opts.swarm or f"{self.loaded.name}-{secrets.token_hex(3)}"
         self.keys = Keys(self.swarm)  # validates the name
+        check_live_auvs(len(self.ids))
         if opts.partition:
             parse_partition(opts.partition)
         # Everything is checked: hold the name for this launcher's life before using it.

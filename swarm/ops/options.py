@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from swarm.live import checks
 from swarm.live.options import RAFT_STATE_MODES, RaftStateMode
 
 
@@ -30,7 +30,10 @@ class LaunchOptions:
     raft_state: RaftStateMode = "fsync"
 
     def __post_init__(self) -> None:
-        if not (self.speed > 0 and math.isfinite(self.speed)):
-            raise ValueError(f"--speed: expected a positive number, got {self.speed}")
+        checks.rerun_mode("--rerun", self.rerun)
+        checks.positive("--speed", self.speed)
+        checks.faults(self.latency, self.jitter, self.loss)
+        checks.positive("--duration", self.duration)
+        checks.seed("--seed", self.seed)
         if self.raft_state not in RAFT_STATE_MODES:
             raise ValueError(f"--raft-state: expected one of {RAFT_STATE_MODES}")
