@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from swarm.cli.common import UserError, method_names
 
@@ -45,6 +46,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    parent = os.getppid()  # before the heavy imports: the launcher stops when this one exits
     from swarm.ops.launcher import LaunchError, run_launch
     from swarm.ops.options import LaunchOptions
 
@@ -67,6 +69,6 @@ def run(args: argparse.Namespace) -> int:
             quiet=args.quiet,
             raft_state=args.raft_state,
         )
-        return run_launch(opts)
+        return run_launch(opts, parent)
     except (LaunchError, ValueError) as e:
         raise UserError(str(e)) from None

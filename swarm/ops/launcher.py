@@ -5,7 +5,9 @@ the world and one process per AUV (swarm.ops.plan), starts and supervises them
 (swarm.ops.supervisor), listens to the swarm on the bus (swarm.ops.monitor) and
 tells the user what happens and how it ended (swarm.ops.console). Its loop
 polls the children, acts on restart requests and refreshes the status line
-until the mission is over, a child crashes or it is told to stop.
+until the mission is over, a child crashes, it is told to stop, or the process
+that started it exits (swarm.ops.parent_watch): a launcher never outlives its
+parent, so its swarm is never orphaned.
 
 A registry file (see swarm.ops.registry) names the swarm's endpoints and pids for
 the operating commands; it is removed on exit.
@@ -32,6 +34,7 @@ from swarm.ops import registry
 from swarm.ops.console import Console
 from swarm.ops.monitor import Monitor, View
 from swarm.ops.options import LaunchOptions
+from swarm.ops.parent_watch import ParentWatch
 from swarm.ops.plan import endpoint, key_file_path, plan_launch
 from swarm.ops.supervisor import Supervisor
 
@@ -79,7 +82,9 @@ def rerun_mode(mode: str) -> str:
 class Launcher:
     """One launch: the plan, the supervisor of its children, the monitor, the console."""
 
-    def __init__(self, opts: LaunchOptions) -> None:
+    def __init__(self, opts: LaunchOptions, parent: int | None = None) -> None:
+        self.parent_watch = ParentWatch(self._on_parent_gone, parent)
+        self._stop: asyncio.Event | None = None
         self.opts = opts
         self.scenario = resolve_scenario(opts.scenario)
         overrides = parse_overrides(list(opts.overrides)) or None
@@ -153,22 +158,36 @@ class Launcher:
             self.console.show_log_tail(ending.crashed)
         return True
 
+    def _on_parent_gone(self) -> None:
+        """The process that started us exited: stop exactly as on SIGTERM."""
+        if self._stop is not None and not self._stop.is_set():
+            self.stop_reason = "its parent process exited"
+            self.exit_code = 143
+            self._stop.set()
+
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
-        stop = asyncio.Event()
+        stop = self._stop = asyncio.Event()
 
         def on_signal(sig: signal.Signals) -> None:
+            if stop.is_set():
+                return
+            if sig == signal.SIGTERM and self.parent_watch.gone():
+                self._on_parent_gone()  # the kernel's PR_SET_PDEATHSIG
+                return
             self.stop_reason = f"interrupted ({sig.name})"
             self.exit_code = 130 if sig == signal.SIGINT else 143
             stop.set()
 
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             loop.add_signal_handler(sig, on_signal, sig)
+        self.parent_watch.start(loop)
         try:
             self.monitor.attach(self.plan.endpoints["launcher"], loop)
-            self.supervisor.spawn_all()
-            self.write_registry()
-            self.console.started(self.swarm, len(self.ids), self.loaded.name, self.opts.speed)
+            if not stop.is_set():  # else the parent was gone already: start nothing
+                self.supervisor.spawn_all()
+                self.write_registry()
+                self.console.started(self.swarm, len(self.ids), self.loaded.name, self.opts.speed)
             period = self.console.status_period
             next_show = time.monotonic() + period
             restarting: set[asyncio.Task[None]] = set()
@@ -190,6 +209,7 @@ class Launcher:
         finally:
             self.console.clear_status()
             await self.supervisor.stop()
+            self.parent_watch.close()
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 loop.remove_signal_handler(sig)
             registry.remove(self.swarm)
@@ -204,7 +224,10 @@ class Launcher:
         )
 
 
-def run_launch(opts: LaunchOptions) -> int:
-    """Launch the swarm, supervise it to the end, print the result; the exit status."""
-    launcher = Launcher(opts)
+def run_launch(opts: LaunchOptions, parent: int | None = None) -> int:
+    """Launch the swarm, supervise it to the end, print the result; the exit status.
+
+    `parent`: the pid of the process that started us, read early (default: now).
+    """
+    launcher = Launcher(opts, parent)
     return asyncio.run(launcher.run())
