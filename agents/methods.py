@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from agents.hunting.strategy import STRATEGY_NAMES
+from agents.hunting.names import STRATEGY_NAMES
 
 PLANNERS = ("improved", "traditional")
 

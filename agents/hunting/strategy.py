@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 from agents.hunting.follower import goal_for
 from agents.hunting.formation import HuntingConfig
+from agents.hunting.names import CPPPEA, STRATEGY_NAMES, TRACKING
 from agents.task import TaskState
 
 if TYPE_CHECKING:
@@ -67,7 +68,7 @@ class TrackingStrategy(Strategy):
     fails at equal speed).
     """
 
-    name = "tracking"
+    name = TRACKING
 
     def __init__(self, standoff_m: float, standoff_band_m: float) -> None:
         self.standoff_m = standoff_m
@@ -96,7 +97,7 @@ class CpppeaStrategy(Strategy):
     leader's first plan is on its way), then falls back on `fallback`.
     """
 
-    name = "cpppea"
+    name = CPPPEA
     plans_ring = True
 
     def __init__(
@@ -118,9 +119,6 @@ class CpppeaStrategy(Strategy):
         if s.now < self.await_plan_s:
             return None  # hold still until the leader's first plan
         return self.fallback.goal(s)
-
-
-STRATEGY_NAMES: tuple[str, ...] = (TrackingStrategy.name, CpppeaStrategy.name)
 
 
 def build_strategy(

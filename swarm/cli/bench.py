@@ -11,7 +11,7 @@ from swarm.cli.common import UserError
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    from swarm.live.common import add_raft_state_option
+    from swarm.live.flags import add_raft_state_option
 
     b = sub.add_parser(
         "bench",

@@ -37,7 +37,7 @@ def add_swarm_option(p: argparse.ArgumentParser) -> None:
 
 def ops_call(fn: Any, *a: Any) -> Any:
     """Call an operator function, turning its `OpsError` into a `UserError`."""
-    from swarm.ops.client import OpsError
+    from swarm.ops.errors import OpsError
 
     try:
         return fn(*a)

@@ -9,7 +9,7 @@ from swarm.cli.common import UserError, method_names
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    from swarm.live.common import add_fault_options, add_raft_state_option
+    from swarm.live.flags import add_fault_options, add_raft_state_option
 
     la = sub.add_parser(
         "launch",

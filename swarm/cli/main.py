@@ -53,7 +53,18 @@ COMMANDS = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_name(command: object) -> str:
+    """The subcommand a module adds: its own name (`swarm.cli.status` adds `status`)."""
+    return str(getattr(command, "__name__", "")).rsplit(".", 1)[-1]
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole parser, or (`only`) the top level with just that command's subparser.
+
+    Building all twelve subparsers costs tens of milliseconds, which `swarm status`
+    (meant to answer at once) should not pay; `swarm --help` and an unknown
+    command still get every one.
+    """
     p = argparse.ArgumentParser(
         prog="swarm",
         description="AUV swarm hunting a moving target: simulate in-process, run live over "
@@ -61,13 +72,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for command in COMMANDS:
-        command.add_parser(sub)
+        if only is None or command_name(command) == only:
+            command.add_parser(sub)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args_in = list(sys.argv[1:] if argv is None else argv)
+    names = {command_name(c) for c in COMMANDS}
+    parser = build_parser(args_in[0] if args_in and args_in[0] in names else None)
+    args = parser.parse_args(args_in)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE

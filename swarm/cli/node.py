@@ -10,7 +10,7 @@ from swarm.cli.common import UserError, method_names
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    from swarm.live.common import add_node_options, add_raft_state_option
+    from swarm.live.flags import add_node_options, add_raft_state_option
 
     methods = method_names()
     n = sub.add_parser(

@@ -4,6 +4,8 @@ Each command finds the swarm in the registry (swarm.ops.registry), joins its mes
 as a plain Zenoh peer that listens nowhere and declares no liveliness token,
 and either listens (status) or publishes an operator message (restart, netem).
 `kill` needs no bus: it SIGKILLs the AUV's process, exactly like `kill -9`.
+`swarm status` asks the launcher's status socket first (swarm.ops.status_socket)
+and listens here only when no socket answers.
 """
 
 from __future__ import annotations
@@ -33,10 +35,10 @@ from swarm.net.messages import (
 )
 from swarm.net.zenohbus import ZenohBus, open_session
 from swarm.ops import registry
+from swarm.ops.errors import OpsError
+from swarm.ops.status_view import build_status, format_status
 
-
-class OpsError(Exception):
-    """One line for the user."""
+__all__ = ["OpsError", "SwarmClient", "format_status", "kill", "netem", "restart", "status"]
 
 
 def find(swarm: str | None) -> dict[str, Any]:
@@ -102,69 +104,8 @@ class SwarmClient:
 
 
 def snapshot(client: SwarmClient) -> dict[str, Any]:
-    """The `swarm status --json` object."""
-    entry = client.entry
-    ids = [int(i) for i in entry.get("ids", [])]
-    pids = entry.get("pids", {}).get("auv", {})
-    nodes: dict[str, Any] = {}
-    for aid in ids:
-        st = client.nodes.get(aid)
-        alive = aid in client.bus.peers
-        if st is None:
-            nodes[str(aid)] = {
-                "pid": pids.get(str(aid)),
-                "role": None,
-                "term": None,
-                "leader": None,
-                "alive": alive,
-                "pose": None,
-                "dropped": {},
-            }
-            continue
-        nodes[str(aid)] = {
-            "pid": st.pid,
-            "role": st.role,
-            "term": st.term,
-            "leader": st.leader if st.leader >= 0 else None,
-            "alive": alive,
-            "pose": list(st.pose) if st.pose is not None else None,
-            "has_quorum": st.has_quorum,
-            "mode": st.mode,
-            "peers": list(st.peers),
-            "dropped": {c.name: c.n for c in st.dropped},
-            "restarted": st.restarted,
-        }
-    leaders = [
-        (st.term, aid)
-        for aid, st in client.nodes.items()
-        if st.role == "leader" and aid in client.bus.peers
-    ]
-    lead = max(leaders) if leaders else None
-    terms = [st.term for aid, st in client.nodes.items() if aid in client.bus.peers]
-    w = client.world
-    out: dict[str, Any] = {
-        "swarm": entry["swarm"],
-        "scenario": entry.get("scenario"),
-        "leader": lead[1] if lead else None,
-        "term": lead[0] if lead else (max(terms) if terms else None),
-        "t": w.t if w is not None else None,
-        "nodes": nodes,
-        "world": None,
-    }
-    if w is not None:
-        out["world"] = {
-            "pid": w.pid,
-            "alive": 0 in client.bus.peers,
-            "t": w.t,
-            "started": w.started,
-            "done": w.done,
-            "outcome": w.outcome or None,
-            "target": list(w.target),
-            "encirclement_error_m": w.encirclement_error_m,
-            "behind_s": w.behind_s,
-            "dropped": {c.name: c.n for c in w.dropped},
-        }
-    return out
+    """The `swarm status --json` object, from what this listener heard."""
+    return build_status(client.entry, client.nodes, client.world, client.bus.peers)
 
 
 async def _status(swarm: str | None, listen_s: float) -> dict[str, Any]:
@@ -188,33 +129,9 @@ async def _status(swarm: str | None, listen_s: float) -> dict[str, Any]:
 
 
 def status(swarm: str | None, listen_s: float = 1.0) -> dict[str, Any]:
+    """The status heard by listening to the swarm's mesh itself (slow: a Zenoh session and
+    `listen_s` of listening); the fallback when the launcher's status socket does not answer."""
     return asyncio.run(_status(swarm, listen_s))
-
-
-def format_status(s: dict[str, Any]) -> str:
-    lead = f"AUV{s['leader']}" if s["leader"] is not None else "none"
-    t = f"{s['t']:.1f} s" if s["t"] is not None else "-"
-    lines = [f"swarm {s['swarm']}  t {t}  leader {lead}  term {s['term']}"]
-    w = s.get("world")
-    if w is not None:
-        err = w["encirclement_error_m"]
-        enc = f"{err:.1f} m" if err is not None else "-"
-        wdrops = ", ".join(f"{k} {v}" for k, v in w.get("dropped", {}).items()) or "-"
-        lines.append(
-            f"  world   pid {w['pid']:<7} {'alive' if w['alive'] else 'DOWN ':<6} "
-            f"encirclement {enc}{'  done: ' + w['outcome'] if w['done'] else ''}"
-            f"  dropped {wdrops}"
-        )
-    for aid, n in s["nodes"].items():
-        pose = n["pose"]
-        p = f"({pose[0]:6.1f}, {pose[1]:6.1f})" if pose else "-"
-        drops = ", ".join(f"{k} {v}" for k, v in n["dropped"].items()) or "-"
-        lines.append(
-            f"  AUV{aid:<4} pid {n['pid'] or '-':<7} {'alive' if n['alive'] else 'DOWN ':<6} "
-            f"{(n['role'] or '-'):<9} term {n['term'] if n['term'] is not None else '-':<3} "
-            f"pose {p}  dropped {drops}"
-        )
-    return "\n".join(lines)
 
 
 # --- kill ------------------------------------------------------------------------------

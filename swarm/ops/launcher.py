@@ -10,7 +10,9 @@ that started it exits (swarm.ops.parent_watch): a launcher never outlives its
 parent, so its swarm is never orphaned.
 
 A registry file (see swarm.ops.registry) names the swarm's endpoints and pids for
-the operating commands; it is removed on exit.
+the operating commands, and the monitor's latest view is served on a status
+socket in the run directory (swarm.ops.status_socket) for `swarm status`; both
+are removed on exit.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import signal
 import socket
 import sys
 import time
+from typing import Any
 
 from swarm.live.common import parse_overrides, parse_partition
 from swarm.live.raft_store import clear_state_files
@@ -36,6 +39,8 @@ from swarm.ops.monitor import Monitor, View
 from swarm.ops.options import LaunchOptions
 from swarm.ops.parent_watch import ParentWatch
 from swarm.ops.plan import endpoint, key_file_path, plan_launch
+from swarm.ops.status_socket import StatusServer, socket_path
+from swarm.ops.status_view import build_status
 from swarm.ops.supervisor import Supervisor
 
 __all__ = ["LaunchError", "Launcher", "View", "endpoint", "free_ports", "run_launch"]
@@ -117,31 +122,48 @@ class Launcher:
         self.console = Console(self.view, quiet=opts.quiet, as_json=opts.json)
         self.monitor = Monitor(self.keys, self.ids, self.view, self.console.event, self.auth)
         self.supervisor = Supervisor(self.plan.children, self.console.event)
+        self.status_server = StatusServer(socket_path(self.logdir), self.status)
+        self.serving = False
+        self.entry: dict[str, Any] = {}
         self.stop_reason = ""
         self.exit_code = 0
 
+    def status(self) -> dict[str, Any]:
+        """What `swarm status` says, from the monitor's view (served on the status socket)."""
+        peers = self.monitor.bus.peers if self.monitor.bus is not None else set()
+        entry = self.entry or {"swarm": self.swarm, "ids": self.ids}
+        return build_status(entry, self.view.nodes, self.view.world, peers)
+
     def write_registry(self) -> None:
         children = self.supervisor.children
-        registry.write(
-            {
-                "swarm": self.swarm,
-                "scenario": str(self.scenario),
-                "launcher_pid": os.getpid(),
-                "started": time.time(),
-                "speed": self.opts.speed,
-                "ids": self.ids,
-                "endpoints": {
-                    **self.plan.endpoints,
-                    "auv": {str(a): e for a, e in self.plan.auv_endpoints.items()},
-                },
-                "pids": {
-                    "world": children["world"].pid,
-                    "auv": {str(c.node): c.pid for c in children.values() if c.name != "world"},
-                },
-                "logs": str(self.logdir),
-                "key_file": str(self.key_file),
-            }
-        )
+        self.entry = {
+            "swarm": self.swarm,
+            "scenario": str(self.scenario),
+            "launcher_pid": os.getpid(),
+            "started": time.time(),
+            "speed": self.opts.speed,
+            "ids": self.ids,
+            "endpoints": {
+                **self.plan.endpoints,
+                "auv": {str(a): e for a, e in self.plan.auv_endpoints.items()},
+            },
+            "pids": {
+                "world": children["world"].pid,
+                "auv": {str(c.node): c.pid for c in children.values() if c.name != "world"},
+            },
+            "logs": str(self.logdir),
+            "key_file": str(self.key_file),
+        }
+        if self.serving:
+            self.entry["status_socket"] = str(self.status_server.path)
+        registry.write(self.entry)
+
+    async def _serve_status(self) -> None:
+        try:
+            await self.status_server.start()
+            self.serving = True
+        except OSError as e:
+            self.console.event(f"no status socket ({e}); swarm status will listen on the bus")
 
     async def _restart(self, aid: int) -> None:
         c = await self.supervisor.restart(f"auv{aid}")
@@ -185,6 +207,7 @@ class Launcher:
         try:
             self.monitor.attach(self.plan.endpoints["launcher"], loop)
             if not stop.is_set():  # else the parent was gone already: start nothing
+                await self._serve_status()
                 self.supervisor.spawn_all()
                 self.write_registry()
                 self.console.started(self.swarm, len(self.ids), self.loaded.name, self.opts.speed)
@@ -207,6 +230,7 @@ class Launcher:
             for task in list(restarting):
                 task.cancel()
         finally:
+            await self.status_server.close()
             self.console.clear_status()
             await self.supervisor.stop()
             self.parent_watch.close()
