@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from swarm.cli.common import UserError, method_names
 from swarm.ops.limits import MAX_LIVE_AUVS, WHY
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    from swarm.live.common import add_fault_options, add_raft_state_option
+    from swarm.live.flags import add_fault_options, add_raft_state_option
 
     la = sub.add_parser(
         "launch",
@@ -48,6 +49,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    parent = os.getppid()  # before the heavy imports: the launcher stops when this one exits
     from swarm.ops.launcher import LaunchError, run_launch
     from swarm.ops.options import LaunchOptions
 
@@ -70,6 +72,6 @@ def run(args: argparse.Namespace) -> int:
             quiet=args.quiet,
             raft_state=args.raft_state,
         )
-        return run_launch(opts)
+        return run_launch(opts, parent)
     except (LaunchError, ValueError) as e:
         raise UserError(str(e)) from None

@@ -5,10 +5,14 @@ the world and one process per AUV (swarm.ops.plan), starts and supervises them
 (swarm.ops.supervisor), listens to the swarm on the bus (swarm.ops.monitor) and
 tells the user what happens and how it ended (swarm.ops.console). Its loop
 polls the children, acts on restart requests and refreshes the status line
-until the mission is over, a child crashes or it is told to stop.
+until the mission is over, a child crashes, it is told to stop, or the process
+that started it exits (swarm.ops.parent_watch): a launcher never outlives its
+parent, so its swarm is never orphaned.
 
 A registry file (see swarm.ops.registry) names the swarm's endpoints and pids for
-the operating commands; it is removed on exit.
+the operating commands, and the monitor's latest view is served on a status
+socket in the run directory (swarm.ops.status_socket) for `swarm status`; both
+are removed on exit.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import signal
 import socket
 import sys
 import time
+from typing import Any
 
 from swarm.live.common import parse_overrides, parse_partition
 from swarm.live.raft_store import clear_state_files
@@ -34,7 +39,10 @@ from swarm.ops.console import Console
 from swarm.ops.limits import check_live_auvs
 from swarm.ops.monitor import Monitor, View
 from swarm.ops.options import LaunchOptions
+from swarm.ops.parent_watch import ParentWatch
 from swarm.ops.plan import endpoint, key_file_path, plan_launch
+from swarm.ops.status_socket import StatusServer, socket_path
+from swarm.ops.status_view import build_status
 from swarm.ops.supervisor import Supervisor
 
 __all__ = ["LaunchError", "Launcher", "View", "endpoint", "free_ports", "run_launch"]
@@ -81,7 +89,9 @@ def rerun_mode(mode: str) -> str:
 class Launcher:
     """One launch: the plan, the supervisor of its children, the monitor, the console."""
 
-    def __init__(self, opts: LaunchOptions) -> None:
+    def __init__(self, opts: LaunchOptions, parent: int | None = None) -> None:
+        self.parent_watch = ParentWatch(self._on_parent_gone, parent)
+        self._stop: asyncio.Event | None = None
         self.opts = opts
         self.scenario = resolve_scenario(opts.scenario)
         overrides = parse_overrides(list(opts.overrides)) or None
@@ -117,31 +127,48 @@ class Launcher:
         self.console = Console(self.view, quiet=opts.quiet, as_json=opts.json)
         self.monitor = Monitor(self.keys, self.ids, self.view, self.console.event, self.auth)
         self.supervisor = Supervisor(self.plan.children, self.console.event)
+        self.status_server = StatusServer(socket_path(self.logdir), self.status)
+        self.serving = False
+        self.entry: dict[str, Any] = {}
         self.stop_reason = ""
         self.exit_code = 0
 
+    def status(self) -> dict[str, Any]:
+        """What `swarm status` says, from the monitor's view (served on the status socket)."""
+        peers = self.monitor.bus.peers if self.monitor.bus is not None else set()
+        entry = self.entry or {"swarm": self.swarm, "ids": self.ids}
+        return build_status(entry, self.view.nodes, self.view.world, peers)
+
     def write_registry(self) -> None:
         children = self.supervisor.children
-        registry.write(
-            {
-                "swarm": self.swarm,
-                "scenario": str(self.scenario),
-                **registry.launcher_identity(os.getpid()),
-                "started": time.time(),
-                "speed": self.opts.speed,
-                "ids": self.ids,
-                "endpoints": {
-                    **self.plan.endpoints,
-                    "auv": {str(a): e for a, e in self.plan.auv_endpoints.items()},
-                },
-                "pids": {
-                    "world": children["world"].pid,
-                    "auv": {str(c.node): c.pid for c in children.values() if c.name != "world"},
-                },
-                "logs": str(self.logdir),
-                "key_file": str(self.key_file),
-            }
-        )
+        self.entry = {
+            "swarm": self.swarm,
+            "scenario": str(self.scenario),
+            **registry.launcher_identity(os.getpid()),
+            "started": time.time(),
+            "speed": self.opts.speed,
+            "ids": self.ids,
+            "endpoints": {
+                **self.plan.endpoints,
+                "auv": {str(a): e for a, e in self.plan.auv_endpoints.items()},
+            },
+            "pids": {
+                "world": children["world"].pid,
+                "auv": {str(c.node): c.pid for c in children.values() if c.name != "world"},
+            },
+            "logs": str(self.logdir),
+            "key_file": str(self.key_file),
+        }
+        if self.serving:
+            self.entry["status_socket"] = str(self.status_server.path)
+        registry.write(self.entry)
+
+    async def _serve_status(self) -> None:
+        try:
+            await self.status_server.start()
+            self.serving = True
+        except OSError as e:
+            self.console.event(f"no status socket ({e}); swarm status will listen on the bus")
 
     async def _restart(self, aid: int) -> None:
         c = await self.supervisor.restart(f"auv{aid}")
@@ -158,22 +185,37 @@ class Launcher:
             self.console.show_log_tail(ending.crashed)
         return True
 
+    def _on_parent_gone(self) -> None:
+        """The process that started us exited: stop exactly as on SIGTERM."""
+        if self._stop is not None and not self._stop.is_set():
+            self.stop_reason = "its parent process exited"
+            self.exit_code = 143
+            self._stop.set()
+
     async def run(self) -> int:
         loop = asyncio.get_running_loop()
-        stop = asyncio.Event()
+        stop = self._stop = asyncio.Event()
 
         def on_signal(sig: signal.Signals) -> None:
+            if stop.is_set():
+                return
+            if sig == signal.SIGTERM and self.parent_watch.gone():
+                self._on_parent_gone()  # the kernel's PR_SET_PDEATHSIG
+                return
             self.stop_reason = f"interrupted ({sig.name})"
             self.exit_code = 130 if sig == signal.SIGINT else 143
             stop.set()
 
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             loop.add_signal_handler(sig, on_signal, sig)
+        self.parent_watch.start(loop)
         try:
             self.monitor.attach(self.plan.endpoints["launcher"], loop)
-            self.supervisor.spawn_all()
-            self.write_registry()
-            self.console.started(self.swarm, len(self.ids), self.loaded.name, self.opts.speed)
+            if not stop.is_set():  # else the parent was gone already: start nothing
+                await self._serve_status()
+                self.supervisor.spawn_all()
+                self.write_registry()
+                self.console.started(self.swarm, len(self.ids), self.loaded.name, self.opts.speed)
             period = self.console.status_period
             next_show = time.monotonic() + period
             restarting: set[asyncio.Task[None]] = set()
@@ -193,8 +235,10 @@ class Launcher:
             for task in list(restarting):
                 task.cancel()
         finally:
+            await self.status_server.close()
             self.console.clear_status()
             await self.supervisor.stop()
+            self.parent_watch.close()
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 loop.remove_signal_handler(sig)
             registry.remove(self.swarm)
@@ -210,7 +254,10 @@ class Launcher:
         )
 
 
-def run_launch(opts: LaunchOptions) -> int:
-    """Launch the swarm, supervise it to the end, print the result; the exit status."""
-    launcher = Launcher(opts)
+def run_launch(opts: LaunchOptions, parent: int | None = None) -> int:
+    """Launch the swarm, supervise it to the end, print the result; the exit status.
+
+    `parent`: the pid of the process that started us, read early (default: now).
+    """
+    launcher = Launcher(opts, parent)
     return asyncio.run(launcher.run())
