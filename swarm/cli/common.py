@@ -23,6 +23,13 @@ def method_names() -> list[str]:
     return list(METHODS)
 
 
+def preset_names() -> list[str]:
+    """The names of the scenario presets, for `--preset` choices."""
+    from swarm.mission.presets import PRESETS
+
+    return list(PRESETS)
+
+
 def methods_help() -> str:
     """One line naming every hunting method with its help, for `--method` help texts."""
     from agents.methods import METHODS

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from swarm.cli.common import UserError, method_names, methods_help
+from swarm.cli.common import UserError, method_names, methods_help, preset_names
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -46,6 +46,14 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         " (TOML values; repeatable)",
     )
     s.add_argument(
+        "--preset",
+        choices=preset_names(),
+        default=None,
+        help="run under a named set of key values (default: the scenario's `preset`, else"
+        " 'project'): 'paper' runs each rule as the paper prints it; `swarm config --preset"
+        " paper` lists its keys",
+    )
+    s.add_argument(
         "--rrd",
         metavar="PATH",
         default=None,
@@ -66,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
         overrides = parse_overrides(args.set)
     except ValueError as e:
         raise UserError(str(e)) from None
+    if args.preset is not None:
+        overrides["preset"] = args.preset
     loaded = load_scenario(args.scenario, overrides=overrides or None)
     try:
         sim = InProcessRun(loaded, args.method, args.seed, args.until, publish_plans=bool(args.rrd))

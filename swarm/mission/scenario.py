@@ -20,6 +20,7 @@ from agents.methods import METHODS
 from agents.planner.config import PlannerConfig
 from swarm.mission.config import ConfigError, build
 from swarm.mission.files import UnreadableFile, read_regular
+from swarm.mission.presets import PRESETS, PROJECT
 from swarm.net.codec import MAX_INT
 from swarm.net.faults import FaultSchedule, LinkFaults, parse_fault_events
 from world.gridmap import GridMap, MapFormatError
@@ -211,6 +212,13 @@ class Scenario:
     description: str = param("", help="one line on what the scenario tests")
     seed: int = param(1, min=0, max=MAX_SEED, help="default random seed (0 to 2**53)")
     method: str = param("proposed", choices=tuple(METHODS), help="default hunting method")
+    preset: str = param(
+        "project",
+        choices=tuple(PRESETS),
+        help="a named set of key values applied under the file's own keys: 'paper' runs each"
+        " rule as the paper prints it (`swarm config --preset paper` lists them), 'project'"
+        " the project's method (swarm.mission.presets)",
+    )
     world: WorldSection = field(default_factory=WorldSection)
     vehicle: VehicleSection = field(default_factory=VehicleSection)
     target: TargetSpec = field(default_factory=TargetSpec)
@@ -263,6 +271,12 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
         raise ConfigError(file, "", f"not valid TOML: {e}") from None
     if overrides:
         raw = _merge(raw, overrides)
+    name = raw.get("preset", PROJECT.name)
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ConfigError(
+            file, "preset", f"unknown preset {name!r}; expected one of {list(PRESETS)}"
+        )
+    raw = _merge(PRESETS[name].nested(), raw)  # the file's own keys and --set win
     fault_tables = raw.pop("faults", [])
     config = build(Scenario, raw, file)
     _check_scenario(config, file)
