@@ -41,10 +41,12 @@ def show_preset(name: str) -> int:
     except KeyError as e:
         raise UserError(str(e.args[0])) from None
     print(f"preset {preset.name}: {preset.summary}")
-    for key, value in preset.values.items():
-        print(f"  {key} = {value!r}")
-    if preset.departures:
-        print("still not as printed:")
-        for d in preset.departures:
-            print(f"  - {d}")
+    for d in preset.departures:
+        print(f"\n{d.name}\n  paper:   {d.paper_rule}\n  project: {d.project_rule}")
+        for key, value in d.paper_values.items():
+            print(f"  {key} = {value!r}")
+    if preset.not_as_printed:
+        print("\nstill not as printed:")
+        for text in preset.not_as_printed:
+            print(f"  - {text}")
     return 0

@@ -17,8 +17,18 @@ printed and why; `swarm config --preset NAME` prints both.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
+
+
+@dataclass(frozen=True)
+class Departure:
+    """One place where the project's default departs from the printed rule, as keys."""
+
+    name: str  # short id, e.g. "base-point"
+    paper_rule: str  # what the paper prints
+    project_rule: str  # what the project does by default, and why
+    paper_values: dict[str, Any]  # the keys (dotted) and values that run the printed rule
 
 
 @dataclass(frozen=True)
@@ -27,19 +37,43 @@ class Preset:
 
     name: str
     summary: str
-    values: dict[str, Any] = field(default_factory=dict)  # dotted key -> value
-    departures: tuple[str, ...] = ()
+    departures: tuple[Departure, ...] = ()  # each switched to the paper's values
+    not_as_printed: tuple[str, ...] = ()  # NOTES form: what no key can make as printed
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """Every key the preset sets (dotted) and its value."""
+        out: dict[str, Any] = {}
+        for d in self.departures:
+            out.update(d.paper_values)
+        return out
+
+    def without(self, departure: str) -> dict[str, Any]:
+        """The preset's values with one departure switched back to the project's default."""
+        names = [d.name for d in self.departures]
+        if departure not in names:
+            raise KeyError(f"no departure {departure!r} in preset {self.name}; expected {names}")
+        out: dict[str, Any] = {}
+        for d in self.departures:
+            if d.name != departure:
+                out.update(d.paper_values)
+        return out
 
     def nested(self) -> dict[str, Any]:
         """The values as the nested tables a scenario file has."""
-        out: dict[str, Any] = {}
-        for key, value in self.values.items():
-            node = out
-            *parents, last = key.split(".")
-            for part in parents:
-                node = node.setdefault(part, {})
-            node[last] = value
-        return out
+        return nest(self.values)
+
+
+def nest(values: dict[str, Any]) -> dict[str, Any]:
+    """Dotted keys -> the nested tables of a scenario file."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        node = out
+        *parents, last = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[last] = value
+    return out
 
 
 PROJECT = Preset(
@@ -48,15 +82,27 @@ PROJECT = Preset(
     " refinements the README lists)",
 )
 
+DEPARTURES = (
+    Departure(
+        "base-point",
+        "P_h is the slowest AUV's earliest encounter point on the predicted track (5.2.2)",
+        "the earliest track point where every AUV reaches its own potential point in time"
+        " (slots), kept across replans while the track passes near it",
+        {"hunting.base_point": "paper", "hunting.keep_base_point": False},
+    ),
+    Departure(
+        "target-fix",
+        "the AUVs know the target from their own sonar and the states they share"
+        " (Assumptions 2 and 4)",
+        "an external fix of the target every second, as from a mothership tracker",
+        {"sensing.target_fix_period_s": 0.0},
+    ),
+)
+
 PAPER = Preset(
     "paper",
     "each rule as the paper prints it, where it can be run as printed",
-    values={
-        "hunting.base_point": "paper",
-        "hunting.keep_base_point": False,
-        "sensing.target_fix_period_s": 0.0,
-    },
-    departures=(),
+    departures=DEPARTURES,
 )
 
 PRESETS: dict[str, Preset] = {p.name: p for p in (PROJECT, PAPER)}
