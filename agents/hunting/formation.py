@@ -55,12 +55,20 @@ class HuntingConfig:
         "polar",
         choices=("polar", "optimal"),
         help="'polar': the paper's polar-angle order; 'optimal': minimise the latest arrival "
-        "(bottleneck assignment, our addition).",
+        "(bottleneck assignment, our addition). Paper: 'polar'.",
+    )
+    bottleneck_if_late: bool = param(
+        True,
+        help="If the configured assignment leaves an AUV unable to reach its point "
+        "arrival_margin_s before the target reaches the base point, take the bottleneck "
+        "assignment instead when it brings the latest arrival forward (our addition; "
+        "base_point 'slots' only, whose ring promises every member a point in time). "
+        "Paper: false (polar matching only).",
     )
     polar_best_shift: bool = param(
         True,
         help="Polar order: rotate the order-preserving matching to the cyclic shift with the "
-        "least angular travel (False: the paper's fixed phase, first AUV -> T_1; our choice).",
+        "least angular travel (our choice). Paper: false (the fixed phase, first AUV -> T_1).",
     )
     deviation_m: float = param(
         10.0,
@@ -104,9 +112,11 @@ class HuntingConfig:
     base_point: str = param(
         "slots",
         choices=("slots", "paper"),
-        help="'paper': the slowest AUV's earliest encounter point (5.2.2); 'slots': the "
+        help="'paper': the slowest AUV's earliest encounter point P_h (5.2.2); 'slots': the "
         "earliest track point where every AUV can reach its own potential point in time "
-        "(agents.hunting.ring; our refinement, the default)",
+        "(agents.hunting.ring; our refinement, the default). Either rule is refined by "
+        "arrival_margin_s, drop_late_auvs, slot_clearance_m and keep_base_point; 'paper' is "
+        "the printed rule exactly when those are at their paper values. Paper: 'paper'.",
     )
     min_track_s: float = param(
         12.0,
@@ -119,8 +129,9 @@ class HuntingConfig:
         0.85,
         min=0.1,
         max=1.0,
-        help="Reach times for the ring are computed at this fraction of the cruise speed: "
-        "straight-line times are optimistic (our choice).",
+        help="bottleneck_if_late judges arrivals with reach times at this fraction of the "
+        "cruise speed: straight-line times are optimistic (our choice; no effect when "
+        "bottleneck_if_late is false).",
     )
     arrival_margin_s: float = param(
         10.0,
@@ -128,20 +139,30 @@ class HuntingConfig:
         unit="s",
         help="Each AUV must be able to reach the base point this long before the target does. "
         "The paper's earliest encounter point leaves no slack, yet an AUV has to reach a slot "
-        "r_h away from it and settle there before the target arrives (our addition).",
+        "r_h away from it and settle there before the target arrives (our addition). "
+        "Paper: 0.",
+    )
+    drop_late_auvs: bool = param(
+        True,
+        help="Leave AUVs that cannot reach the predicted track (or, for 'slots', a potential "
+        "point) in time out of the ring while at least min_ring_auvs others can close it; "
+        "an AUV left out tracks the target instead (agents.hunting.strategy). Our "
+        "addition: a slot it would never fill leaves a gap. Paper: false (every live AUV "
+        "is in the ring).",
     )
     min_ring_auvs: int = param(
         3,
         min=1,
-        help="Fewest AUVs a ring may be planned with; AUVs that cannot reach the predicted "
-        "track in time are left out of it while at least this many can (our addition).",
+        help="Fewest AUVs a ring may be planned with when drop_late_auvs leaves late AUVs "
+        "out of it (our addition; no effect when drop_late_auvs is false).",
     )
     slot_clearance_m: float = param(
         5.0,
         min=0.0,
         unit="m",
         help="Potential points must have at least this clearance from static obstacles; the "
-        "base point moves on down the predicted track until they do; 0 = off (our addition).",
+        "base point moves on down the predicted track until they do; 0 = off (our addition). "
+        "Paper: 0.",
     )
     keep_tolerance_m: float = param(
         15.0,
@@ -152,9 +173,11 @@ class HuntingConfig:
     )
     keep_base_point: bool = param(
         True,
-        help="On periodic and deviation replans keep the previous base point while the new "
-        "predicted track still passes within deviation_m of it, ahead of the target, so the "
-        "ring is not dragged along by prediction noise (our addition).",
+        help="On replans after the first keep the previous base point while the new predicted "
+        "track still passes near it, ahead of the target, so the ring is not dragged along by "
+        "prediction noise ('paper': periodic and deviation replans, within deviation_m; "
+        "'slots': any replan, within keep_tolerance_m; our addition). Paper: false (each plan "
+        "takes the new P_h).",
     )
     slide_m: float = param(
         3.0,

@@ -10,7 +10,10 @@ one is due (`agents.hunting.replan`), the target's track is predicted
 (`agents.hunting.prediction`) and cut at the mission area, the ring choice
 picks members, base point and heading (`agents.hunting.ring_choice`), the
 potential points are laid round it (`agents.hunting.formation`) and assigned
-(`agents.hunting.assignment`). On refining replans (deviation, periodic) the
+(`agents.hunting.assignment`); with `bottleneck_if_late` (our addition, "slots"
+only) an assignment that leaves an AUV late is swapped for the bottleneck one
+when that is earlier, with it off the configured matching (the paper's polar
+one) stands as it is. On refining replans (deviation, periodic) the
 previous assignment is kept unless the new one is better by the `hysteresis`
 margin, so AUVs do not swap points back and forth on noise.
 """
@@ -144,7 +147,7 @@ class HuntPlanner:
             self.limits,
             cfg.polar_best_shift,
         )
-        if cfg.base_point == "slots":
+        if cfg.bottleneck_if_late and cfg.base_point == "slots":
             cols = self._in_time(cols, ring, points, ctx)
         if current is not None and reason in REFINING:
             cols = self._with_hysteresis(current, ring, points, cols)

@@ -3,16 +3,25 @@
 `HuntingConfig.base_point` selects the rule:
 
 - "paper": the slowest AUV's earliest encounter point with the predicted track
-  (5.2.2), deadlines earlier by the arrival margin, AUVs that cannot reach the
-  track in time left out while enough others can close the ring, and moved on
-  down the track until every potential point lies in open water;
+  (5.2.2), every live AUV in the ring;
 - "slots" (the default): the earliest ring every member can close in time
   (`agents.hunting.ring`).
 
-Either way a refining replan (`agents.hunting.replan.REFINING`, or any replan
-but the initial one for "slots") keeps the current base point while the new
-predicted track still passes it, so the ring is not dragged along by
-prediction noise or rebuilt from scratch on a failure.
+Each of our refinements is its own key, applied to either rule, and off at its
+paper value:
+
+- `arrival_margin_s` (paper 0): deadlines earlier by this margin;
+- `drop_late_auvs` (paper false): AUVs that cannot reach the track (a point, for
+  "slots") in time are left out while `min_ring_auvs` others can close the ring;
+- `slot_clearance_m` (paper 0): the base point moves on down the track until
+  every potential point lies in open water;
+- `keep_base_point` (paper false): a refining replan
+  (`agents.hunting.replan.REFINING`, or any replan but the initial one for
+  "slots") keeps the current base point while the new predicted track still
+  passes it, so the ring is not dragged along by prediction noise or rebuilt
+  from scratch on a failure.
+
+With all four at their paper values "paper" is the printed rule and nothing else.
 
 One replan's inputs travel in a `RingContext`; the answer is a `RingChoice`.
 """
@@ -81,8 +90,10 @@ class RingChooser:
     def _paper_ring(self, ctx: RingContext) -> RingChoice:
         """The paper's base point: the slowest AUV's earliest encounter point (5.2.2).
 
-        Deadlines are earlier by the arrival margin. AUVs that cannot reach the track in
-        time get no slot while enough others can close the ring without them.
+        Refined by the keys of the module docstring: deadlines earlier by the arrival
+        margin; with drop_late_auvs, AUVs that cannot reach the track in time get no slot
+        while enough others can close the ring without them; kept across replans; moved
+        into open water.
         """
         cfg = self.config
         px, py = ctx.px, ctx.py
@@ -92,7 +103,8 @@ class RingChooser:
         )
         reach = reach_times(ctx.states, px, py, self.limits)
         feasible = (ctx.now + reach <= deadlines[None, :]).any(axis=1)
-        part = feasible if feasible.sum() >= cfg.min_ring_auvs else np.ones_like(feasible)
+        drop = cfg.drop_late_auvs and feasible.sum() >= cfg.min_ring_auvs
+        part = feasible if drop else np.ones_like(feasible)
         ring_ids = tuple(i for i, ok in zip(ctx.live, part, strict=True) if ok)
         kept = self._kept_base(ctx, len(ring_ids)) if ctx.current is not None else None
         if kept is not None:
@@ -167,7 +179,7 @@ class RingChooser:
             self.limits,
             self.clearance,
             cfg.slot_clearance_m,
-            cfg.min_ring_auvs,
+            cfg.min_ring_auvs if cfg.drop_late_auvs else len(ctx.live),
         )
         if ring is None:  # nothing closes in time: the paper's point, all hands
             heads = track_headings(px, py)
