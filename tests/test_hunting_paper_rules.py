@@ -14,7 +14,14 @@ import pytest
 
 from agents.hunting.formation import HuntingConfig
 from agents.hunting.leader import HuntPlanner
-from agents.hunting.prediction import ConstantVelocityPredictor
+from agents.hunting.prediction import (
+    DEGREE_GUARD,
+    ConstantVelocityPredictor,
+    PolynomialPredictor,
+    PredictionConfig,
+    holdout_errors,
+    select_fit,
+)
 from agents.hunting.ring_choice import RingChooser, RingContext
 from world.kinematics import VehicleLimits
 
@@ -149,3 +156,55 @@ def test_paper_settings_match_every_live_auv_in_polar_order() -> None:
     task = _planner(**PAPER_HUNTING).plan(30.0, STATES, IDS, None)
     assert task.live == IDS and sorted(i for i, _ in task.assignment) == list(IDS)
     assert dict(task.assignment) == _polar_by_hand(task)
+
+
+# --- prediction degree search -------------------------------------------------------
+# The prediction keys at the paper's values: no cap but the guard, any fall of the
+# error raises the degree, one window, the polynomial trusted over the whole horizon.
+PAPER_PREDICTION = {
+    "max_degree": DEGREE_GUARD,
+    "degree_search": "raise_while_falling",
+    "degree_tolerance": 0.0,
+    "window_fractions": (1.0,),
+    "guard_extrapolation": False,
+}
+
+
+def _curving_track() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """90 s at 1 Hz of a smoothly curving target, with 0.3 m of fix noise."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 91.0)
+    u = t / 90.0
+    x = 100.0 + 1.5 * t + 40.0 * np.sin(2.5 * u) + rng.normal(0.0, 0.3, t.size)
+    y = 50.0 + 0.5 * t + 20.0 * u**2 - 30.0 * u**3 + rng.normal(0.0, 0.3, t.size)
+    return t, x, y
+
+
+def test_paper_degree_search_raises_the_degree_while_the_error_falls() -> None:
+    t, x, y = _curving_track()
+    cfg = PredictionConfig(**PAPER_PREDICTION)
+    errors = holdout_errors(t, x, y, cfg)  # one window: one error per degree
+    err = {deg: e for (_, deg), e in errors.items()}
+    assert sorted(err) == list(range(1, DEGREE_GUARD + 1))
+    _, deg = select_fit(t, x, y, cfg)
+    assert deg > 2  # past our cap
+    assert all(err[d] < err[d - 1] for d in range(2, deg + 1))  # it fell all the way up
+    assert err[deg + 1] >= err[deg]  # and stopped where it did not
+    assert PolynomialPredictor(cfg).fit(t, x, y).degree == (deg, deg)
+    # Our defaults cap the degree at 2 (and want a 50 % gain for each step).
+    assert select_fit(t, x, y, PredictionConfig())[1] <= 2
+
+
+def test_paper_prediction_trusts_the_polynomial_over_the_whole_horizon() -> None:
+    t = np.arange(0.0, 91.0)
+    x, y = 2.0 * t + 0.01 * t**2, 0.5 * t  # exactly a parabola: the fit is exact
+    cfg = PredictionConfig(**{**PAPER_PREDICTION, "min_degree": 2, "max_degree": 2})
+    ahead = np.array([150.0, 300.0])
+    px, py = PolynomialPredictor(cfg).fit(t, x, y).predict(ahead)
+    assert px == pytest.approx(2.0 * ahead + 0.01 * ahead**2, rel=1e-6)
+    assert py == pytest.approx(0.5 * ahead, rel=1e-6)
+    # Ours: the last 60 s fitted, trusted 0.25 * 60 = 15 s past t = 90, so up to 105 s,
+    # then on at the velocity there: x(105) = 320.25 m, dx/dt(105) = 4.1 m/s.
+    ours = dataclasses.replace(cfg, guard_extrapolation=True)
+    gx, _ = PolynomialPredictor(ours).fit(t, x, y).predict(ahead)
+    assert gx == pytest.approx(320.25 + 4.1 * (ahead - 105.0), rel=1e-6)

@@ -10,8 +10,16 @@ error: fit on older samples, score on the most recent ones (rolling origin,
 a few splits pooled). Prediction is extrapolation, so that is the error that
 matters; a shorter window lets the fit follow a target that changed course.
 
-Guard against wild extrapolation (our choice; the paper has none). A fitted
-polynomial is trusted beyond the last sample only
+The paper's degree search is one setting away: `degree_search =
+"raise_while_falling"` raises the degree from `min_degree` while the held-out
+error falls and stops at the first degree that does not lower it, with
+`degree_tolerance = 0` (any fall counts) and `max_degree = DEGREE_GUARD` (no
+cap of ours; the guard only stops the search short of degrees that the
+standardised least squares cannot fit sensibly). Our defaults instead take
+the lowest error over degrees 1..2, a higher degree only if 50 % better.
+
+Guard against wild extrapolation (our choice, `guard_extrapolation`; the
+paper has none). A fitted polynomial is trusted beyond the last sample only
   - for at most `trust_factor` times the fitted time span, and
   - only while its speed stays below the target's plausible maximum speed
     (`max_speed` if the caller knows it, else `max_speed_factor` times the
@@ -37,6 +45,11 @@ Array = NDArray[np.float64]
 
 _EPS = 1e-9
 
+# Highest degree a fit may have at all: the paper raises the degree while the error falls,
+# with no bound; this one keeps a runaway search from fitting degree-20 wiggles (and a
+# fit also needs degree + 2 samples). Set max_degree to it for the paper's search.
+DEGREE_GUARD = 10
+
 
 @dataclass(frozen=True)
 class PredictionConfig:
@@ -55,15 +68,25 @@ class PredictionConfig:
     max_degree: int = param(
         2,
         min=0,
-        max=8,
+        max=DEGREE_GUARD,
         help="Highest polynomial degree tried; the paper raises the degree until the error "
         "stops falling, we cap it (our choice: 2; a cubic chases a target's swerve round a "
-        "rock and throws the base point about).",
+        "rock and throws the base point about). Paper: no cap, i.e. 10, the largest allowed, "
+        "a guard against a runaway search (a fit also needs degree + 2 samples).",
+    )
+    degree_search: str = param(
+        "lowest",
+        choices=("lowest", "raise_while_falling"),
+        help="'lowest': the candidate with the lowest held-out error over all degrees up to "
+        "max_degree (our choice); 'raise_while_falling': the paper's, raise the degree while "
+        "the held-out error falls and stop at the first degree that does not lower it. Both "
+        "honour degree_tolerance. Paper: 'raise_while_falling'.",
     )
     window_fractions: tuple[float, ...] = param(
         (1.0, 0.5, 0.25),
         help="Candidate fit windows as fractions of window_s, chosen by held-out error "
-        "like the degree: a short window follows a target that changed course (our choice).",
+        "like the degree: a short window follows a target that changed course (our choice). "
+        "Paper: (1.0,), one window.",
     )
     holdout_fraction: float = param(
         0.25,
@@ -91,7 +114,7 @@ class PredictionConfig:
         max=1.0,
         help="A higher degree is chosen only if it lowers the held-out RMSE by more than "
         "this fraction of the best lower degree's (prefer simple models; our choice: a target "
-        "heading for a goal moves straight between swerves).",
+        "heading for a goal moves straight between swerves). Paper: 0 (any fall counts).",
     )
     min_samples: int = param(
         6,
@@ -109,7 +132,16 @@ class PredictionConfig:
         0.25,
         min=0.0,
         help="The polynomial is trusted beyond the last sample for at most this times the "
-        "fitted span, then continues at constant velocity (our choice).",
+        "fitted span, then continues at constant velocity (our choice: 0.25, some 15 s ahead "
+        "of a 60 s fit; no effect when guard_extrapolation is false).",
+    )
+    guard_extrapolation: bool = param(
+        True,
+        help="Trust the fitted polynomial ahead only for trust_factor times the fitted span "
+        "and while its speed stays below the plausible maximum (max_speed_factor, or the "
+        "target's known max speed), then continue at constant velocity (our addition). "
+        "Paper: false (the polynomial over the whole horizon; the hunt planner still cuts "
+        "the track where it leaves the mission area).",
     )
     cv_window_s: float = param(
         10.0,
@@ -146,7 +178,7 @@ class TrackModel:
     cy: Array  # increasing-power coefficients for y
     t_lo: float  # first fitted sample time
     t_last: float  # last fitted sample time
-    t_hi: float  # end of the trusted polynomial span (>= t_last)
+    t_hi: float  # end of the trusted polynomial span (>= t_last; inf = no guard)
     v_cap: float  # plausible max speed (m/s); inf = no clamp
     fallback_heading: float  # heading used when the fitted velocity vanishes
 
@@ -184,7 +216,8 @@ class TrackModel:
         t = np.asarray(t, float)
         tc = np.clip(t, self.t_lo, self.t_hi)
         xs, ys = self._poly(tc)
-        ends = np.array([self.t_lo, self.t_hi])
+        # No tail after an unbounded trusted span (`after` is 0): any finite end will do.
+        ends = np.array([self.t_lo, self.t_hi if np.isfinite(self.t_hi) else self.t_last])
         vxe, vye = self._clamped_velocity(ends)
         after = np.maximum(t - self.t_hi, 0.0)
         before = np.minimum(t - self.t_lo, 0.0)
@@ -239,22 +272,54 @@ def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[flo
     `fold_step_fraction * H` apart) a candidate is fitted on the samples in
     its window just before the cut and scored on how well its guarded track
     extrapolates into the next H seconds (position error, both axes, pooled
-    over folds). Candidates are a window length from `window_fractions` and a
-    degree from `min_degree..max_degree`, tried from simple to complex (low
-    degree first, long window first); a more complex one wins only if it
-    lowers the error by more than `degree_tolerance`. A candidate needs
-    degree + 2 training samples in every fold (it must not merely
-    interpolate). Short windows follow a target that changed course; low
-    degrees keep the noise down; several folds keep one lucky split from
-    deciding.
+    over folds; `holdout_errors`). Candidates are a window length from
+    `window_fractions` and a degree from `min_degree..max_degree`, tried from
+    simple to complex (low degree first, long window first); a more complex
+    one wins only if it lowers the error by more than `degree_tolerance`.
+    With `degree_search = "raise_while_falling"` (the paper's search) the
+    degrees are tried only while that happens: the first degree none of whose
+    windows wins ends the search. A candidate needs degree + 2 training
+    samples in every fold (it must not merely interpolate). Short windows
+    follow a target that changed course; low degrees keep the noise down;
+    several folds keep one lucky split from deciding.
+    """
+    raising = cfg.degree_search == "raise_while_falling"
+    lo = min(cfg.min_degree, cfg.max_degree)
+    windows = _windows(cfg)
+    best, best_err = (windows[0], lo), np.inf
+    errors = holdout_errors(t, x, y, cfg)
+    for deg in range(lo, cfg.max_degree + 1):
+        fell = False
+        for win in windows:
+            err = errors.get((win, deg))
+            if err is not None and err < best_err * (1.0 - cfg.degree_tolerance):
+                best, best_err = (win, deg), err
+                fell = True
+        if raising and not fell and deg > lo:
+            break
+    return best
+
+
+def _windows(cfg: PredictionConfig) -> list[float]:
+    """Candidate window lengths, longest first."""
+    return sorted(
+        {min(max(f, 0.05), 1.0) * cfg.window_s for f in cfg.window_fractions}, reverse=True
+    )
+
+
+def holdout_errors(
+    t: Array, x: Array, y: Array, cfg: PredictionConfig
+) -> dict[tuple[float, int], float]:
+    """Held-out RMSE (m) of every candidate (window, degree) that can be scored (`select_fit`).
+
+    Keys in the order `select_fit` tries them: degree ascending, then window longest
+    first. A candidate without degree + 2 training samples in every fold is left out.
     """
     hold_s = cfg.holdout_fraction * cfg.window_s
     lo = min(cfg.min_degree, cfg.max_degree)
-    windows = sorted(
-        {min(max(f, 0.05), 1.0) * cfg.window_s for f in cfg.window_fractions}, reverse=True
-    )
+    windows = _windows(cfg)
     ends = t[-1] - cfg.fold_step_fraction * hold_s * np.arange(cfg.holdout_folds)
-    best, best_err = (windows[0], lo), np.inf
+    out: dict[tuple[float, int], float] = {}
     # A (window, fold) split is the same for every degree: its samples and their
     # standardisation are worked out once (the same values each degree would compute).
     splits: dict[tuple[float, int], _Split] = {}
@@ -279,16 +344,14 @@ def select_fit(t: Array, x: Array, y: Array, cfg: PredictionConfig) -> tuple[flo
                     cfg.max_speed_factor,
                     cfg.trust_factor * float(tt[-1] - tt[0]),
                     sp.std,
+                    cfg.guard_extrapolation,
                 )
                 px, py = model.predict(sp.test_t)
                 sq += float(np.sum((px - sp.test_x) ** 2 + (py - sp.test_y) ** 2))
                 n += sp.n_test
-            if n == 0:
-                continue
-            err = np.sqrt(sq / n)
-            if err < best_err * (1.0 - cfg.degree_tolerance):
-                best, best_err = (win, deg), err
-    return best
+            if n:
+                out[(win, deg)] = float(np.sqrt(sq / n))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -355,8 +418,13 @@ def _build_model(
     max_speed_factor: float,
     trust_s: float,
     std: _Standardised | None = None,
+    guard: bool = True,
 ) -> TrackModel:
-    """The guarded polynomial track through (t, x, y); `std` is their standardisation if known."""
+    """The guarded polynomial track through (t, x, y); `std` is their standardisation if known.
+
+    Without `guard` the polynomial is the track over all times ahead (t_hi = inf, no
+    speed clamp): the paper's prediction.
+    """
     if std is None:
         std = _standardise(t, x, y)
     t_mu, t_sd, x_mu, x_sd, y_mu, y_sd = std.t_mu, std.t_sd, std.x_mu, std.x_sd, std.y_mu, std.y_sd
@@ -386,6 +454,8 @@ def _build_model(
     )
     if max(deg_x, deg_y) <= 1:
         return model  # a line extrapolates itself; nothing to guard
+    if not guard:
+        return dataclasses.replace(model, t_hi=np.inf)
     grid = np.linspace(t[0], t[-1], 128)
     vx, vy = model._poly_velocity(grid)
     cap = float(v_cap) if v_cap is not None else max_speed_factor * float(np.max(np.hypot(vx, vy)))
@@ -439,4 +509,7 @@ class PolynomialPredictor:
         t, x, y = _window(t, x, y, win)
         deg = min(deg, max(t.size - 2, 0))
         trust_s = cfg.trust_factor * float(t[-1] - t[0])
-        return _build_model(t, x, y, deg, deg, max_speed, cfg.max_speed_factor, trust_s)
+        guard = cfg.guard_extrapolation
+        return _build_model(
+            t, x, y, deg, deg, max_speed, cfg.max_speed_factor, trust_s, None, guard
+        )
