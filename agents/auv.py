@@ -29,8 +29,6 @@ from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
 
 Channel = Literal["cmd", "state", "raft", "plan"]  # the keys an agent publishes on
-NEIGHBOUR_STALE_S = 3.0  # ignore a neighbour's state older than this when planning
-TARGET_STALE_S = 30.0  # beyond this the target estimate is too old to chase
 
 
 @dataclass(frozen=True)
@@ -58,6 +56,8 @@ class AgentParams:
     contact_sigma_m: float = 0.5  # std of a sonar contact position
     track_window_s: float = 10.0  # sliding window of the target's CV fit
     hull_memory_s: float = 10.0  # avoid a hull this long after the sonar last saw it
+    neighbour_stale_s: float = 3.0  # ignore a neighbour's state older than this
+    target_stale_s: float = 30.0  # beyond this the target estimate is too old to chase
 
 
 @dataclass(frozen=True)
@@ -211,7 +211,7 @@ class AuvAgent:
     def _lead(self, now: float) -> list[Outbound]:
         states = {self.id: self._own_state_tuple()}
         for nid, n in self.neighbours.items():
-            if now - n.heard <= NEIGHBOUR_STALE_S:
+            if now - n.heard <= self.p.neighbour_stale_s:
                 s = n.state
                 dt = max(0.0, now - s.t)
                 states[nid] = (
@@ -253,7 +253,7 @@ class AuvAgent:
             if c.kind == "obstacle"
         ]
         obstacles += self._remembered_hulls(obs.t)
-        if self.target is not None and now - self.target.t <= TARGET_STALE_S:
+        if self.target is not None and now - self.target.t <= self.p.target_stale_s:
             tx, ty = self.target.at(now)
             # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.
             obstacles.append(
@@ -268,7 +268,7 @@ class AuvAgent:
             )
         neighbours = []
         for nid, n in sorted(self.neighbours.items()):
-            if now - n.heard > NEIGHBOUR_STALE_S:
+            if now - n.heard > self.p.neighbour_stale_s:
                 continue
             s = n.state
             dt = max(0.0, now - s.t)
@@ -339,7 +339,7 @@ class AuvAgent:
     def _choose_goal(self, obs: Observation, now: float) -> Goal | None:
         """Where this AUV wants to be, by its method's strategy (None: hold still)."""
         est = self.target
-        fresh = est if est and now - est.t <= TARGET_STALE_S else None
+        fresh = est if est and now - est.t <= self.p.target_stale_s else None
         return self.strategy.goal(Situation(now, obs.x, obs.y, fresh, self.raft.task))
 
     # --- outputs -------------------------------------------------------------------

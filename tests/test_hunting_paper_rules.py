@@ -208,3 +208,71 @@ def test_paper_prediction_trusts_the_polynomial_over_the_whole_horizon() -> None
     ours = dataclasses.replace(cfg, guard_extrapolation=True)
     gx, _ = PolynomialPredictor(ours).fit(t, x, y).predict(ahead)
     assert gx == pytest.approx(320.25 + 4.1 * (ahead - 105.0), rel=1e-6)
+
+
+# --- constants that became keys ------------------------------------------------------
+def _agent(method: str = "proposed", **agent_changes):
+    from agents.auv import AuvAgent
+    from swarm.mission.paths import CONFIGS
+    from swarm.mission.scenario import load_scenario
+    from swarm.mission.wiring import agent_params
+
+    loaded = load_scenario(CONFIGS / "table1.toml")
+    s = loaded.config
+    s = dataclasses.replace(s, agent=dataclasses.replace(s.agent, **agent_changes))
+    return AuvAgent(agent_params(s, 2, method, 1, publish_plan=False), loaded.chart)
+
+
+def _obs(t: float, fix: tuple[float, float, float] | None = None):
+    from agents.messages import Observation
+
+    return Observation(int(round(t * 10)), t, 100.0, 100.0, 0.0, 0.0, 0.0, (), fix)
+
+
+def test_neighbour_stale_s_decides_who_the_leader_plans_with() -> None:
+    from agents.messages import AuvState
+
+    def live_at(agent, now: float) -> tuple[int, ...]:
+        seen: list[tuple[int, ...]] = []
+        agent.hunt.plan = lambda now, states, live, task: seen.append(live)
+        agent.on_observation(_obs(now), now)
+        agent._lead(now)
+        return seen[0]
+
+    for stale_s, expected in ((3.0, (2,)), (10.0, (2, 3))):
+        agent = _agent(neighbour_stale_s=stale_s)
+        assert agent.p.neighbour_stale_s == stale_s
+        agent.on_message(3, AuvState(0.0, 150.0, 100.0, 0.0, 0.0), 0.0)
+        assert live_at(agent, 5.0) == expected  # heard 5 s ago
+
+
+def test_target_stale_s_decides_whether_the_target_is_chased() -> None:
+    assert _agent().p.target_stale_s == 30.0  # the default, from the scenario's agent section
+    for stale_s, chased in ((30.0, False), (60.0, True)):
+        agent = _agent("tracking", target_stale_s=stale_s)
+        agent.on_observation(_obs(0.0, (0.0, 300.0, 300.0)), 0.0)
+        goal = agent._choose_goal(_obs(40.0), 40.0)  # the fix is 40 s old
+        assert (goal is not None) == chased
+        if chased:
+            assert goal.xy == pytest.approx((300.0, 300.0))
+
+
+def test_a_failed_auvs_speed_decays_at_the_scenarios_rate(tmp_path) -> None:
+    from swarm.mission.scenario import load_scenario
+    from swarm.mission.supervisor import MissionSupervisor
+    from swarm.mission.wiring import world_setup
+    from tests.test_scenario_config import write_variant
+    from world.simulation import World
+
+    for k, (text, rate) in enumerate((("", 0.02), ("\nspeed_decay_per_s = 0.3", 0.3))):
+        d = tmp_path / str(k)
+        d.mkdir()
+        p = write_variant(d, 'who = "leader"', 'who = "leader"' + text, base="table5")
+        loaded = load_scenario(p)
+        world = World(world_setup(loaded, seed=1))
+        sup = MissionSupervisor(loaded, world, 1, leader=lambda: (3, 1))
+        assert [f.victim for f in sup.due_failures(20.0)] == [3]
+        i = world.index[3]
+        world.v[i] = 1.0
+        world.step()
+        assert world.v[i] == pytest.approx(1.0 * (1.0 - rate * world.dt))

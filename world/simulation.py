@@ -93,6 +93,7 @@ class World:
         self.v_cmd, self.w_cmd = np.zeros(n), np.zeros(n)
         self.failed = np.zeros(n, dtype=bool)
         self.fail_turn = np.zeros(n)
+        self.fail_decay = np.zeros(n)  # a failed AUV's speed decay rate (1/s)
         ts = setup.target
         self.target_limits = VehicleLimits(
             v_max=ts.max_speed,
@@ -159,11 +160,16 @@ class World:
             return
         self.v_cmd[i], self.w_cmd[i] = v, w
 
-    def fail(self, auv_id: int, turn_rate: float) -> None:
-        """The vehicle fails: it no longer steers and drifts on a fixed turn rate."""
+    def fail(self, auv_id: int, turn_rate: float, speed_decay_per_s: float = 0.02) -> None:
+        """The vehicle fails: it no longer steers, drifts on a fixed turn rate and slows.
+
+        Its speed decays by `speed_decay_per_s` of itself per second (the scenario's
+        `failures[].speed_decay_per_s`).
+        """
         i = self.index[auv_id]
         self.failed[i] = True
         self.fail_turn[i] = turn_rate
+        self.fail_decay[i] = speed_decay_per_s
 
     # --- sensing ---------------------------------------------------------------
     def sense(self) -> list[Sensed]:
@@ -245,7 +251,7 @@ class World:
             )
         if len(self.obstacles):
             self.obstacles.step(dt, self.rng)
-        v_cmd = np.where(self.failed, self.v * (1.0 - 0.02 * dt), self.v_cmd)
+        v_cmd = np.where(self.failed, self.v * (1.0 - self.fail_decay * dt), self.v_cmd)
         w_cmd = np.where(self.failed, self.fail_turn, self.w_cmd)
         self.x, self.y, self.phi, self.v, self.w = step(
             self.x, self.y, self.phi, self.v, self.w, v_cmd, w_cmd, s.limits, dt

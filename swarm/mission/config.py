@@ -171,4 +171,7 @@ def describe_fields(cls: type, prefix: str = "") -> list[tuple[str, str, Any, st
             continue
         default = f.default if f.default is not dataclasses.MISSING else None
         rows.append((key, _describe(tp), default, f.metadata.get("help", "")))
+        args = typing.get_args(tp)
+        if typing.get_origin(tp) is tuple and args and dataclasses.is_dataclass(args[0]):
+            rows.extend(describe_fields(args[0], f"{key}[]"))  # the keys of each table
     return rows

@@ -162,6 +162,25 @@ class AgentSection:
         " it, dead-reckoned at the velocity seen: a hull drifting out of the 120-degree"
         " window is still there (0 = only what the sonar sees now)",
     )
+    neighbour_stale_s: float = param(
+        3.0,
+        min=0.0,
+        unit="s",
+        help="an AUV ignores a neighbour's state heard longer ago than this, both when"
+        " avoiding it and, as the leader, when counting it live for the hunt plan: six"
+        " missed 0.5 s state broadcasts mean the neighbour is gone or out of touch, and"
+        " dead-reckoning it further would steer round or plan with a ghost (our choice;"
+        " the paper assumes perfect communication)",
+    )
+    target_stale_s: float = param(
+        30.0,
+        min=0.0,
+        unit="s",
+        help="an AUV chases and avoids the target estimate only while its newest"
+        " measurement is at most this old: dead-reckoned further at constant velocity it"
+        " is a guess, and the AUV holds still (or keeps its plan's point) instead (our"
+        " choice; the paper's AUVs always know the target)",
+    )
 
 
 @dataclass(frozen=True)
@@ -198,6 +217,16 @@ class FailureSpec:
         unit="rad/s",
         help="a failed AUV no longer holds its course: it drifts on this turn"
         " rate while its speed decays",
+    )
+    speed_decay_per_s: float = param(
+        0.02,
+        min=0.0,
+        max=10.0,
+        unit="1/s",
+        help="a failed AUV's speed decays by this fraction per second (v' = v (1 - k dt)"
+        " each step): a dead vehicle coasts on and slows, and its hull stays an obstacle"
+        " the others must miss (our choice; the paper says only that failed AUVs can no"
+        " longer hold course)",
     )
 
     def validate(self) -> None:

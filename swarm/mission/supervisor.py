@@ -107,7 +107,7 @@ class MissionSupervisor:
                 victim = None
             if victim is not None:
                 self.failed.append(victim)
-                self.world.fail(victim, f.turn_rate)
+                self.world.fail(victim, f.turn_rate, f.speed_decay_per_s)
             out.append(Failure(t, str(f.who), victim))
         return out
 

@@ -101,6 +101,8 @@ def agent_params(
         standoff_band_m=s.agent.standoff_band_m,
         await_plan_s=s.agent.await_plan_s,
         hull_memory_s=s.agent.hull_memory_s,
+        neighbour_stale_s=s.agent.neighbour_stale_s,
+        target_stale_s=s.agent.target_stale_s,
         seed=int(np.random.SeedSequence([seed, auv_id]).generate_state(1)[0]),
         publish_plan=publish_plan,
         fix_sigma_m=max(s.sensing.target_fix_noise_m, 0.1),
