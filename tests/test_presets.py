@@ -33,7 +33,8 @@ def test_paper_preset_sets_its_keys_and_default_is_untouched() -> None:
     paper = load_scenario(CONFIGS / "table1.toml", {"preset": "paper"}).config
     assert project.preset == "project" and paper.preset == "paper"
     for key, value in PAPER.values.items():
-        assert value_of(paper, key) == value, key
+        want = tuple(value) if isinstance(value, list) else value  # TOML lists load as tuples
+        assert value_of(paper, key) == want, key
     assert any(value_of(project, k) != v for k, v in PAPER.values.items())
     # the scenario itself is not the preset's business
     same = ("seed", "method", "target", "auvs")
@@ -60,6 +61,15 @@ def test_file_keys_and_set_win_over_the_preset(tmp_path: Path) -> None:
 def test_unknown_preset_is_a_config_error(bad: object) -> None:
     with pytest.raises(ConfigError, match="preset"):
         load_scenario(CONFIGS / "table1.toml", {"preset": bad})
+
+
+def test_without_switches_one_departure_back() -> None:
+    for d in PAPER.departures:
+        rest = PAPER.without(d.name)
+        assert not set(d.paper_values) & set(rest)
+        assert set(rest) | set(d.paper_values) == set(PAPER.values)
+    with pytest.raises(KeyError):
+        PAPER.without("nope")
 
 
 def test_swarm_config_lists_a_preset_and_refuses_an_unknown_one() -> None:

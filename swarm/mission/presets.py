@@ -85,10 +85,45 @@ PROJECT = Preset(
 DEPARTURES = (
     Departure(
         "base-point",
-        "P_h is the slowest AUV's earliest encounter point on the predicted track (5.2.2)",
-        "the earliest track point where every AUV reaches its own potential point in time"
-        " (slots), kept across replans while the track passes near it",
-        {"hunting.base_point": "paper", "hunting.keep_base_point": False},
+        "P_h is the slowest AUV's earliest encounter point on the predicted track, no"
+        " margin, the potential points where the polygon puts them (5.2.2)",
+        "the earliest track point where every AUV reaches its own potential point 10 s"
+        " before the target (slots), points moved to open water, kept across replans",
+        {
+            "hunting.base_point": "paper",
+            "hunting.arrival_margin_s": 0.0,
+            "hunting.slot_clearance_m": 0.0,
+            "hunting.keep_base_point": False,
+        },
+    ),
+    Departure(
+        "ring-membership",
+        "every live AUV takes a potential point",
+        "AUVs that cannot reach the ring in time are left out (while three can close it)"
+        " and track the target",
+        {"hunting.drop_late_auvs": False},
+    ),
+    Departure(
+        "matching",
+        "AUVs and potential points matched by polar angle about the base point, the first"
+        " AUV to T_1",
+        "the best phase of the polar matching, and a bottleneck assignment when an AUV"
+        " would be late",
+        {"hunting.polar_best_shift": False, "hunting.bottleneck_if_late": False},
+    ),
+    Departure(
+        "prediction",
+        "the polynomial degree is raised while the fit error falls, and the polynomial is"
+        " followed over the whole prediction",
+        "degree capped at 2, a higher one only for a 50 % lower held-out error over three"
+        " windows, the polynomial trusted some 15 s ahead, then constant velocity",
+        {
+            "hunting.prediction.max_degree": 10,
+            "hunting.prediction.degree_search": "raise_while_falling",
+            "hunting.prediction.degree_tolerance": 0.0,
+            "hunting.prediction.window_fractions": [1.0],
+            "hunting.prediction.guard_extrapolation": False,
+        },
     ),
     Departure(
         "target-fix",
@@ -103,6 +138,20 @@ PAPER = Preset(
     "paper",
     "each rule as the paper prints it, where it can be run as printed",
     departures=DEPARTURES,
+    not_as_printed=(
+        "the degree is chosen on held-out error, not on the training error the text"
+        " implies (which always falls with the degree; NOTES.md asks for the held-out"
+        " check); the degree is bounded by 10 (DEGREE_GUARD) and by the samples",
+        "the leader replans every hunting.period_s and when the target deviates"
+        " (hunting.deviation_m, hysteresis); the paper gives no replanning rule",
+        "once the target reaches the ring's centre the ring moves with it"
+        " (hunting.close_in_m, goal_lead_s); the paper does not say what the ring does then",
+        "before the first plan an AUV tracks the target (agent.await_plan_s); the paper"
+        " starts from a plan",
+        "timings the paper does not give (agent.neighbour_stale_s, agent.target_stale_s,"
+        " failures[].speed_decay_per_s, the 2 s freshness of shared sonar contacts) keep"
+        " the project's values",
+    ),
 )
 
 PRESETS: dict[str, Preset] = {p.name: p for p in (PROJECT, PAPER)}
