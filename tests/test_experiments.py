@@ -21,6 +21,7 @@ import pytest
 
 from agents.hunting.formation import HuntingConfig, capacity, validate_formation
 from swarm.cli import main
+from swarm.lab.ablation import variants
 from swarm.lab.jobs import Job, run_job
 from swarm.lab.scaling import formation_overrides, load_scaled
 from swarm.lab.stats import spread, wilson_interval
@@ -105,7 +106,8 @@ def test_campaign_writes_report_runs_and_figures(campaign: Path) -> None:
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name
         assert f"]({name})" in (campaign / "report.md").read_text()
     lines = load_lines(campaign)
-    assert {x["experiment"] for x in lines} == {"paper", "loss", "latency", "scale", "assignment"}
+    want = {"paper", "loss", "latency", "scale", "assignment", "ablation"}
+    assert {x["experiment"] for x in lines} == want
     for x in lines:
         for key in ("experiment", "scenario", "method", "seed", "param", "success"):
             assert key in x
@@ -133,8 +135,10 @@ def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
             key = ("latency", f"{p['latency_s']:g} s")
         elif x["experiment"] == "scale":
             key = ("scale", str(p["auvs"]))
-        else:
+        elif x["experiment"] == "assignment":
             key = ("assignment", x["scenario_file"], p["assignment"])
+        else:
+            key = ("ablation", x["scenario_file"], p["variant"])
         by[key].append(x)
     tables = report_tables((campaign / "report.md").read_text())
     checked = 0
@@ -153,11 +157,13 @@ def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
                 assert cells[6].startswith(f"{per.mean:.1f} ± ")
             elif "assignment" in heading:
                 check_cells(cells[2:6], by[("assignment", cells[0], cells[1])])
+            elif heading.startswith("Ablation"):
+                check_cells(cells[2:6], by[("ablation", cells[0], cells[1])])
             else:
                 continue
             checked += 1
-    # 2 methods + (2 loss + 2 latency) + 2 sizes + 2 assignments
-    assert checked == 10
+    # 2 methods + (2 loss + 2 latency) + 2 sizes + 2 assignments + the ablation's variants
+    assert checked == 10 + len(variants())
 
 
 @pytest.mark.slow  # runs a whole (quick) campaign in worker processes

@@ -55,7 +55,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         nargs="+",
         default=None,
         metavar="NAME",
-        help="only these experiments: paper loss latency scale assignment (default all)",
+        help="only these experiments: paper loss latency scale assignment ablation (default"
+        " all); ablation: Tables 1, 3, 5, 5_2kn and 7 with the paper preset, the project's"
+        " defaults, and the paper preset with each departure switched back",
     )
     x.add_argument(
         "--quick",

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from swarm.lab.ablation import ABLATION_METHOD, ABLATION_SCENARIOS, variants
 from swarm.lab.scaling import load_scaled, merge_overrides
 from swarm.lab.tables import EXPERIMENTS, FULL_GRID, PAPER_TABLES, PERTURB, Grid
 from swarm.mission.paths import CONFIGS
@@ -105,6 +106,11 @@ def plan_entries(
                 for a in ("polar", "optimal"):
                     over = {} if a == "polar" else {"hunting": {"assignment": a}}
                     add("assignment", scenario, "proposed", over, param={"assignment": a})
+    if "ablation" in experiments:
+        for scenario in ABLATION_SCENARIOS:
+            if want(scenario):
+                for name, over in variants():
+                    add("ablation", scenario, ABLATION_METHOD, over, param={"variant": name})
     return out
 
 

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from swarm.lab.ablation import departure_lines, variant_order
 from swarm.lab.atomic import atomic_write
 from swarm.lab.jobs import Campaign, Entry
 from swarm.lab.plots import Bar, Panel, Series, plot_grouped_bars, plot_panels, plot_trajectories
@@ -100,7 +101,14 @@ def write_outputs(camp: Campaign) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "runs.jsonl"]
     sections: list[str] = [_header(camp)]
-    for fn in (_paper_section, _loss_latency_section, _scale_section, _assignment_section):
+    sections_of = (
+        _paper_section,
+        _loss_latency_section,
+        _scale_section,
+        _assignment_section,
+        _ablation_section,
+    )
+    for fn in sections_of:
         text, figs = fn(camp)
         if text:
             sections.append(text)
@@ -526,3 +534,25 @@ def _assignment_section(camp: Campaign) -> tuple[str, list[Path]]:
         )
         parts.append(f"![assignment capture time]({name2})")
     return "\n\n".join(parts), files
+
+
+def _ablation_section(camp: Campaign) -> tuple[str, list[Path]]:
+    g = groups(camp, "ablation")
+    if not g:
+        return "", []
+    order = {name: i for i, name in enumerate(variant_order())}
+    rows = []
+    for (scenario, _, p), runs in sorted(
+        g.items(), key=lambda kv: (kv[0][0], order.get(dict(kv[0][2])["variant"], len(order)))
+    ):
+        rows.append([scenario, dict(p)["variant"], *_metric_cells(runs)])
+    parts = [
+        "## Ablation: the paper's method as printed, the project's, and each departure",
+        "`paper`: the `paper` preset (each rule as printed where it can be; `swarm config"
+        " --preset paper`); `project`: every key at its default; `paper + project X`: the"
+        " paper preset with departure X switched back to the project's rule. Method"
+        " `proposed` throughout. The departures:",
+        "\n".join(departure_lines()),
+        table(["scenario", "variant", *METRIC_HEADER], rows),
+    ]
+    return "\n\n".join(parts), []

@@ -1,0 +1,32 @@
+"""The ablation plan: paper, project, and the paper preset with each departure switched back."""
+
+from __future__ import annotations
+
+from swarm.lab.ablation import ABLATION_SCENARIOS, PAPER_VARIANT, PROJECT_VARIANT, variants
+from swarm.lab.jobs import plan_entries
+from swarm.mission.paths import CONFIGS
+from swarm.mission.presets import PAPER, nest
+from swarm.mission.scenario import load_scenario
+
+
+def test_plan_has_every_variant_of_every_scenario() -> None:
+    entries = plan_entries(2, experiments=["ablation"])
+    names = [name for name, _ in variants()]
+    assert names[:2] == [PAPER_VARIANT, PROJECT_VARIANT]
+    assert len(names) == 2 + len(PAPER.departures)
+    got = {(e.job.scenario, dict(e.param)["variant"]) for e in entries}
+    assert got == {(s, n) for s in ABLATION_SCENARIOS for n in names}
+    assert len(entries) == 2 * len(got) and all(e.job.method == "proposed" for e in entries)
+
+
+def test_each_variant_loads_and_differs_from_paper_in_its_departure_only() -> None:
+    paper = load_scenario(CONFIGS / "table1.toml", nest(PAPER.values)).config
+    project = load_scenario(CONFIGS / "table1.toml").config
+    for d, (_, over) in zip(PAPER.departures, variants()[2:], strict=True):
+        c = load_scenario(CONFIGS / "table1.toml", over).config
+        for key in d.paper_values:
+            section, *rest = key.split(".")
+            a, b, p = getattr(c, section), getattr(project, section), getattr(paper, section)
+            for part in rest:
+                a, b, p = getattr(a, part), getattr(b, part), getattr(p, part)
+            assert a == b and a != p, key  # switched back to the project's value
