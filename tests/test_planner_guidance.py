@@ -102,6 +102,45 @@ def test_sagrrt_failure_is_bounded_counted_and_graceful():
     assert plan is not None and plan.info.mode in ("goal", "stalled")
 
 
+def test_paper_trigger_searches_on_the_trap_flag_alone():
+    # Inside the U facing its bottom, every sampling ray hits a wall (F_a = 1), but the
+    # goal behind the AUV, out through the opening, is in plain sight.
+    chart = u_chart()
+    state, goal = (35.0, 30.0, 0.0, 0.5, 0.0), (10.0, 30.0)
+    ours = Planner(PlannerConfig(), LIMITS, chart, seed=1)
+    plan = ours.plan(0.0, *state, goal)
+    assert plan.info.trap
+    assert ours.counters["sagrrt_runs"] == 0  # today's default: the goal in sight gates it
+    paper = Planner(PlannerConfig(sagrrt_trigger="trap"), LIMITS, chart, seed=1)
+    plan = paper.plan(0.0, *state, goal)
+    assert plan.info.trap and paper.counters["sagrrt_runs"] == 1
+    assert paper.counters["trap_flags"] == 1
+    assert plan.info.mode == "sagrrt" and plan.info.guidance
+
+
+def test_paper_trigger_does_not_search_on_a_stall_without_the_trap_flag():
+    # Facing the sealed box of the failure test from open water: no F_a, only a stall.
+    occ = np.zeros((60, 60), dtype=bool)
+    occ[35:50, 35:50] = True
+    occ[39:46, 39:46] = False
+    chart = GridMap(occ, 1.0)
+    runs = {}
+    for trigger in ("trap_or_stall_goal_hidden", "trap"):
+        cfg = PlannerConfig(rrt_max_iterations=300, sagrrt_trigger=trigger)
+        planner = Planner(cfg, LIMITS, chart, seed=0)
+        traps = 0
+        for k in range(60):
+            traps += planner.plan(k * 0.5, 0.5, 42.0, 0.0, 0.0, 0.0, (42.0, 42.0)).info.trap
+        assert traps == 0 and planner.counters["stalls"] >= 1
+        runs[trigger] = planner.counters["sagrrt_runs"]
+    assert runs["trap_or_stall_goal_hidden"] >= 1 and runs["trap"] == 0
+
+
+def test_unknown_sagrrt_trigger_is_refused():
+    with pytest.raises(ValueError, match="sagrrt_trigger"):
+        PlannerConfig(sagrrt_trigger="always")
+
+
 # --- DAGRRT (3.5) ----------------------------------------------------------------------------
 def test_turn_time_bang_bang_cases():
     w, a = LIMITS.w_max, LIMITS.alpha_max

@@ -21,6 +21,9 @@ from dataclasses import dataclass
 from agents.planner.critics import CRITIC_NAMES
 from world.params import param
 
+# PlannerConfig.sagrrt_trigger: today's default first, then the paper's reading.
+SAGRRT_TRIGGERS = ("trap_or_stall_goal_hidden", "trap")
+
 
 @dataclass(frozen=True)
 class PlannerConfig:
@@ -167,7 +170,19 @@ class PlannerConfig:
         help="after a SAGRRT search found nothing, wait this long before searching again",
     )
     sagrrt_on_stall: bool = param(
-        True, help="also ask SAGRRT for guidance when stalled, not only on F_a = 1 (our choice)"
+        True,
+        help="also ask SAGRRT for guidance when stalled, not only on F_a = 1 (our choice; "
+        "used by sagrrt_trigger 'trap_or_stall_goal_hidden' only)",
+    )
+    sagrrt_trigger: str = param(
+        "trap_or_stall_goal_hidden",
+        choices=SAGRRT_TRIGGERS,
+        help="when SAGRRT searches. 'trap_or_stall_goal_hidden' (our choice): on F_a = 1, or "
+        "on a stall if sagrrt_on_stall, and only while the goal is out of sight (a straight "
+        "line to it keeping rrt_margin_m of clearance is blocked; a gate the paper does not "
+        "have); guidance is dropped as soon as the goal comes into sight. 'trap' (paper "
+        "3.4): on F_a = 1 alone, whether the goal is in sight or not; guidance is followed "
+        "until reached, lost from sight or the goal moves (sagrrt_on_stall is unused)",
     )
 
     # --- RRT searches (3.4, 3.5); bounds are iteration counts, never clocks ------------
@@ -236,6 +251,11 @@ class PlannerConfig:
     )
 
     def __post_init__(self) -> None:
+        if self.sagrrt_trigger not in SAGRRT_TRIGGERS:
+            raise ValueError(
+                f"sagrrt_trigger: expected one of {', '.join(SAGRRT_TRIGGERS)}, "
+                f"got {self.sagrrt_trigger!r}"
+            )
         if not isinstance(self.critics, tuple):
             raise ValueError(f"critics: expected a tuple of critic names, got {self.critics!r}")
         if not self.critics:

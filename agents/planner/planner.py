@@ -11,7 +11,8 @@ One cycle:
 1. final goal reached -> stop;
 2. stall detector and obstacle sampling window (trap flag F_a);
 3. static guidance: keep/advance/drop SAGRRT guidance points, or search for
-   new ones on F_a = 1 (or a stall) while the goal is out of sight;
+   new ones on F_a = 1 (or a stall) while the goal is out of sight
+   (`sagrrt_trigger` 'trap': on F_a = 1 alone, the paper's trigger);
 4. dynamic guidance: on reaching a moving obstacle's danger boundary, DAGRRT
    guidance points lead round it;
 5. avoid-right direction from the other AUVs inside R_a;
@@ -95,6 +96,7 @@ class Planner:
         self._searches = 0  # RRT stream index, for seeding
         self._was_stalled = False
         self._arrived = False
+        self._paper_trigger = config.sagrrt_trigger == "trap"
 
     @property
     def counters(self) -> dict[str, int]:
@@ -177,6 +179,12 @@ class Planner:
     def _update_static_guidance(
         self, now: float, x: float, y: float, goal: Point, goal_visible: bool, want_search: bool
     ) -> None:
+        """Keep, advance or drop SAGRRT guidance, and search when `want_search`.
+
+        `goal_visible` gates both: guidance is dropped and no search made while the
+        goal is in sight (sagrrt_trigger 'trap_or_stall_goal_hidden'; the paper's
+        'trap' passes False, so only F_a = 1 decides).
+        """
         cfg = self.config
         if self._static_guide:
             moved = (
@@ -192,8 +200,9 @@ class Planner:
                 ):
                     # Lost sight of it (squeezed past a corner, say): plan again now; the
                     # goal is still out of sight, and waiting for a stall costs a circle.
+                    # (The paper's trigger searches again only on F_a = 1.)
                     self._static_guide.clear()
-                    want_search = True
+                    want_search = want_search or not self._paper_trigger
         if self._static_guide or goal_visible or not (cfg.sagrrt and want_search):
             return
         if now - self._last_sagrrt_fail < cfg.sagrrt_retry_s:
@@ -293,12 +302,18 @@ class Planner:
         if cfg.sampling_window:
             trap, angles, ranges = self._window(x, y, phi)
             rays = np.stack([x + ranges * np.cos(angles), y + ranges * np.sin(angles)], axis=1)
-        want_search = trap or (stalled and cfg.sagrrt_on_stall)
-        goal_visible = True
-        if self._static_guide or (cfg.sagrrt and want_search):
-            goal_visible = self._visible(x, y, goal, self._sight_margin)
-        if trap and not goal_visible:
-            self._counters["trap_flags"] += 1
+        if self._paper_trigger:
+            # Paper 3.4: F_a = 1 alone asks for guidance; the goal's visibility is no gate.
+            want_search, goal_visible = trap, False
+            if trap:
+                self._counters["trap_flags"] += 1
+        else:
+            want_search = trap or (stalled and cfg.sagrrt_on_stall)
+            goal_visible = True
+            if self._static_guide or (cfg.sagrrt and want_search):
+                goal_visible = self._visible(x, y, goal, self._sight_margin)
+            if trap and not goal_visible:
+                self._counters["trap_flags"] += 1
         self._update_static_guidance(now, x, y, goal, goal_visible, want_search)
 
         d_s = None
