@@ -26,8 +26,9 @@ from agents.planner.critics import (
     Trajectories,
     make_critics,
 )
-from agents.planner.dwa import DwaCore
+from agents.planner.dwa import DwaCore, MovingSet
 from agents.planner.field import ClearanceLookup
+from agents.planner.free_distance import free_distance
 from swarm.mission.config import ConfigError, build
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
@@ -122,6 +123,100 @@ def test_clearance_prefers_the_trajectory_farther_from_the_rock() -> None:
     tight = np.array([CFG.body_radius_m + CFG.static_margin_m])
     assert np.all(critic.score(batch(paths[:2], [0.0] * 2, [1.5] * 2, static_clear=far)) == 1.0)
     assert critic.score(batch(paths[:1], [0.0], [1.5], static_clear=tight))[0] == 0.0
+
+
+def arc(x: float, y: float, phi: float, speed: float, w: float) -> np.ndarray:
+    """A constant-speed, constant-turn trajectory (H, 2): the exact circle (or line)."""
+    t = DT * np.arange(1, STEPS + 1)
+    if w == 0.0:
+        return line(x, y, phi, speed)
+    r = speed / w
+    return np.stack(
+        [x + r * (np.sin(phi + w * t) - np.sin(phi)), y - r * (np.cos(phi + w * t) - np.cos(phi))],
+        axis=1,
+    )
+
+
+def wall_east() -> GridMap:
+    occ = np.zeros((60, 60), dtype=bool)
+    occ[:, 20:22] = True  # a wall over the whole height, cells x = 20..21
+    return GridMap(occ, 1.0)
+
+
+def test_free_distance_is_the_distance_driven_to_collision_on_hand_made_paths() -> None:
+    # Cell ix's clearance to the wall is 20 - ix, below body radius + margin (1.5 m)
+    # from x = 19 on; points are checked every half cell along the path.
+    chart = wall_east()
+    lookup = ClearanceLookup(chart)
+    smin = CFG.body_radius_m + CFG.static_margin_m
+    # east at 1 m/s from x = 2: the rollout ends at x = 5, x = 19 is 17 m along;
+    # north along the wall: the map's top border (y >= 59) is 34 m along, beyond d_max;
+    # north curving right on a 10 m radius towards the wall centred on (20, 25): x reaches
+    # 19 after acos(0.1) * 10 = 14.71 m, so the first half-metre point past it is 15 m;
+    # east but into a rock already within the rollout: collision at the step that meets it.
+    starts = [
+        (2.0, 25.0, 0.0, 0.0),
+        (10.0, 25.0, math.pi / 2, 0.0),
+        (10.0, 25.0, math.pi / 2, -0.1),
+    ]
+    paths = [arc(x, yy, phi, 1.0, w) for x, yy, phi, w in starts]
+    paths.append(line(16.5, 40.0, 0.0, 1.0))  # reaches x = 19 at step 25 (2.5 m)
+    ends = np.array([p[-1] for p in paths])
+    end_phi = np.array([0.0, math.pi / 2, math.pi / 2 - 0.1 * STEPS * DT, 0.0])
+    end_w = np.array([0.0, 0.0, -0.1, 0.0])
+    clear = np.stack([chart.clearance_at(p[:, 0], p[:, 1]) for p in paths], axis=1)  # (H, S)
+    path_len = np.repeat((DT * np.arange(1, STEPS + 1))[:, None], len(paths), axis=1)
+    args = (ends[:, 0], ends[:, 1], end_phi, np.ones(len(paths)), end_w, smin, 30.0, 0.5)
+    got = free_distance(lookup, clear, path_len, *args)
+    assert got == pytest.approx([17.0, 30.0, 15.0, 2.5], abs=1e-9)
+    # A sample that ends at rest drives no further: nothing beyond its rollout is hit.
+    at_rest = free_distance(lookup, clear[:, :1], path_len[:, :1], *(a[:1] for a in args[:5]),
+                            smin, 30.0, 0.5)  # fmt: skip
+    assert at_rest[0] == 17.0
+    stopped = free_distance(
+        lookup, clear[:, :1], path_len[:, :1], ends[:1, 0], ends[:1, 1], end_phi[:1],
+        np.zeros(1), end_w[:1], smin, 30.0, 0.5,
+    )  # fmt: skip
+    assert stopped[0] == 30.0
+    # Known open water (no clearances looked up): every sample is free for d_max.
+    assert np.all(free_distance(lookup, None, path_len, *args) == 30.0)
+
+    # The paper's term: (dist - breakDist) / (d_max - breakDist), breakDist = 1^2 / (2 * 0.5).
+    cfg = PlannerConfig(clearance_term="distance_to_collision", clearance_cap_m=30.0)
+    critic = ClearanceCritic(cfg, LIMITS)
+    b = batch(paths, list(end_phi), [1.0] * 4)._replace(free_distance=got)
+    s = critic.score(b)
+    assert s == pytest.approx([16.0 / 29.0, 1.0, 14.0 / 29.0, 1.5 / 29.0])
+    assert order(s[:3]) == [1, 0, 2]
+    # One that cannot stop within its free distance (2 m/s: breakDist 4 m) scores 0.
+    assert sc.distance_to_collision_score(np.array([2.5]), np.array([4.0]), 30.0)[0] == 0.0
+    # The default term never looks at it.
+    assert ClearanceCritic(CFG, LIMITS).score(b) == pytest.approx(
+        sc.clearance_score(b.static_clear - smin, CFG.clearance_cap_m)
+    )
+
+
+def test_dwa_core_feeds_the_paper_clearance_term_only_when_asked() -> None:
+    chart = wall_east()
+    lookup = ClearanceLookup(chart)
+    axes = (np.linspace(0.0, 2.0, 5), np.linspace(-0.5, 0.5, 5))
+    paper = PlannerConfig(clearance_term="distance_to_collision", v_samples=5, w_samples=5)
+    core = DwaCore(paper, LIMITS, lookup, chart.resolution)
+    roll = core._rollout(8.0, 30.0, 0.0, 1.0, 0.0, *axes)
+    adm = core._admissibility(8.0, 30.0, 1.0, axes[0], roll, *(MovingSet.empty(),) * 2)
+    assert adm.free_dist is not None and adm.free_dist.shape == (25,)
+    assert np.all((adm.free_dist >= 0.0) & (adm.free_dist <= paper.clearance_cap_m))
+    # Straight at the wall 11 m ahead (x = 19 is the first point too close): every
+    # straight sample that ends moving is free for 11 m, to the half-cell step past it.
+    straight = np.abs(roll.w_cmd) < 1e-12
+    moving = adm.free_dist[straight & (roll.end_v > 0)]
+    assert moving.size == 4 and np.all((moving >= 11.0) & (moving <= 11.5 + 1e-6))
+    default = DwaCore(PlannerConfig(v_samples=5, w_samples=5), LIMITS, lookup, chart.resolution)
+    roll = default._rollout(8.0, 30.0, 0.0, 1.0, 0.0, *axes)
+    assert (
+        default._admissibility(8.0, 30.0, 1.0, axes[0], roll, *(MovingSet.empty(),) * 2).free_dist
+        is None
+    )
 
 
 def test_speed_prefers_the_desired_end_speed() -> None:

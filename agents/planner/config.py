@@ -23,6 +23,8 @@ from world.params import param
 
 # PlannerConfig.sagrrt_trigger: today's default first, then the paper's reading.
 SAGRRT_TRIGGERS = ("trap_or_stall_goal_hidden", "trap")
+# PlannerConfig.clearance_term: the same order.
+CLEARANCE_TERMS = ("closest_capped", "distance_to_collision")
 
 
 @dataclass(frozen=True)
@@ -101,13 +103,26 @@ class PlannerConfig:
         help="extra distance beyond R_d kept from other AUVs' predicted paths; absorbs "
         "prediction error (they turn; their state is a message old) (our choice)",
     )
+    clearance_term: str = param(
+        "closest_capped",
+        choices=CLEARANCE_TERMS,
+        help="the static clearance critic's term. 'closest_capped' (our choice): the closest "
+        "approach to a static obstacle along the rollout beyond body radius + static margin, "
+        "saturating at clearance_cap_m. 'distance_to_collision' (paper Algorithm 1, lines "
+        "8-12): (dist - breakDist) / (d_max - breakDist), dist the distance driven along the "
+        "trajectory (the rollout, then the arc of its end speed and turn rate) before it "
+        "comes closer than body radius + static margin, breakDist = v_end^2 / (2 a_max), "
+        "d_max = clearance_cap_m; admissibility is unchanged",
+    )
     clearance_cap_m: float = param(
         15.0,
         min=0.1,
         unit="m",
         help="static clearance above this scores the same (our choice: at 8 m an AUV heading "
         "for a point behind a rock came too close to round it and could be pinned at its edge, "
-        "turning on the spot; 15 m starts the detour earlier)",
+        "turning on the spot; 15 m starts the detour earlier); with clearance_term "
+        "'distance_to_collision' it is d_max, the free distance above which all score the same "
+        "(the paper gives no value)",
     )
     dynamic_cap_m: float = param(
         15.0, min=0.1, unit="m", help="dynamic clearance above this scores the same (our choice)"
@@ -251,6 +266,11 @@ class PlannerConfig:
     )
 
     def __post_init__(self) -> None:
+        if self.clearance_term not in CLEARANCE_TERMS:
+            raise ValueError(
+                f"clearance_term: expected one of {', '.join(CLEARANCE_TERMS)}, "
+                f"got {self.clearance_term!r}"
+            )
         if self.sagrrt_trigger not in SAGRRT_TRIGGERS:
             raise ValueError(
                 f"sagrrt_trigger: expected one of {', '.join(SAGRRT_TRIGGERS)}, "

@@ -59,6 +59,7 @@ class Trajectories(NamedTuple):
     static_clear: Array  # smallest static clearance along the trajectory (m)
     dynamic_gap: Array | None = None  # smallest centre distance - keep-out to a dynamic obstacle
     neighbour_gap: Array | None = None  # the same to another AUV, beyond the neighbour margin
+    free_distance: Array | None = None  # distance to collision along it (m), if a critic uses it
 
 
 class Critic:
@@ -101,7 +102,15 @@ class HeadingCritic(Critic):
 
 
 class ClearanceCritic(Critic):
-    """Distance kept from static obstacles beyond the minimum, saturating at clearance_cap_m."""
+    """The static obstacle term, after `PlannerConfig.clearance_term`:
+
+    - 'closest_capped' (our choice): distance kept from static obstacles beyond
+      the minimum, saturating at clearance_cap_m;
+    - 'distance_to_collision' (paper Algorithm 1): (dist - breakDist) /
+      (d_max - breakDist), dist the free distance along the trajectory
+      (`agents.planner.free_distance`), breakDist the stop from its end speed,
+      d_max = clearance_cap_m.
+    """
 
     name = "clearance"
     weight_key = "w_clearance"
@@ -110,8 +119,14 @@ class ClearanceCritic(Critic):
         super().__init__(config, limits)
         self._min = config.body_radius_m + config.static_margin_m
         self._cap = config.clearance_cap_m
+        self._paper = config.clearance_term == "distance_to_collision"
+        self._limits = limits
 
     def score(self, batch: Trajectories) -> Array:
+        if self._paper:
+            assert batch.free_distance is not None
+            brake = np.asarray(self._limits.braking_distance(batch.end_v), float)
+            return scoring.distance_to_collision_score(batch.free_distance, brake, self._cap)
         return scoring.clearance_score(batch.static_clear - self._min, self._cap)
 
 

@@ -42,6 +42,7 @@ from agents.planner import scoring
 from agents.planner.config import PlannerConfig
 from agents.planner.critics import CycleInputs, Trajectories, make_critics
 from agents.planner.field import ClearanceLookup
+from agents.planner.free_distance import free_distance
 from world.geometry import wrap_angle
 from world.kinematics import VehicleLimits, command_profiles
 
@@ -142,6 +143,7 @@ class _Admissibility(NamedTuple):
     ok: NDArray[np.bool_]  # (S,) admissible
     static_ok: NDArray[np.bool_]  # (S,) clear of static obstacles and able to brake
     static_clear: Array  # (S,) smallest static clearance along each sample
+    free_dist: Array | None  # (S,) distance to collision along each sample, if a critic uses it
     dyn_gap: Array | None  # (S,) smallest gap to a near dynamic obstacle, None if none is near
     nbr_gap: Array | None  # (S,) smallest gap to a near AUV beyond its margin, None if none
     n_obstacles: int
@@ -171,6 +173,10 @@ class DwaCore:
         self._cum = (np.tril(np.ones((h, h))) * config.dt).astype(np.float32)  # running sum * dt
         self.static_min = config.body_radius_m + config.static_margin_m
         self.critics = make_critics(config, limits)
+        # The paper's clearance term needs the free distance along each sample.
+        self._wants_free = (
+            "clearance" in config.critics and config.clearance_term == "distance_to_collision"
+        )
         probe_step = 0.5 * resolution
         d_max = float(limits.braking_distance(limits.v_max))
         n_probe = max(1, int(np.ceil(d_max / probe_step)))
@@ -288,6 +294,7 @@ class DwaCore:
             adm.static_clear,
             adm.dyn_gap,
             adm.nbr_gap,
+            adm.free_dist,
         )
         cycle = CycleInputs(goal, v_desired, avoid_direction, adm.n_obstacles, adm.n_neighbours)
         score = self.sum_critics(cycle, batch, adm.ok)
@@ -331,6 +338,7 @@ class DwaCore:
         # (The field is 1-Lipschitz up to a cell diagonal, so this is exact.)
         reach = max(v, float(v_axis[-1])) * cfg.horizon_s
         here = self.lookup.point(x, y)
+        clr = None
         if here >= reach + self._open_water:
             static_clear = np.full(self.samples, self.static_min + cfg.clearance_cap_m)
             ok = np.ones(self.samples, dtype=bool)
@@ -346,6 +354,7 @@ class DwaCore:
                 floor = max(min(floor, here - self._cell_diag), cfg.body_radius_m)
             ok = static_clear >= floor
             ok &= self._can_brake(roll.end_x, roll.end_y, roll.end_phi, roll.end_v, clr[-1])
+        free_dist = self._free_distance(roll, clr) if self._wants_free else None
         # Movers that cannot come within their score cap during the horizon add a
         # constant (saturated) term and can never collide: leave them out.
         obstacles = obstacles.near(
@@ -365,7 +374,30 @@ class DwaCore:
             if neighbours.size:
                 nbr_gap = gaps[n_obs:].min(axis=0) - cfg.neighbour_margin_m
                 ok &= nbr_gap >= 0.0
-        return _Admissibility(ok, static_ok, static_clear, dyn_gap, nbr_gap, n_obs, neighbours.size)
+        return _Admissibility(
+            ok, static_ok, static_clear, free_dist, dyn_gap, nbr_gap, n_obs, neighbours.size
+        )
+
+    def _free_distance(self, roll: _Rollout, clr: NDArray[np.float64] | None) -> Array:
+        """The paper's find_dist for every sample (`agents.planner.free_distance`).
+
+        In open water (clr None) every point within d_max = clearance_cap_m of the
+        start is clear, so every sample's free distance is d_max.
+        """
+        path_len = np.cumsum(roll.v_profiles * self.cfg.dt, axis=1).T[:, self._vi]  # (H, S)
+        return free_distance(
+            self.lookup,
+            clr,
+            path_len,
+            roll.end_x,
+            roll.end_y,
+            roll.end_phi,
+            roll.end_v,
+            roll.w_profiles[:, -1][self._wi],
+            self.static_min,
+            self.cfg.clearance_cap_m,
+            self.probe_step,
+        )
 
     def _evade(self, adm: _Admissibility) -> int:
         """With none admissible: the statically safe sample keeping most gap from movers, or -1."""

@@ -33,6 +33,17 @@ def clearance_score(min_clearance: Array, cap: float) -> Array:
     return np.clip(min_clearance / cap, 0.0, 1.0)
 
 
+def distance_to_collision_score(free_dist: Array, brake_dist: Array, d_max: float) -> Array:
+    """Paper Algorithm 1, line 12: (dist - breakDist) / (d_max - breakDist), clipped to [0, 1].
+
+    dist is the free distance along the trajectory (`free_distance`), breakDist
+    the distance a stop from the trajectory's speed needs; a trajectory that
+    cannot stop within its free distance scores 0.
+    """
+    span = np.maximum(d_max - brake_dist, 1e-9)
+    return np.clip((free_dist - brake_dist) / span, 0.0, 1.0)
+
+
 def speed_score(v_end: Array, v_desired: float, v_max: float) -> Array:
     """1 at the desired speed (v_max cruising, less when stopping at a final goal)."""
     return 1.0 - np.minimum(np.abs(v_end - v_desired) / v_max, 1.0)
