@@ -4,7 +4,8 @@
 hands it observations from the world, messages from other AUVs and timer
 calls, always with `now`; it returns `Outbound` messages for the host to
 send. It knows the static chart a priori (a nautical chart: Assumption 2 of
-the paper gives AUVs the obstacle positions) but learns everything else —
+the paper gives AUVs the obstacle positions), or with `static_map = "sonar"`
+plans on the grid its own sonar returns build, and learns everything else —
 the target, dynamic obstacles, the other AUVs — only from messages.
 """
 
@@ -14,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numpy as np
+
 from agents.consensus import ConsensusConfig, HardState, Heartbeat, RaftNode
 from agents.hunting.formation import HuntingConfig
 from agents.hunting.leader import HuntPlanner
@@ -22,6 +25,7 @@ from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.methods import Method
 from agents.planner.config import PlannerConfig, traditional_dwa_config
 from agents.planner.planner import Planner
+from agents.planner.sensed_map import SensedMap
 from agents.planner.types import NeighbourTrack, ObstacleTrack
 from agents.target_track import TargetEstimate, TargetTrack
 from agents.task import TaskState
@@ -58,6 +62,7 @@ class AgentParams:
     contact_sigma_m: float = 0.5  # std of a sonar contact position
     track_window_s: float = 10.0  # sliding window of the target's CV fit
     hull_memory_s: float = 10.0  # avoid a hull this long after the sonar last saw it
+    static_map: str = "chart"  # "chart": plan on the chart; "sonar": on the AUV's own returns
 
 
 @dataclass(frozen=True)
@@ -95,7 +100,17 @@ class AuvAgent:
             if params.method.planner == "improved"
             else traditional_dwa_config(params.planner)
         )
-        self.planner = Planner(planner_cfg, params.limits, chart, seed=params.seed)
+        # With static_map "sonar" the planner reads the AUV's own grid, not the chart.
+        self.sensed_map: SensedMap | None = None
+        if params.static_map == "sonar":
+            self.sensed_map = SensedMap.unknown(chart)
+        self._returns: list[tuple[float, float]] = []  # sonar returns not yet in the grid
+        self.planner = Planner(
+            planner_cfg,
+            params.limits,
+            chart if self.sensed_map is None else self.sensed_map,
+            seed=params.seed,
+        )
         self.strategy = build_strategy(
             params.method.strategy,
             auv_id=params.auv_id,
@@ -238,6 +253,15 @@ class AuvAgent:
                 self._hulls[c.id] = (obs.t, c)
         if obs.target_fix is not None:
             self._measure(*obs.target_fix, self.p.fix_sigma_m)
+        if self.sensed_map is not None and obs.static_hits:
+            self._returns.extend(obs.static_hits)
+
+    def _update_map(self) -> None:
+        """Put the sonar returns heard since the last plan into the AUV's own grid."""
+        if self.sensed_map is not None and self._returns:
+            xy = np.asarray(self._returns, dtype=float)
+            self._returns.clear()
+            self.sensed_map.mark(xy[:, 0], xy[:, 1])
 
     def _measure(self, t: float, x: float, y: float, sigma: float) -> None:
         self.track.add(t, x, y, sigma)
@@ -245,6 +269,7 @@ class AuvAgent:
 
     # --- planning -------------------------------------------------------------
     def _plan(self, obs: Observation, now: float) -> list[Outbound]:
+        self._update_map()
         g = self._choose_goal(obs, now)
         self.goal = None if g is None else g.xy
         obstacles = [

@@ -44,6 +44,9 @@ class Observation:
     # Target fix from an external tracker (mothership / USBL), if one is due this tick.
     target_fix: tuple[float, float, float] | None = None  # (t, x, y)
     failed: bool = False  # the vehicle has failed (scenario failure): it no longer steers
+    # Sonar returns off the static map (sensing.static_map = "sonar"): one point per beam
+    # that met an obstacle within range, in the cell it met.
+    static_hits: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from world.gridmap import GridMap
-from world.sonar import SonarConfig, beam_angles, observe, scan, visible
+from world.sonar import SonarConfig, beam_angles, observe, scan, static_returns, visible
 
 CFG = SonarConfig(occlusion=False)
 
@@ -129,3 +129,21 @@ def test_occlusion_agrees_with_line_of_sight_on_a_real_map() -> None:
     assert clear.sum() > 100 and blocked.sum() > 100
     assert (clear | blocked).mean() > 0.85  # few are in the grazing band
     assert not (got & ~geom).any()
+
+
+def test_static_returns_stop_at_the_first_wall_and_stay_in_the_opening() -> None:
+    occ = np.zeros((200, 200), dtype=bool)
+    occ[90:111, 60:62] = True  # a wall 10 m ahead of the observer at (50, 100), facing east
+    occ[98:103, 80:85] = True  # a rock behind it
+    occ[150:155, 48:53] = True  # a rock north of the observer, outside the 120-degree opening
+    chart = GridMap(occ, 1.0)
+    cfg = SonarConfig()
+    (hits,) = static_returns(50.0, 100.0, 0.0, cfg, chart)
+    xy = np.asarray(hits)
+    assert len(hits) <= cfg.static_beams
+    inside = chart.inside(xy[:, 0], xy[:, 1])
+    assert chart.is_occupied(xy[:, 0], xy[:, 1]).all()  # each return lies in what it hit
+    ix, iy = chart.cell_of(xy[inside, 0], xy[inside, 1])
+    assert set(ix.tolist()) <= {60, 61}  # the wall only: not the rock behind it
+    assert not ((iy >= 150) & (ix >= 48) & (ix < 53)).any()  # nor the one out of the opening
+    assert np.all(np.hypot(xy[:, 0] - 50.0, xy[:, 1] - 100.0) < cfg.range_m)

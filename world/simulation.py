@@ -24,7 +24,7 @@ from world.metrics import (
     distance_to_encirclement,
 )
 from world.obstacles import DynamicObstacleSpec, ObstacleField
-from world.sonar import SonarConfig, observe
+from world.sonar import SonarConfig, observe, static_returns
 from world.target import TargetConfig, TargetController
 
 Array = NDArray[np.float64]
@@ -58,6 +58,7 @@ class WorldSetup:
     target_fix_period_s: float = 1.0
     target_fix_noise_m: float = 2.0
     nav_noise_m: float = 0.0
+    static_returns: bool = False  # report each AUV's sonar returns off the static map
     seed: int = 0
 
 
@@ -74,6 +75,7 @@ class Sensed:
     contacts: tuple[tuple[str, int, float, float, float, float, float], ...]
     target_fix: tuple[float, float, float] | None
     failed: bool
+    static_hits: tuple[tuple[float, float], ...] = ()  # sonar returns off the static map
 
 
 class World:
@@ -203,6 +205,9 @@ class World:
         vis, sx, sy = seen.visible.tolist(), seen.x.tolist(), seen.y.tolist()
         xs, ys = (self.x + nav[0]).tolist(), (self.y + nav[1]).tolist()
         phis, vs, ws, failed = self.phi.tolist(), self.v.tolist(), self.w.tolist(), self.failed
+        hits: list[tuple[tuple[float, float], ...]] = [()] * n
+        if s.static_returns:
+            hits = static_returns(self.x, self.y, self.phi, s.sonar, self.chart)
         out = []
         for i, aid in enumerate(self.ids):
             contacts = []
@@ -218,7 +223,16 @@ class World:
                     contacts.append((kind, k, cx, cy, vx, vy, r))
             out.append(
                 Sensed(
-                    aid, xs[i], ys[i], phis[i], vs[i], ws[i], tuple(contacts), fix, bool(failed[i])
+                    aid,
+                    xs[i],
+                    ys[i],
+                    phis[i],
+                    vs[i],
+                    ws[i],
+                    tuple(contacts),
+                    fix,
+                    bool(failed[i]),
+                    hits[i],
                 )
             )
         return out

@@ -48,6 +48,14 @@ class SonarConfig:
         unit="m",
         help="std of Gaussian noise on each reported contact position, per axis (our choice)",
     )
+    static_beams: int = param(
+        241,
+        min=1,
+        max=4096,
+        help="beams across the opening whose first return off the static map is reported "
+        "when sensing.static_map = 'sonar' (our choice: 0.5 degree apart, 0.87 m at 100 m, "
+        "under a 1 m cell)",
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,3 +162,24 @@ def scan(
     ox = np.atleast_1d(np.asarray(obs_x, float))[:, None]
     oy = np.atleast_1d(np.asarray(obs_y, float))[:, None]
     return ang, chart.raycast(ox, oy, ang, config.range_m)
+
+
+def static_returns(
+    obs_x: ArrayLike, obs_y: ArrayLike, obs_phi: ArrayLike, config: SonarConfig, chart: GridMap
+) -> list[tuple[tuple[float, float], ...]]:
+    """Per observer, the points where its `config.static_beams` beams first meet the map.
+
+    A beam that meets nothing within range_m returns nothing. Each point is the
+    first sample of the beam (every half cell, as `GridMap.raycast`) inside an
+    obstacle cell or outside the map, so it lies in the cell it hit.
+    """
+    ang, ranges = scan(obs_x, obs_y, obs_phi, config, chart, config.static_beams)
+    ox = np.atleast_1d(np.asarray(obs_x, float))[:, None]
+    oy = np.atleast_1d(np.asarray(obs_y, float))[:, None]
+    hx = ox + np.cos(ang) * ranges
+    hy = oy + np.sin(ang) * ranges
+    hit = ranges < config.range_m
+    return [
+        tuple(zip(hx[i, hit[i]].tolist(), hy[i, hit[i]].tolist(), strict=True))
+        for i in range(hit.shape[0])
+    ]

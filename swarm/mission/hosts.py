@@ -39,6 +39,7 @@ def observation_of(s: Sensed, tick: int, t: float) -> Observation:
         contacts=tuple(Contact(*c) for c in s.contacts),
         target_fix=s.target_fix,
         failed=s.failed,
+        static_hits=s.static_hits,
     )
 
 

@@ -117,6 +117,17 @@ class SensingSection:
     )
     target_fix_noise_m: float = param(2.0, min=0.0, unit="m", help="std of the target fix position")
     nav_noise_m: float = param(0.0, min=0.0, unit="m", help="std of each AUV's own position fix")
+    static_map: str = param(
+        "chart",
+        choices=("chart", "sonar"),
+        help="what an AUV's planner knows of the static obstacles. 'chart' (our choice, "
+        "Assumption 2 read as a nautical chart): the whole map a priori, behind walls "
+        "included. 'sonar' (the paper's 2.2/3.3: obstacles are what the sonar detects): "
+        "each AUV plans on its own grid, unknown water free, to which every sonar return "
+        "off the map (sonar.static_beams beams, range and opening of the sonar, line of "
+        "sight) adds its cell for good; not shared between AUVs. The hunting leader still "
+        "places potential points on the chart",
+    )
 
 
 @dataclass(frozen=True)

@@ -74,6 +74,7 @@ def world_setup(loaded: LoadedScenario, seed: int) -> WorldSetup:
         target_fix_period_s=s.sensing.target_fix_period_s,
         target_fix_noise_m=s.sensing.target_fix_noise_m,
         nav_noise_m=s.sensing.nav_noise_m,
+        static_returns=s.sensing.static_map == "sonar",
         seed=seed,
     )
 
@@ -105,4 +106,5 @@ def agent_params(
         publish_plan=publish_plan,
         fix_sigma_m=max(s.sensing.target_fix_noise_m, 0.1),
         contact_sigma_m=max(s.sensing.sonar.position_noise_m, 0.1),
+        static_map=s.sensing.static_map,
     )
