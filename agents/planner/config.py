@@ -21,6 +21,11 @@ from dataclasses import dataclass
 from agents.planner.critics import CRITIC_NAMES
 from world.params import param
 
+# PlannerConfig.sagrrt_trigger: today's default first, then the paper's reading.
+SAGRRT_TRIGGERS = ("trap_or_stall_goal_hidden", "trap")
+# PlannerConfig.clearance_term: the same order.
+CLEARANCE_TERMS = ("closest_capped", "distance_to_collision")
+
 
 @dataclass(frozen=True)
 class PlannerConfig:
@@ -98,13 +103,26 @@ class PlannerConfig:
         help="extra distance beyond R_d kept from other AUVs' predicted paths; absorbs "
         "prediction error (they turn; their state is a message old) (our choice)",
     )
+    clearance_term: str = param(
+        "closest_capped",
+        choices=CLEARANCE_TERMS,
+        help="the static clearance critic's term. 'closest_capped' (our choice): the closest "
+        "approach to a static obstacle along the rollout beyond body radius + static margin, "
+        "saturating at clearance_cap_m. 'distance_to_collision' (paper Algorithm 1, lines "
+        "8-12): (dist - breakDist) / (d_max - breakDist), dist the distance driven along the "
+        "trajectory (the rollout, then the arc of its end speed and turn rate) before it "
+        "comes closer than body radius + static margin, breakDist = v_end^2 / (2 a_max), "
+        "d_max = clearance_cap_m; admissibility is unchanged",
+    )
     clearance_cap_m: float = param(
         15.0,
         min=0.1,
         unit="m",
         help="static clearance above this scores the same (our choice: at 8 m an AUV heading "
         "for a point behind a rock came too close to round it and could be pinned at its edge, "
-        "turning on the spot; 15 m starts the detour earlier)",
+        "turning on the spot; 15 m starts the detour earlier); with clearance_term "
+        "'distance_to_collision' it is d_max, the free distance above which all score the same "
+        "(the paper gives no value)",
     )
     dynamic_cap_m: float = param(
         15.0, min=0.1, unit="m", help="dynamic clearance above this scores the same (our choice)"
@@ -167,7 +185,19 @@ class PlannerConfig:
         help="after a SAGRRT search found nothing, wait this long before searching again",
     )
     sagrrt_on_stall: bool = param(
-        True, help="also ask SAGRRT for guidance when stalled, not only on F_a = 1 (our choice)"
+        True,
+        help="also ask SAGRRT for guidance when stalled, not only on F_a = 1 (our choice; "
+        "used by sagrrt_trigger 'trap_or_stall_goal_hidden' only)",
+    )
+    sagrrt_trigger: str = param(
+        "trap_or_stall_goal_hidden",
+        choices=SAGRRT_TRIGGERS,
+        help="when SAGRRT searches. 'trap_or_stall_goal_hidden' (our choice): on F_a = 1, or "
+        "on a stall if sagrrt_on_stall, and only while the goal is out of sight (a straight "
+        "line to it keeping rrt_margin_m of clearance is blocked; a gate the paper does not "
+        "have); guidance is dropped as soon as the goal comes into sight. 'trap' (paper "
+        "3.4): on F_a = 1 alone, whether the goal is in sight or not; guidance is followed "
+        "until reached, lost from sight or the goal moves (sagrrt_on_stall is unused)",
     )
 
     # --- RRT searches (3.4, 3.5); bounds are iteration counts, never clocks ------------
@@ -236,6 +266,16 @@ class PlannerConfig:
     )
 
     def __post_init__(self) -> None:
+        if self.clearance_term not in CLEARANCE_TERMS:
+            raise ValueError(
+                f"clearance_term: expected one of {', '.join(CLEARANCE_TERMS)}, "
+                f"got {self.clearance_term!r}"
+            )
+        if self.sagrrt_trigger not in SAGRRT_TRIGGERS:
+            raise ValueError(
+                f"sagrrt_trigger: expected one of {', '.join(SAGRRT_TRIGGERS)}, "
+                f"got {self.sagrrt_trigger!r}"
+            )
         if not isinstance(self.critics, tuple):
             raise ValueError(f"critics: expected a tuple of critic names, got {self.critics!r}")
         if not self.critics:
