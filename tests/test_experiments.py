@@ -67,10 +67,11 @@ def report_tables(text: str) -> dict[str, list[list[str]]]:
 RATE = re.compile(r"^(\d+)/(\d+) \((\d+)%; 95% CI (\d+)-(\d+)%\)$")
 SPREAD = re.compile(r"^([\d.]+) ± ([\d.]+) \(median ([\d.]+), IQR ([\d.]+)-([\d.]+)\)$")
 CAPTURE = re.compile(r"^([\d.]+) ± ([\d.]+) \(n=(\d+)\)$")
+COLLISIONS = re.compile(r"^(\d+)/(\d+) runs, (\d+) events( \(.*\))?$")
 
 
 def check_cells(cells: list[str], runs: list[dict[str, Any]]) -> None:
-    """success, distance, turning, capture cells against the runs they summarise."""
+    """success, distance, turning, capture, collision cells against the runs they summarise."""
     assert runs, "a table row without runs"
     m = RATE.match(cells[0])
     assert m, cells[0]
@@ -95,6 +96,11 @@ def check_cells(cells: list[str], runs: list[dict[str, Any]]) -> None:
         assert m, cells[3]
         assert int(m[3]) == len(caps)
         assert float(m[1]) == pytest.approx(np.mean(caps), abs=0.051)
+    m = COLLISIONS.match(cells[4])
+    assert m, cells[4]
+    assert int(m[1]) == sum(1 for r in runs if r["collisions"])
+    assert int(m[2]) == len(runs)
+    assert int(m[3]) == sum(r["collisions"] for r in runs)
 
 
 @pytest.mark.slow  # runs a whole (quick) campaign in worker processes
@@ -141,18 +147,18 @@ def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
     for heading, rows in tables.items():
         for cells in rows:
             if heading.startswith("Table 2"):
-                check_cells(cells[1:5], by[("paper", cells[0])])
+                check_cells(cells[1:6], by[("paper", cells[0])])
             elif "message loss" in heading:
                 exp = "loss" if cells[0].endswith("%") else "latency"
-                check_cells(cells[1:5], by[(exp, cells[0])])
+                check_cells(cells[1:6], by[(exp, cells[0])])
             elif "number of AUVs" in heading:
-                check_cells(cells[2:6], by[("scale", cells[0])])
+                check_cells(cells[2:7], by[("scale", cells[0])])
                 per = spread(
                     [r["travel_distance_m"] / int(cells[0]) for r in by[("scale", cells[0])]]
                 )
-                assert cells[6].startswith(f"{per.mean:.1f} ± ")
+                assert cells[7].startswith(f"{per.mean:.1f} ± ")
             elif "assignment" in heading:
-                check_cells(cells[2:6], by[("assignment", cells[0], cells[1])])
+                check_cells(cells[2:7], by[("assignment", cells[0], cells[1])])
             else:
                 continue
             checked += 1

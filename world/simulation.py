@@ -159,11 +159,19 @@ class World:
             return
         self.v_cmd[i], self.w_cmd[i] = v, w
 
-    def fail(self, auv_id: int, turn_rate: float) -> None:
-        """The vehicle fails: it no longer steers and drifts on a fixed turn rate."""
+    def fail(self, auv_id: int, turn_rate: float, stop: bool = False) -> None:
+        """The vehicle fails: it no longer steers and drifts on a fixed turn rate.
+
+        `stop`: it also comes to rest where it is (a hull that hit something does not
+        drift on through it).
+        """
         i = self.index[auv_id]
         self.failed[i] = True
         self.fail_turn[i] = turn_rate
+        if stop:
+            self.v[i] = 0.0
+            self.w[i] = 0.0
+            self.fail_turn[i] = 0.0
 
     # --- sensing ---------------------------------------------------------------
     def sense(self) -> list[Sensed]:

@@ -9,6 +9,7 @@ Every file is written atomically. Formats (the tests parse them back):
     success   "k/n (p%; 95% CI lo-hi%)"            Wilson score interval
     cost      "mean ± std (median m, IQR q1-q3)"   over all runs
     capture   "mean ± std (n=k)"                    over the runs that encircled
+    collisions "k/n runs, e events (kind n, ...)"  runs with any collision; events by kind
 """
 
 from __future__ import annotations
@@ -47,6 +48,20 @@ def fmt_capture(s: Spread) -> str:
     return "-" if not s.n else f"{s.mean:.1f} ± {s.std:.1f} (n={s.n})"
 
 
+def fmt_collisions(rows: Row) -> str:
+    """Runs with any collision (map, AUV-AUV, dynamic obstacle, target) and all events."""
+    if not rows:
+        return "-"
+    hit = sum(1 for r in rows if r["collisions"])
+    events = sum(int(r["collisions"]) for r in rows)
+    kinds: dict[str, int] = {}
+    for r in rows:
+        for c in r["collision_events"]:
+            kinds[c["kind"]] = kinds.get(c["kind"], 0) + 1
+    by_kind = ", ".join(f"{k} {n}" for k, n in sorted(kinds.items()))
+    return f"{hit}/{len(rows)} runs, {events} events" + (f" ({by_kind})" if by_kind else "")
+
+
 def capture_times(rows: Row) -> list[float]:
     return [r["capture_time_s"] for r in rows if r["success"] and r["capture_time_s"] is not None]
 
@@ -63,10 +78,17 @@ def _metric_cells(rows: Row) -> list[str]:
         fmt_spread(spread([r["travel_distance_m"] for r in rows])),
         fmt_spread(spread([r["turning_cost_rad"] for r in rows])),
         fmt_capture(spread(capture_times(rows))),
+        fmt_collisions(rows),
     ]
 
 
-METRIC_HEADER = ["success", "travel distance (m)", "turning cost (rad)", "capture time (s)"]
+METRIC_HEADER = [
+    "success",
+    "travel distance (m)",
+    "turning cost (rad)",
+    "capture time (s)",
+    "collisions",
+]
 
 
 # --- grouping -----------------------------------------------------------------------

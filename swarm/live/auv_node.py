@@ -301,7 +301,7 @@ class AuvNode:
             return
         if r.msg.node == self.id and self.lifetime is not None:
             print(
-                f"AUV{self.id}: vehicle failed at t={r.msg.t:.1f} s (scenario); stopping",
+                f"AUV{self.id}: vehicle failed at t={r.msg.t:.1f} s; stopping",
                 file=sys.stderr,
             )
             self.lifetime.stop("vehicle failed", EXIT_VEHICLE_FAILED)

@@ -43,6 +43,13 @@ class WorldSection:
     duration_s: float = param(
         900.0, min=1.0, unit="s", help="give up (failure) after this much simulated time"
     )
+    collision_disables: bool = param(
+        True,
+        help="an AUV that touches rock, a dynamic obstacle or another AUV (inside R_d,"
+        " planner.r_d_m) is failed from then on, as by a scheduled failure, and stops where it"
+        " hit (paper 6.4: a collided AUV drops out of the hunt); false: collisions are only"
+        " counted",
+    )
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,8 @@
 It owns the scenario's failure schedule (who fails when, drawn from the
 mission's own seeded stream), the scheduled network faults that are due, the
 log of leader changes, the collisions seen so far, the outcome and the scores.
-The in-process runner, the live world node and the viewer all ask it, so a
+With `world.collision_disables` a collision fails the AUVs in it the same way,
+through `due_failures`. The in-process runner, the live world node and the viewer all ask it, so a
 simulation and a live run fail the same AUV at the same time, name the same
 outcome and score alike. How a runtime learns who leads differs (the runner
 reads the agents' consensus state, the world node their state messages), so
@@ -29,13 +30,17 @@ from world.simulation import World
 
 Leader = Callable[[], tuple[int, int] | None]  # (leader id, term) as the runtime sees it
 
+# Contacts that disable an AUV under `world.collision_disables`: rock, a dynamic obstacle,
+# another AUV inside R_d. Touching the target is what a hunt aims near, not a wreck.
+DISABLING_KINDS = ("map", "obstacle", "auv")
+
 
 @dataclass(frozen=True)
 class Failure:
     """A scheduled failure that came due: the AUV that failed, or None with the reason."""
 
     t: float
-    who: str  # the schedule's entry: an id, "leader" or "random"
+    who: str  # the schedule's entry: an id, "leader" or "random"; or "map collision" etc.
     victim: int | None
 
     @property
@@ -84,13 +89,17 @@ class MissionSupervisor:
         self.leaders: list[LeaderChange] = []
         self._last_leader: tuple[int, int] | None = None
         self._collisions_seen = 0
+        self.collision_disables = loaded.config.world.collision_disables
+        self._collisions_disabled = 0  # world collisions already turned into failures
 
     def due_failures(self, t: float) -> list[Failure]:
         """Fail every AUV whose scheduled failure is due in the world; say who (or why no one).
 
-        The runtime then cuts the failed AUV off in its own way.
+        With `world.collision_disables`, an AUV in a collision the world scored since the
+        last call fails first, at once and at rest (`collision_failures`). The runtime
+        then cuts the failed AUV off in its own way.
         """
-        out = []
+        out = self.collision_failures(t)
         while self._failures and self._failures[0].at_s <= t + 1e-9:
             f = self._failures.pop(0)
             live = [a for a in self.ids if a not in self.failed]
@@ -109,6 +118,27 @@ class MissionSupervisor:
                 self.failed.append(victim)
                 self.world.fail(victim, f.turn_rate)
             out.append(Failure(t, str(f.who), victim))
+        return out
+
+    def collision_failures(self, t: float) -> list[Failure]:
+        """Fail the live AUVs in rock, obstacle or AUV-AUV collisions scored since the last call."""
+        cols = self.world.metrics.collisions
+        new = cols[self._collisions_disabled :]
+        self._collisions_disabled = len(cols)
+        if not self.collision_disables:
+            return []
+        out = []
+        for c in new:
+            if c.kind not in DISABLING_KINDS:
+                continue
+            hit = c.ids if c.kind == "auv" else c.ids[:1]  # world indices of the AUVs
+            for i in hit:
+                victim = self.world.ids[i]
+                if victim in self.failed:
+                    continue
+                self.failed.append(victim)
+                self.world.fail(victim, 0.0, stop=True)
+                out.append(Failure(t, f"{c.kind} collision", victim))
         return out
 
     def due_faults(self, t: float) -> list[FaultEvent]:
