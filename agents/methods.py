@@ -19,7 +19,7 @@ PLANNERS = ("improved", "traditional")
 @dataclass(frozen=True)
 class Method:
     name: str
-    strategy: str  # "tracking": steer at the target; "cpppea": potential points from the leader
+    strategy: str  # "tracking"/"pursuit": steer at the target; "cpppea": the leader's points
     planner: str  # "improved" | "traditional"
     reelect: bool  # elect a new leader after the leader fails
     help: str
@@ -54,7 +54,17 @@ METHODS: dict[str, Method] = {
             "tracking",
             "improved",
             True,
-            "tracking hunting: every AUV steers at the target's current position (improved DWA)",
+            "tracking hunting with station-keeping: every AUV steers at the target's current"
+            " position until agent.standoff_m away, then holds there (improved DWA; stronger"
+            " than the paper's baseline)",
+        ),
+        Method(
+            "tracking-pursuit",
+            "pursuit",
+            "improved",
+            True,
+            "the paper's tracking hunting (Figures 12a/13a): every AUV pursues the target's"
+            " current position at speed and keeps pursuing, no standoff (improved DWA)",
         ),
         Method(
             "dwa-tracking",

@@ -24,8 +24,8 @@ CHAOS_SCHEDULES = 300
 CHAOS_SEED = 11
 # Scenario -> the methods the paper compares on it (swarm.lab.tables.PAPER_TABLES).
 SIM_CASES: dict[str, tuple[str, ...]] = {
-    "table1": ("tracking", "proposed"),
-    "table3": ("tracking", "proposed"),
+    "table1": ("tracking", "tracking-pursuit", "proposed"),
+    "table3": ("tracking", "tracking-pursuit", "proposed"),
     "table5": ("no-consensus", "proposed"),
     "table5_2kn": ("no-consensus", "proposed"),
     "table7": ("dwa-tracking", "proposed"),

@@ -28,6 +28,7 @@ from swarm.lab.stats import spread, wilson_interval
 FIGURES = (
     "traj_table1_tracking.png",
     "traj_table1_proposed.png",
+    "traj_table1_tracking-pursuit.png",
     "success_by_method.png",
     "network.png",
     "scale.png",
@@ -122,6 +123,8 @@ def test_campaign_writes_report_runs_and_figures(campaign: Path) -> None:
         ("proposed", 2),
         ("tracking", 1),
         ("tracking", 2),
+        ("tracking-pursuit", 1),
+        ("tracking-pursuit", 2),
     ]
 
 
@@ -162,8 +165,8 @@ def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
             else:
                 continue
             checked += 1
-    # 2 methods + (2 loss + 2 latency) + 2 sizes + 2 assignments
-    assert checked == 10
+    # 3 methods + (2 loss + 2 latency) + 2 sizes + 2 assignments
+    assert checked == 11
 
 
 @pytest.mark.slow  # runs a whole (quick) campaign in worker processes

@@ -7,5 +7,6 @@ the methods in every parser it builds, so naming a strategy must cost nothing.
 from __future__ import annotations
 
 TRACKING = "tracking"
+PURSUIT = "pursuit"
 CPPPEA = "cpppea"
-STRATEGY_NAMES: tuple[str, ...] = (TRACKING, CPPPEA)
+STRATEGY_NAMES: tuple[str, ...] = (TRACKING, PURSUIT, CPPPEA)

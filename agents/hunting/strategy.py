@@ -6,8 +6,11 @@ target estimate if fresh enough, the replicated plan) and gets a `Goal` for
 the planner, or None to hold still. `plans_ring` tells the agent whether its
 leader runs the hunt planner (`agents.hunting.leader.HuntPlanner`).
 
-- "tracking" (the paper's baseline, `TrackingStrategy`): steer at the
-  target's current position; near it, close to the standoff range and hold.
+- "tracking" (a stronger baseline than the paper's, `TrackingStrategy`): steer
+  at the target's current position; near it, close to the standoff range and hold.
+- "pursuit" (the paper's baseline as its Figures 12a/13a show it,
+  `PursuitStrategy`): steer at the target's current position at speed, always,
+  with no standoff: an AUV that reaches the target passes it and turns back.
 - "cpppea" (the paper's method, `CpppeaStrategy`): head for the potential
   point the leader assigned (`agents.hunting.follower.goal_for`); with no
   plan, hold still for `await_plan_s`, then track instead.
@@ -21,7 +24,7 @@ from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 from agents.hunting.follower import goal_for
 from agents.hunting.formation import HuntingConfig
-from agents.hunting.names import CPPPEA, STRATEGY_NAMES, TRACKING
+from agents.hunting.names import CPPPEA, PURSUIT, STRATEGY_NAMES, TRACKING
 from agents.task import TaskState
 
 if TYPE_CHECKING:
@@ -90,6 +93,24 @@ class TrackingStrategy(Strategy):
         return Goal((tx + dx / d * r, ty + dy / d * r), True)
 
 
+class PursuitStrategy(Strategy):
+    """Pure pursuit (the paper's tracking hunting, Figures 12a/13a): the target's position now.
+
+    No station-keeping: the goal is always the target itself, passed through at
+    speed, so an AUV that comes up to the target overshoots, turns and pursues
+    again for as long as the mission lasts. The planner's own clearances keep it
+    off the target's hull.
+    """
+
+    name = PURSUIT
+
+    def goal(self, s: Situation) -> Goal | None:
+        if s.target is None:
+            return None
+        tx, ty = s.target.at(s.now)
+        return Goal((tx, ty), False)
+
+
 class CpppeaStrategy(Strategy):
     """CPPPEA (paper 5.2): the potential point the leader's plan assigns, round the target.
 
@@ -134,6 +155,8 @@ def build_strategy(
     tracking = TrackingStrategy(standoff_m, standoff_band_m)
     if name == TrackingStrategy.name:
         return tracking
+    if name == PursuitStrategy.name:
+        return PursuitStrategy()
     if name == CpppeaStrategy.name:
         return CpppeaStrategy(auv_id, hunting, await_plan_s, fallback=tracking)
     raise ValueError(f"unknown hunting strategy {name!r}; choose from {', '.join(STRATEGY_NAMES)}")

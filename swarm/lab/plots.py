@@ -115,6 +115,7 @@ def plot_trajectories(
 METHOD_COLOURS = {
     "proposed": "tab:blue",
     "tracking": "tab:orange",
+    "tracking-pursuit": "tab:brown",
     "dwa-tracking": "tab:red",
     "no-consensus": "tab:purple",
     "polar": "tab:blue",

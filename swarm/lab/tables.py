@@ -14,15 +14,23 @@ PERTURB: dict[str, Any] = {"perturb": {"initial_position_m": 3.0, "initial_headi
 
 # Paper table -> (scenario, compared methods, baseline first); NOTES.md "Reported results".
 PAPER_TABLES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "Table 2": ("table1", ("tracking", "proposed")),
-    "Table 4": ("table3", ("tracking", "proposed")),
+    "Table 2": ("table1", ("tracking", "tracking-pursuit", "proposed")),
+    "Table 4": ("table3", ("tracking", "tracking-pursuit", "proposed")),
     "Table 6": ("table5", ("no-consensus", "proposed")),
     # Not in the paper: Table 5 with a 2 kn target (configs/table5_2kn.toml says why).
     "Table 6, 2 kn target": ("table5_2kn", ("no-consensus", "proposed")),
     "Table 8": ("table7", ("dwa-tracking", "proposed")),
 }
 # What a reader of the report should know about a table that the numbers do not say.
+_TRACKING_NOTE = (
+    "Two tracking baselines: `tracking` closes to a standoff and holds station there, "
+    "stronger than the paper's; `tracking-pursuit` pursues the target's current position "
+    "and keeps pursuing, as the paper's Figures 12a/13a show its tracking hunting. The "
+    "paper's tracking numbers are given beside both."
+)
 TABLE_NOTES: dict[str, str] = {
+    "Table 2": _TRACKING_NOTE,
+    "Table 4": _TRACKING_NOTE,
     "Table 6": (
         "In our reading of Table 5 (target as fast as the AUVs, its goal 235 m along its bow) "
         "only AUVs 2, 3 and 4 can reach any ring before the target reaches its goal: AUV5 "
@@ -35,8 +43,10 @@ TABLE_NOTES: dict[str, str] = {
 # The paper's single runs: (success, travel distance of all AUVs in m, turning cost in rad).
 PAPER_RESULTS: dict[tuple[str, str], tuple[bool, float, float]] = {
     ("table1", "tracking"): (True, 1692.3, 126.7),
+    ("table1", "tracking-pursuit"): (True, 1692.3, 126.7),
     ("table1", "proposed"): (True, 1123.8, 36.1),
     ("table3", "tracking"): (False, 2088.5, 63.9),
+    ("table3", "tracking-pursuit"): (False, 2088.5, 63.9),
     ("table3", "proposed"): (True, 976.6, 44.7),
     ("table5", "no-consensus"): (False, 707.6, 20.5),
     ("table5", "proposed"): (True, 796.6, 22.8),
