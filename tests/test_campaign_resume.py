@@ -1,7 +1,7 @@
 """`swarm experiments` keeps what it finished: a stopped campaign resumes to the same report.
 
-One tiny campaign (table 1: the paper's two methods and the quick loss sweep,
-2 seeds, 30 s of simulated time; 6 distinct runs, 8 lines) is run once
+One tiny campaign (table 1: the paper's three methods and the quick loss sweep,
+2 seeds, 30 s of simulated time; 8 distinct runs, 10 lines) is run once
 uninterrupted in this process as the reference. Then: the same campaign in a
 subprocess on 2 workers, stopped by SIGINT once some of its runs are in
 runs.jsonl, leaves no worker behind and only whole lines, and `--resume`
@@ -34,7 +34,7 @@ from swarm.lab.pool import run_jobs
 ROOT = Path(__file__).resolve().parent.parent
 ARGS = ["--runs", "2", "--scenarios", "table1", "--experiments", "paper", "loss", "--quick"]
 ARGS += ["--until", "30", "--no-progress"]
-LINES = 8  # 2 methods x 2 seeds + 2 loss points x 2 seeds
+LINES = 10  # 3 methods (Table 2) x 2 seeds + 2 loss points x 2 seeds
 
 
 def runs_set(out: Path) -> set[str]:
@@ -176,12 +176,12 @@ def test_a_raising_run_is_a_failed_line_and_the_rest_complete(
     camp = run_campaign(tmp_path, spec, workers=1, progress=False)
     recs = [json.loads(x) for x in (tmp_path / "runs.jsonl").read_text().splitlines()]
     failed = [r for r in recs if r["status"] == "failed"]
-    assert len(recs) == 4 and len(failed) == 1
+    assert len(recs) == 6 and len(failed) == 1  # Table 2: 3 methods x 2 seeds
     assert failed[0]["error"] == {"type": "RuntimeError", "message": "planner blew up"}
     assert (failed[0]["method"], failed[0]["seed"]) == ("tracking", 2)
     assert all("success" in r for r in recs if r["status"] == "ok")
     report = (tmp_path / "report.md").read_text()
-    assert "1 of the 4 runs failed with an error" in report
+    assert "1 of the 6 runs failed with an error" in report
     assert "## Failed runs (1)" in report and "RuntimeError: planner blew up" in report
     assert "| tracking | 1/1 " in report or "| tracking | 0/1 " in report
     assert camp.failed(
@@ -191,7 +191,7 @@ def test_a_raising_run_is_a_failed_line_and_the_rest_complete(
     monkeypatch.setattr(jobs_module, "run_job", real)  # the resume reruns the failed run only
     assert main(["experiments", "--resume", str(tmp_path), "--no-progress", "--jobs", "1"]) == 0
     recs = [json.loads(x) for x in (tmp_path / "runs.jsonl").read_text().splitlines()]
-    assert len(recs) == 4 and all(r["status"] == "ok" for r in recs)
+    assert len(recs) == 6 and all(r["status"] == "ok" for r in recs)
     assert "Failed runs" not in (tmp_path / "report.md").read_text()
 
 

@@ -162,16 +162,27 @@ class World:
             return
         self.v_cmd[i], self.w_cmd[i] = v, w
 
-    def fail(self, auv_id: int, turn_rate: float, speed_decay_per_s: float = 0.02) -> None:
+    def fail(
+        self,
+        auv_id: int,
+        turn_rate: float,
+        speed_decay_per_s: float = 0.02,
+        stop: bool = False,
+    ) -> None:
         """The vehicle fails: it no longer steers, drifts on a fixed turn rate and slows.
 
         Its speed decays by `speed_decay_per_s` of itself per second (the scenario's
-        `failures[].speed_decay_per_s`).
+        `failures[].speed_decay_per_s`). `stop`: it also comes to rest where it is (a
+        hull that hit something does not drift on through it).
         """
         i = self.index[auv_id]
         self.failed[i] = True
         self.fail_turn[i] = turn_rate
         self.fail_decay[i] = speed_decay_per_s
+        if stop:
+            self.v[i] = 0.0
+            self.w[i] = 0.0
+            self.fail_turn[i] = 0.0
 
     # --- sensing ---------------------------------------------------------------
     def sense(self) -> list[Sensed]:
