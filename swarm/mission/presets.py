@@ -126,6 +126,21 @@ DEPARTURES = (
         },
     ),
     Departure(
+        "sagrrt-trigger",
+        "SAGRRT searches for a guidance point whenever the obstacle sampling window flags a"
+        " trap (F_a = 1)",
+        "SAGRRT on a trap or a stall, and only while the straight line to the goal is"
+        " blocked; guidance dropped once the goal is in sight",
+        {"planner.sagrrt_trigger": "trap"},
+    ),
+    Departure(
+        "clearance",
+        "the DWA's obstacle term is the distance to collision along the trajectory, less"
+        " the braking distance (Algorithm 1)",
+        "the closest approach to a static obstacle along the rollout, capped at clearance_cap_m",
+        {"planner.clearance_term": "distance_to_collision"},
+    ),
+    Departure(
         "target-fix",
         "the AUVs know the target from their own sonar and the states they share"
         " (Assumptions 2 and 4)",
@@ -148,6 +163,13 @@ PAPER = Preset(
         " (hunting.close_in_m, goal_lead_s); the paper does not say what the ring does then",
         "before the first plan an AUV tracks the target (agent.await_plan_s); the paper"
         " starts from a plan",
+        "static obstacles are known from the chart, also behind walls:"
+        " sensing.static_map = 'sonar' plans on each AUV's own sonar returns instead, as"
+        " the paper's AUVs would, but is not in this preset (a run costs 13-25 times the"
+        " chart's wall time); Table 8 is reported both ways",
+        "admissibility keeps the project's straight-stop check, not Algorithm 1's"
+        " dist > breakDist alone",
+        "the target's goal is the project's choice (the paper gives none; see the Table 6 study)",
         "timings the paper does not give (agent.neighbour_stale_s, agent.target_stale_s,"
         " failures[].speed_decay_per_s, the 2 s freshness of shared sonar contacts) keep"
         " the project's values",
