@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 from swarm.lab.ablation import ABLATION_SCENARIOS, PAPER_VARIANT, PROJECT_VARIANT, variants
 from swarm.lab.jobs import plan_entries
 from swarm.mission.paths import CONFIGS
@@ -30,3 +32,15 @@ def test_each_variant_loads_and_differs_from_paper_in_its_departure_only() -> No
             for part in rest:
                 a, b, p = getattr(a, part), getattr(b, part), getattr(p, part)
             assert a == b and a != p, key  # switched back to the project's value
+
+
+def test_a_campaign_preset_applies_to_every_run_but_the_ablation() -> None:
+    entries = plan_entries(1, ["table1"], ["paper", "ablation"], preset="paper")
+    for e in entries:
+        over = json.loads(e.job.overrides)
+        if e.experiment == "ablation":
+            assert "preset" not in over
+        else:
+            assert over["preset"] == "paper"
+    plain = plan_entries(1, ["table1"], ["paper"])
+    assert all("preset" not in json.loads(e.job.overrides) for e in plain)

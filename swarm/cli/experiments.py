@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from swarm.cli.common import UserError
+from swarm.cli.common import UserError, preset_names
 
 if TYPE_CHECKING:
     from swarm.lab.campaign_file import CampaignSpec
@@ -72,6 +72,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         metavar="SECONDS",
         help="cap every run at this much simulated time (default: the scenario's duration)",
     )
+    x.add_argument(
+        "--preset",
+        choices=preset_names(),
+        default=None,
+        help="run every experiment but the ablation under this scenario preset (default"
+        " 'project'; 'paper': each rule as printed, `swarm config --preset paper`)",
+    )
     x.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     x.set_defaults(func=run)
 
@@ -98,10 +105,11 @@ def _asked_spec(args: argparse.Namespace, base: CampaignSpec | None) -> Campaign
             raise UserError(
                 f"--experiments: unknown experiment {e!r}; choose from {', '.join(EXPERIMENTS)}"
             )
+    preset = args.preset if args.preset is not None else (base.preset if base else "project")
     runs = args.runs if args.runs is not None else (base.runs if base else 10)
     quick = args.quick if args.quick is not None else (base.quick if base else False)
     until = args.until if args.until is not None else (base.until_s if base else None)
-    return CampaignSpec.of(runs, scenarios or None, experiments, quick, until)
+    return CampaignSpec.of(runs, scenarios or None, experiments, quick, until, preset)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -73,7 +73,9 @@ class CampaignStopped(Exception):
 def plan(spec: CampaignSpec) -> tuple[list[Entry], list[Job]]:
     """The campaign's entries in report order and its distinct jobs (traced if any entry is)."""
     grid = QUICK_GRID if spec.quick else FULL_GRID
-    entries = plan_entries(spec.runs, spec.scenarios, spec.experiments, grid, until_s=spec.until_s)
+    entries = plan_entries(
+        spec.runs, spec.scenarios, spec.experiments, grid, until_s=spec.until_s, preset=spec.preset
+    )
     trace_jobs = {run_key(e.job) for e in entries if e.job.trace}
     jobs = [
         Job(k.scenario, k.method, k.seed, k.overrides, k.auvs, k.until_s, trace=k in trace_jobs)
@@ -126,7 +128,18 @@ def load_campaign(
         if tr is not None:
             traces[run_key(job)] = tr
     grid = QUICK_GRID if spec.quick else FULL_GRID
-    return Campaign(entries, records, traces, out, spec.runs, spec.quick, grid, workers, wall_s)
+    return Campaign(
+        entries,
+        records,
+        traces,
+        out,
+        spec.runs,
+        spec.quick,
+        grid,
+        workers,
+        wall_s,
+        preset=spec.preset,
+    )
 
 
 def _start_fresh(out: Path, spec: CampaignSpec, jobs: list[Job]) -> None:

@@ -35,6 +35,7 @@ class CampaignSpec:
     experiments: tuple[str, ...]
     quick: bool
     until_s: float | None
+    preset: str = "project"  # the scenario preset of every run but the ablation's
 
     @classmethod
     def of(
@@ -44,11 +45,13 @@ class CampaignSpec:
         experiments: list[str] | tuple[str, ...],
         quick: bool,
         until_s: float | None,
+        preset: str = "project",
     ) -> CampaignSpec:
         """Normalised, so that the same campaign asked in another order compares equal."""
         scen = tuple(sorted(set(scenarios))) if scenarios else None
         until = None if until_s is None else float(until_s)
-        return cls(int(runs), scen, tuple(sorted(set(experiments))), bool(quick), until)
+        exps = tuple(sorted(set(experiments)))
+        return cls(int(runs), scen, exps, bool(quick), until, str(preset))
 
 
 # The spec's fields as `swarm experiments` spells them, for one-line refusals.
@@ -58,6 +61,7 @@ OPTION_OF = {
     "experiments": "--experiments",
     "quick": "--quick",
     "until_s": "--until",
+    "preset": "--preset",
 }
 
 
@@ -83,7 +87,12 @@ def read_campaign(out_dir: Path) -> tuple[CampaignSpec, list[Job]]:
             raise CampaignFileError(f"{path}: format {doc['format']}, this swarm reads {FORMAT}")
         s: dict[str, Any] = doc["spec"]
         spec = CampaignSpec.of(
-            s["runs"], s["scenarios"], s["experiments"], s["quick"], s["until_s"]
+            s["runs"],
+            s["scenarios"],
+            s["experiments"],
+            s["quick"],
+            s["until_s"],
+            s.get("preset", "project"),  # campaigns written before presets
         )
         jobs = [Job(**j) for j in doc["jobs"]]
     except (KeyError, TypeError) as e:

@@ -59,8 +59,12 @@ def plan_entries(
     grid: Grid = FULL_GRID,
     seed0: int = 1,
     until_s: float | None = None,
+    preset: str = "project",
 ) -> list[Entry]:
-    """Every (experiment, job) of a campaign, in report order."""
+    """Every (experiment, job) of a campaign, in report order.
+
+    `preset` applies to every run but the ablation's, which sets its own keys.
+    """
     chosen = set(scenarios) if scenarios else None
 
     def want(name: str) -> bool:
@@ -71,6 +75,8 @@ def plan_entries(
 
     def add(exp: str, scenario: str, method: str, over: dict[str, Any], **kw: Any) -> None:
         param = tuple(kw.pop("param", {}).items())
+        if preset != "project" and exp != "ablation":
+            over = merge_overrides({"preset": preset}, over)
         for i, s in enumerate(seeds):
             job = Job(
                 scenario,
@@ -212,6 +218,7 @@ class Campaign:
     workers: int
     wall_s: float
     files: list[Path] = field(default_factory=list)
+    preset: str = "project"  # the scenario preset of every run but the ablation's
 
     def result(self, e: Entry) -> dict[str, Any]:
         return self.records[entry_key(e)]

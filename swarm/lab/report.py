@@ -199,6 +199,12 @@ def _header(camp: Campaign) -> str:
             f"- {camp.runs} runs per configuration, seeds {_seeds(camp)}; "
             f"{'quick' if camp.quick else 'full'} grid; {n_runs} distinct runs on "
             f"{camp.workers} worker processes in {camp.wall_s:.0f} s.",
+            f"- Scenario preset `{camp.preset}` for every run but the ablation's"
+            + (
+                " (each rule as the paper prints it: `swarm config --preset paper`)."
+                if camp.preset == "paper"
+                else " (the project's method)."
+            ),
             "- Each seed drives the sensor noise (target fixes, sonar), the target's and the "
             "dynamic obstacles' noise and the election timeouts, and perturbs the initial "
             f"states: every AUV's and the target's position by N(0, {p['initial_position_m']:g} m) "
