@@ -44,3 +44,14 @@ def test_a_campaign_preset_applies_to_every_run_but_the_ablation() -> None:
             assert over["preset"] == "paper"
     plain = plan_entries(1, ["table1"], ["paper"])
     assert all("preset" not in json.loads(e.job.overrides) for e in plain)
+
+
+def test_sensed_map_experiment_runs_table7_both_ways() -> None:
+    entries = plan_entries(3, experiments=["sensed-map"])
+    got = {(e.job.scenario, dict(e.param)["static_map"]) for e in entries}
+    assert got == {("table7", "chart"), ("table7", "sonar")} and len(entries) == 6
+    for e in entries:
+        over = json.loads(e.job.overrides)
+        sonar = over.get("sensing", {}).get("static_map") == "sonar"
+        assert sonar == (dict(e.param)["static_map"] == "sonar")
+    assert plan_entries(3, ["table1"], ["sensed-map"]) == []

@@ -59,6 +59,7 @@ class WorldSetup:
     target_fix_noise_m: float = 2.0
     nav_noise_m: float = 0.0
     static_returns: bool = False  # report each AUV's sonar returns off the static map
+    static_scan_period_s: float = 0.0  # how often to scan them (0: every tick)
     seed: int = 0
 
 
@@ -118,6 +119,7 @@ class World:
         self.tick = 0
         self.target_reached = False
         self._next_fix_t = 0.0
+        self._next_scan_t = 0.0
         self.metrics.update(
             self.t,
             self.x,
@@ -223,7 +225,8 @@ class World:
         xs, ys = (self.x + nav[0]).tolist(), (self.y + nav[1]).tolist()
         phis, vs, ws, failed = self.phi.tolist(), self.v.tolist(), self.w.tolist(), self.failed
         hits: list[tuple[tuple[float, float], ...]] = [()] * n
-        if s.static_returns:
+        if s.static_returns and self.t >= self._next_scan_t - 1e-9:
+            self._next_scan_t = self.t + s.static_scan_period_s
             hits = static_returns(self.x, self.y, self.phi, s.sonar, self.chart)
         out = []
         for i, aid in enumerate(self.ids):

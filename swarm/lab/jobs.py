@@ -112,6 +112,10 @@ def plan_entries(
                 for a in ("polar", "optimal"):
                     over = {} if a == "polar" else {"hunting": {"assignment": a}}
                     add("assignment", scenario, "proposed", over, param={"assignment": a})
+    if "sensed-map" in experiments and want("table7"):
+        for m in ("chart", "sonar"):
+            over = {} if m == "chart" else {"sensing": {"static_map": "sonar"}}
+            add("sensed-map", "table7", "proposed", over, param={"static_map": m})
     if "ablation" in experiments:
         for scenario in ABLATION_SCENARIOS:
             if want(scenario):

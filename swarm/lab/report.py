@@ -129,6 +129,7 @@ def write_outputs(camp: Campaign) -> list[Path]:
         _scale_section,
         _assignment_section,
         _ablation_section,
+        _sensed_map_section,
     )
     for fn in sections_of:
         text, figs = fn(camp)
@@ -582,5 +583,24 @@ def _ablation_section(camp: Campaign) -> tuple[str, list[Path]]:
         " `proposed` throughout. The departures:",
         "\n".join(departure_lines()),
         table(["scenario", "variant", *METRIC_HEADER], rows),
+    ]
+    return "\n\n".join(parts), []
+
+
+def _sensed_map_section(camp: Campaign) -> tuple[str, list[Path]]:
+    g = groups(camp, "sensed-map")
+    if not g:
+        return "", []
+    rows = []
+    for (scenario, _, p), runs in sorted(
+        g.items(), key=lambda kv: dict(kv[0][2])["static_map"] != "chart"
+    ):
+        rows.append([scenario, dict(p)["static_map"], *_metric_cells(runs)])
+    parts = [
+        "## Table 8's traps from the chart or from the sonar (proposed)",
+        "`chart`: every AUV plans on the whole map, behind walls included (the default);"
+        " `sonar`: each AUV plans on the grid its own sonar returns have shown it, unknown"
+        " water free (`sensing.static_map`), so a trap is known only once seen.",
+        table(["scenario", "static map", *METRIC_HEADER], rows),
     ]
     return "\n\n".join(parts), []

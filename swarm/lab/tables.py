@@ -54,7 +54,7 @@ PAPER_RESULTS: dict[tuple[str, str], tuple[bool, float, float]] = {
     ("table7", "proposed"): (True, 1346.2, 44.3),
 }
 
-EXPERIMENTS = ("paper", "loss", "latency", "scale", "assignment", "ablation")
+EXPERIMENTS = ("paper", "loss", "latency", "scale", "assignment", "ablation", "sensed-map")
 
 
 @dataclass(frozen=True)

@@ -136,6 +136,15 @@ class SensingSection:
         "sight) adds its cell for good; not shared between AUVs. The hunting leader still "
         "places potential points on the chart",
     )
+    static_scan_period_s: float = param(
+        0.5,
+        min=0.0,
+        max=60.0,
+        unit="s",
+        help="with static_map = 'sonar', how often the world scans each AUV's sonar returns"
+        " off the map; an AUV adds them to its grid before each plan (agent.plan_period_s,"
+        " 0.5 s), so scanning every 0.1 s tick only repeats them (our choice; 0 = every tick)",
+    )
 
 
 @dataclass(frozen=True)

@@ -75,6 +75,7 @@ def world_setup(loaded: LoadedScenario, seed: int) -> WorldSetup:
         target_fix_noise_m=s.sensing.target_fix_noise_m,
         nav_noise_m=s.sensing.nav_noise_m,
         static_returns=s.sensing.static_map == "sonar",
+        static_scan_period_s=s.sensing.static_scan_period_s,
         seed=seed,
     )
 
