@@ -11,6 +11,11 @@ clock would read on an idle core when other processes share the machine. SAGRRT 
 start/goal pairs without line of sight, DAGRRT on crossing encounters; each
 search is bounded by iterations, so the p95 is also a bound in practice.
 
+`speedup_vs_loop` is the vectorised `DwaCore.evaluate` against a plain
+per-sample loop of the same window, admissibility and critics
+(`swarm.lab.reference_dwa`), timed alternately on the same captured cycles in
+this run; the cycles are near rocks with every mover close, the full path.
+
 Single-threaded by construction (numpy element-wise work; the one small
 matrix product stays below BLAS's threading threshold).
 """
@@ -26,6 +31,7 @@ import numpy as np
 from agents.planner import NeighbourTrack, ObstacleTrack, Planner, PlannerConfig
 from agents.planner import dagrrt as dag
 from agents.planner.sagrrt import sagrrt
+from swarm.lab.loop_compare import captured_cycles, compare
 from swarm.mission.paths import CONFIGS
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits, step
@@ -253,6 +259,8 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
     n_search = max(1, repeats)
     sa = _time_sagrrt(chart, cfg, n_search, seed)
     da = _time_dagrrt(chart, cfg, limits, n_search, seed)
+    core, cycles = captured_cycles(chart, cfg, limits, seed, min(20, max(1, repeats)))
+    loop = compare(core, chart.resolution, cycles)
     return {
         "samples": cfg.v_samples * cfg.w_samples,
         "horizon_steps": probe.steps,
@@ -271,6 +279,8 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
         "map": map_name,
         "neighbours": 4,
         "dynamic_obstacles": 1,
+        "loop": loop,
+        "speedup_vs_loop": loop["speedup_vs_loop"],
     }
 
 
@@ -279,6 +289,7 @@ def format_planner_bench(result: dict[str, Any]) -> str:
     d, a = result["dwa_cycle_ms"], result["plan_all_cycles_ms"]
     c, f = result["dwa_cycle_cpu_ms"], result["dwa_cycle_cluttered_ms"]
     s, g = result["sagrrt_ms"], result["dagrrt_ms"]
+    lp = result["loop"]
     return "\n".join(
         [
             f"planner bench on {result['map']}: {result['samples']} samples x "
@@ -296,6 +307,10 @@ def format_planner_bench(result: dict[str, Any]) -> str:
             f"   (found {result['sagrrt_found_rate']:.0%} of {result['searches']})",
             f"  DAGRRT search   median {g['median']:.3f} ms   p95 {g['p95']:.3f} ms"
             f"   (found {result['dagrrt_found_rate']:.0%} of {result['searches']})",
+            f"  vs a plain loop {lp['speedup_vs_loop']}x faster: evaluate median"
+            f" {lp['vectorised_ms']} ms against {lp['loop_ms']} ms per cycle, same pick in"
+            f" {lp['same_pick']} of {lp['cycles']} cycles (near rocks, all movers close;"
+            " swarm/lab/reference_dwa.py)",
         ]
     )
 
