@@ -80,6 +80,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="run every experiment but the ablation under this scenario preset (default"
         " 'project'; 'paper': each rule as printed, `swarm config --preset paper`)",
     )
+    x.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the jobs on a Dask distributed cluster instead of the process pool: a"
+        " scheduler's address (tcp://HOST:8786, from `dask scheduler`; start `dask worker"
+        " ADDRESS` on each host) or 'local' for a LocalCluster of --jobs workers here;"
+        " needs pip install -e '.[cluster]'. Same runs.jsonl either way",
+    )
     x.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     x.set_defaults(func=run)
 
@@ -116,6 +125,7 @@ def _asked_spec(args: argparse.Namespace, base: CampaignSpec | None) -> Campaign
 def run(args: argparse.Namespace) -> int:
     from swarm.lab.campaign import CampaignError, CampaignStopped, run_campaign
     from swarm.lab.campaign_file import CampaignFileError, check_matches, read_campaign
+    from swarm.lab.dask_pool import DaskMissing
     from swarm.lab.run_log import RunLogError
 
     if (args.runs is not None and args.runs < 1) or (args.jobs is not None and args.jobs < 1):
@@ -137,8 +147,9 @@ def run(args: argparse.Namespace) -> int:
             workers=args.jobs,
             progress=not args.no_progress,
             resume=args.resume is not None,
+            scheduler=args.scheduler,
         )
-    except (CampaignError, CampaignFileError, RunLogError) as e:
+    except (CampaignError, CampaignFileError, RunLogError, DaskMissing) as e:
         raise UserError(str(e)) from None
     except CampaignStopped as e:
         print(f"swarm: {e}", file=sys.stderr)

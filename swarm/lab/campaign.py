@@ -158,11 +158,13 @@ def run_campaign(
     workers: int | None = None,
     progress: bool = True,
     resume: bool = False,
+    scheduler: str | None = None,
 ) -> Campaign:
     """Plan, run (or finish, with `resume`) and write a campaign: runs.jsonl, report.md, figures.
 
     Raises CampaignStopped after SIGINT, SIGTERM or a dead worker, with every
-    finished run in runs.jsonl.
+    finished run in runs.jsonl. `scheduler` runs the jobs on a Dask cluster
+    (an address, or "local") instead of the process pool.
     """
     entries, jobs = plan(spec)
     if not entries:
@@ -206,7 +208,12 @@ def run_campaign(
     t0 = time.monotonic()
     try:
         with RunLog(runs_path) as log, stop_on_signals():
-            run_jobs(todo, workers, note)
+            if scheduler is None:
+                run_jobs(todo, workers, note)
+            else:
+                from swarm.lab.dask_pool import run_jobs_dask
+
+                run_jobs_dask(todo, scheduler, workers, note)
     except Stopped as e:
         raise CampaignStopped(
             f"stopped by {signal.Signals(e.signum).name}: {_kept(done, len(jobs), out)}",
