@@ -107,14 +107,17 @@ class LiveBench:
             await asyncio.sleep(0.02)
         return None
 
-    async def failover(self, members: list[int], old: int, old_term: int) -> float | None:
-        """Wait until the survivors agree on a new leader; ms from `t_fault` to the last adopter."""
+    async def failover(
+        self, members: list[int], old: int, old_term: int
+    ) -> tuple[float, int] | None:
+        """Wait until the survivors agree on a new leader: when the last adopted it (monotonic)
+        and its term (a term more than one above the old one means a split vote), or None."""
         deadline = time.monotonic() + FAILOVER_TIMEOUT_S
         while time.monotonic() < deadline:
             got = self.agreed(members)
             if got is not None and got[0] != old and got[1] > old_term:
                 last = max(self.client.nodes[a].leader_since for a in members)
-                return last
+                return last, got[1]
             await asyncio.sleep(0.005)
         return None
 
@@ -203,11 +206,13 @@ async def _bench(
             os.kill(pid, sig)
             if sig == signal.SIGSTOP:
                 stopped.add(pid)
-            last = await bench.failover(others, lead, term)
+            got_new = await bench.failover(others, lead, term)
             if sig == signal.SIGSTOP:
                 os.kill(pid, signal.SIGCONT)
                 stopped.discard(pid)
-            ms = None if last is None else (last - t) * 1000.0
+            ms = None if got_new is None else (got_new[0] - t) * 1000.0
+            if got_new is not None:
+                terms_used[verb].append(got_new[1] - term)
             if ms is None:
                 say(f"  {verb} {i + 1}: AUV{lead}: no new leader within {FAILOVER_TIMEOUT_S:g} s")
             else:
@@ -224,6 +229,7 @@ async def _bench(
                     await asyncio.sleep(0.05)
             return ms
 
+        terms_used: dict[str, list[int]] = {"kill": [], "stop": []}  # new term - old, per fault
         kills_got = [await failover(i, signal.SIGKILL, "kill") for i in range(kills)]
         stops_got = [await failover(i, signal.SIGSTOP, "stop") for i in range(stops)]
         kill_ms = [m for m in kills_got if m is not None]
@@ -236,6 +242,12 @@ async def _bench(
         return {
             "failover_sigkill_ms": {**_summary(kill_ms), "failed": kill_fail},
             "failover_sigstop_ms": {**_summary(stop_ms), "failed": stop_fail},
+            # a failover whose new leader's term is more than one above the old leader's
+            # went through more than one election: a split vote (or a lost one)
+            "split_votes": {
+                verb: {"split": sum(1 for d in ds if d > 1), "of": len(ds)}
+                for verb, ds in (("sigkill", terms_used["kill"]), ("sigstop", terms_used["stop"]))
+            },
             "latency_ms": {
                 "p50": round(float(np.percentile(lat_arr, 50)), 3) if lat else None,
                 "p99": round(float(np.percentile(lat_arr, 99)), 3) if lat else None,
@@ -310,6 +322,11 @@ def format_live_bench(r: dict[str, Any]) -> str:
         f"(n={k['n']}, failed {k['failed']})",
         f"  failover after SIGSTOP   median {s['median']} ms  max {s['max']} ms  "
         f"(n={s['n']}, failed {s['failed']})",
+        "  split votes              "
+        + ", ".join(
+            f"{v['split']} of {v['of']} after {k.upper()}"
+            for k, v in r.get("split_votes", {}).items()
+        ),
         f"  state-message latency    p50 {lat['p50']} ms  p99 {lat['p99']} ms  (n={lat['n']})",
         f"  CPU of the processes     {r['cpu_percent']} % of one core  "
         + " ".join(f"{n} {v}" for n, v in r["cpu"]["per_process"].items()),
