@@ -25,7 +25,7 @@ from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.methods import Method
 from agents.planner.config import PlannerConfig, traditional_dwa_config
 from agents.planner.planner import Planner
-from agents.planner.sensed_map import SensedMap
+from agents.planner.sensed_map import SensedMap, clearance_needed
 from agents.planner.types import NeighbourTrack, ObstacleTrack
 from agents.target_track import TargetEstimate, TargetTrack
 from agents.task import TaskState
@@ -103,7 +103,8 @@ class AuvAgent:
         # With static_map "sonar" the planner reads the AUV's own grid, not the chart.
         self.sensed_map: SensedMap | None = None
         if params.static_map == "sonar":
-            self.sensed_map = SensedMap.unknown(chart)
+            cap = clearance_needed(planner_cfg, params.limits, chart.resolution)
+            self.sensed_map = SensedMap.unknown(chart, cap)
         self._returns: list[tuple[float, float]] = []  # sonar returns not yet in the grid
         self.planner = Planner(
             planner_cfg,

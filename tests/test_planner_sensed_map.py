@@ -84,3 +84,35 @@ def test_the_agent_plans_on_its_own_grid_fed_by_its_observations():
     assert agent.sensed_map.is_occupied(xy[:, 0], xy[:, 1]).all()
     assert 0 < agent.sensed_map.known_cells < int(loaded.chart.occupied.sum())
     assert not (agent.sensed_map.occupied & ~loaded.chart.occupied).any()  # only true rock
+
+
+def test_capped_local_update_equals_the_whole_recompute_capped() -> None:
+    rng = np.random.default_rng(5)
+    base = GridMap(np.zeros((120, 160), dtype=bool), 1.0)
+    capped = SensedMap.unknown(base, cap_m=17.5)
+    whole = SensedMap.unknown(base)
+    for _ in range(25):  # bursts of returns, as an AUV's sonar sweeps give them
+        cx, cy = rng.uniform(0, 160), rng.uniform(0, 120)
+        n = int(rng.integers(1, 40))
+        x, y = cx + rng.normal(0, 6, n), cy + rng.normal(0, 6, n)
+        assert capped.mark(x, y) == whole.mark(x, y)
+        assert np.array_equal(capped.clearance, np.minimum(whole.clearance, 17.5))
+        assert np.array_equal(capped.padded_clearance, np.minimum(whole.padded_clearance, 17.5))
+
+
+def test_a_sonar_run_plans_the_same_with_and_without_the_cap(monkeypatch) -> None:
+    """The cap sits above every clearance the planner compares against: same run, bit for bit."""
+    import agents.auv as auv_module
+    from swarm.mission.paths import CONFIGS
+    from swarm.mission.scenario import load_scenario
+    from swarm.sim.runner import InProcessRun
+
+    def run() -> dict:
+        loaded = load_scenario(CONFIGS / "table7.toml", {"sensing": {"static_map": "sonar"}})
+        out = InProcessRun(loaded, None, 2, 45.0).run().to_json()
+        out.pop("wall_time_s", None)
+        return out
+
+    capped = run()
+    monkeypatch.setattr(auv_module, "clearance_needed", lambda *a: float("inf"))
+    assert run() == capped

@@ -165,7 +165,7 @@ PAPER = Preset(
         " starts from a plan",
         "static obstacles are known from the chart, also behind walls:"
         " sensing.static_map = 'sonar' plans on each AUV's own sonar returns instead, as"
-        " the paper's AUVs would, but is not in this preset (a run costs about 9 times the"
+        " the paper's AUVs would, but is not in this preset (a run costs about 3.5 times the"
         " chart's wall time); Table 8 is reported both ways",
         "admissibility keeps the project's straight-stop check, not Algorithm 1's"
         " dist > breakDist alone",
