@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from swarm.lab import goal_study
 from swarm.lab.ablation import ABLATION_METHOD, ABLATION_SCENARIOS, variants
 from swarm.lab.scaling import load_scaled, merge_overrides
 from swarm.lab.tables import EXPERIMENTS, FULL_GRID, PAPER_TABLES, PERTURB, Grid
@@ -121,6 +122,11 @@ def plan_entries(
             if want(scenario):
                 for name, over in variants():
                     add("ablation", scenario, ABLATION_METHOD, over, param={"variant": name})
+    if "table6-goal" in experiments and want(goal_study.SCENARIO):
+        for d in grid.goal_distances_m:
+            for m in goal_study.METHODS:
+                over = goal_study.overrides(d)
+                add("table6-goal", goal_study.SCENARIO, m, over, param={goal_study.PARAM: d})
     return out
 
 

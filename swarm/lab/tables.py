@@ -54,7 +54,16 @@ PAPER_RESULTS: dict[tuple[str, str], tuple[bool, float, float]] = {
     ("table7", "proposed"): (True, 1346.2, 44.3),
 }
 
-EXPERIMENTS = ("paper", "loss", "latency", "scale", "assignment", "ablation", "sensed-map")
+EXPERIMENTS = (
+    "paper",
+    "loss",
+    "latency",
+    "scale",
+    "assignment",
+    "ablation",
+    "sensed-map",
+    "table6-goal",
+)
 
 
 @dataclass(frozen=True)
@@ -65,7 +74,12 @@ class Grid:
     latency_s: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0)
     auvs: tuple[int, ...] = (3, 4, 5, 6, 8, 10, 12)
     assignment_scenarios: tuple[str, ...] = ("table1", "table3")
+    # table6-goal (swarm.lab.goal_study): the target's goal this far along its bow;
+    # 235 m is configs/table5.toml's choice, the map edge is 284.5 m away.
+    goal_distances_m: tuple[float, ...] = (200.0, 220.0, 235.0, 250.0, 265.0, 280.0)
 
 
 FULL_GRID = Grid()
-QUICK_GRID = Grid(loss=(0.0, 0.3), latency_s=(0.0, 1.0), auvs=(3, 8))
+QUICK_GRID = Grid(
+    loss=(0.0, 0.3), latency_s=(0.0, 1.0), auvs=(3, 8), goal_distances_m=(200.0, 280.0)
+)

@@ -9,8 +9,9 @@ file it names (relative to the scenario file).
 
 from __future__ import annotations
 
+import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -109,6 +110,13 @@ class TargetSpec:
         unit="m",
         help="the target's own goal (not given by the paper; chosen"
         " along its initial bow near the far side)",
+    )
+    goal_distance_m: float = param(
+        0.0,
+        min=0.0,
+        unit="m",
+        help="if > 0, the goal is this far along the initial bow from the initial position"
+        " (x, y, heading before `perturb`) and `goal` is ignored; 0 = use `goal`",
     )
     behaviour: TargetConfig = field(default_factory=TargetConfig)
 
@@ -334,7 +342,7 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
         )
     raw = _merge(PRESETS[name].nested(), raw)  # the file's own keys and --set win
     fault_tables = raw.pop("faults", [])
-    config = build(Scenario, raw, file)
+    config = _resolve_goal(build(Scenario, raw, file))
     _check_scenario(config, file)
     try:
         events = parse_fault_events(fault_tables)
@@ -368,6 +376,16 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
         else:
             out[k] = v
     return out
+
+
+def _resolve_goal(s: Scenario) -> Scenario:
+    """`target.goal` from `target.goal_distance_m` when that is set (> 0)."""
+    t = s.target
+    if t.goal_distance_m <= 0:
+        return s
+    d = t.goal_distance_m
+    goal = (t.x + d * math.cos(t.heading), t.y + d * math.sin(t.heading))
+    return replace(s, target=replace(t, goal=goal))
 
 
 def _check_scenario(s: Scenario, file: str) -> None:
