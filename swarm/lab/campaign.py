@@ -21,7 +21,9 @@ Experiments:
 - paper: each paper table's scenario with the methods the paper compares there;
 - loss / latency: table 1 with `proposed` over inter-AUV message loss and latency;
 - scale: table 1 with `proposed` and 3..12 AUVs (`swarm.lab.scaling`);
-- assignment: polar-angle against optimal assignment on tables 1 and 3.
+- assignment: polar-angle against optimal assignment on tables 1 and 3;
+- table6-goal: Table 6's methods on table 5 with the target's goal at several
+  distances along its bow (`swarm.lab.goal_study`).
 Identical jobs (the zero-loss point is the zero-latency point) run once and are
 listed under each experiment that uses them.
 """
