@@ -79,3 +79,10 @@ def test_a_tiny_campaign_reports_each_distance_and_method(tmp_path: Path) -> Non
     assert main(["experiments", "--resume", str(out), "--jobs", "1", "--no-progress"]) == 0
     again = (out / "report.md").read_text()
     assert [x for x in again.splitlines() if x.startswith("| 2")] == rows
+
+
+def test_the_paper_distance_is_placed_between_the_goals_that_bracket_it() -> None:
+    pts = [(200.0, 600.0), (250.0, 700.0), (280.0, 760.0)]
+    assert goal_study.goal_for_distance(pts, 650.0) == pytest.approx(225.0)
+    assert goal_study.goal_for_distance(pts, 730.0) == pytest.approx(265.0)
+    assert goal_study.goal_for_distance(pts, 796.6) is None

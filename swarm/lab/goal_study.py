@@ -129,7 +129,47 @@ def section(camp: Campaign) -> tuple[str, list[Path]]:
         f"{SCENARIO}: Table 6's methods against the target's goal distance",
     )
     parts.append(f"![Table 6 over the goal distance]({name})")
+    parts.append(_paper_distance_note(by_d))
     return "\n\n".join(parts), [fig]
+
+
+def goal_for_distance(points: list[tuple[float, float]], want: float) -> float | None:
+    """The goal distance at which the mean travel distance is `want`, by linear
+    interpolation between neighbouring (goal distance, mean travel) points; None
+    outside their range."""
+    for (d0, m0), (d1, m1) in zip(points, points[1:], strict=False):
+        if min(m0, m1) <= want <= max(m0, m1) and m0 != m1:
+            return d0 + (d1 - d0) * (want - m0) / (m1 - m0)
+    return None
+
+
+def _paper_distance_note(by_d: dict[float, dict[str, list[dict[str, Any]]]]) -> str:
+    """Where each method's mean travel distance equals the paper's Table 6 figure."""
+    said = []
+    for m in METHODS:
+        pts = [
+            (d, spread([r["travel_distance_m"] for r in by_d[d][m]]).mean)
+            for d in sorted(by_d)
+            if m in by_d[d]
+        ]
+        want = PAPER_RESULTS[(SCENARIO, m)][1]
+        d = goal_for_distance(pts, want)
+        if d is not None:
+            said.append(
+                f"{m}'s mean travel distance equals the paper's {want:.1f} m at a goal "
+                f"{d:.0f} m along the bow"
+            )
+        elif pts:
+            lo, hi = min(p[1] for p in pts), max(p[1] for p in pts)
+            said.append(
+                f"{m}'s mean travel distance ({lo:.0f}-{hi:.0f} m over these goals) "
+                f"never reaches the paper's {want:.1f} m"
+            )
+    return (
+        "Against the paper's distances (linear interpolation of the means): "
+        + "; ".join(said)
+        + "."
+    )
 
 
 def _edge_distance(x: float, y: float, heading: float, chart: Any) -> float:

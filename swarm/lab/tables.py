@@ -36,8 +36,11 @@ TABLE_NOTES: dict[str, str] = {
         "only AUVs 2, 3 and 4 can reach any ring before the target reaches its goal: AUV5 "
         "starts behind it at equal speed and AUV1 too far away. Failing the leader and one "
         "more AUV leaves a reachable ring in about 1 draw of 10, so neither method can show "
-        "what the paper's Table 6 is about. 'Table 6, 2 kn target' runs the same scenario "
-        "with a 2 kn target, where every AUV can reach a ring (configs/table5_2kn.toml)."
+        "what the paper's Table 6 is about. The goal is not what decides it: the table6-goal "
+        "experiment (`--experiments table6-goal`) moves it from 200 m to the map edge (280 m) "
+        "and neither method encircles in any of 20 seeds at any distance. 'Table 6, 2 kn "
+        "target' runs the same scenario with a 2 kn target, where every AUV can reach a ring "
+        "(configs/table5_2kn.toml)."
     ),
 }
 # The paper's single runs: (success, travel distance of all AUVs in m, turning cost in rad).
