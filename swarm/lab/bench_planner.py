@@ -14,7 +14,8 @@ search is bounded by iterations, so the p95 is also a bound in practice.
 `speedup_vs_loop` is the vectorised `DwaCore.evaluate` against a plain
 per-sample loop of the same window, admissibility and critics
 (`swarm.lab.reference_dwa`), timed alternately on the same captured cycles in
-this run; the cycles are near rocks with every mover close, the full path.
+this run, in thread CPU time; the cycles are near rocks with every mover close,
+the full path.
 
 Single-threaded by construction (numpy element-wise work; the one small
 matrix product stays below BLAS's threading threshold).
@@ -32,6 +33,7 @@ from agents.planner import NeighbourTrack, ObstacleTrack, Planner, PlannerConfig
 from agents.planner import dagrrt as dag
 from agents.planner.sagrrt import sagrrt
 from swarm.lab.loop_compare import captured_cycles, compare
+from swarm.lab.planner_states import cluttered_state, rock_band
 from swarm.mission.paths import CONFIGS
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits, step
@@ -152,38 +154,11 @@ def _time_dwa_cluttered(
     """The full path every time: near rocks (no open-water shortcut), every mover close."""
     rng = np.random.default_rng(seed + 3)
     planner = Planner(cfg, limits, chart, seed=seed)
-    band = np.argwhere((chart.clearance >= 4.0) & (chart.clearance <= 8.0))
+    band = rock_band(chart)
     ms: list[float] = []
     i = 0
     while len(ms) < repeats:
-        iy, ix = band[rng.integers(len(band))]
-        x, y = float(ix) + 0.5, float(iy) + 0.5
-        phi = float(rng.uniform(-math.pi, math.pi))
-        nbrs = [
-            NeighbourTrack(
-                k + 1,
-                x + r * math.cos(a),
-                y + r * math.sin(a),
-                float(rng.uniform(-math.pi, math.pi)),
-                1.5,
-            )
-            for k, (r, a) in enumerate(
-                zip(rng.uniform(8, 15, 4), rng.uniform(-math.pi, math.pi, 4), strict=True)
-            )
-        ]
-        obs = [
-            ObstacleTrack(
-                x + 12 * math.cos(phi + 0.5),
-                y + 12 * math.sin(phi + 0.5),
-                -0.5 * math.cos(phi),
-                -0.5 * math.sin(phi),
-                2.0,
-            )
-        ]
-        goal = (
-            float(np.clip(x + 100 * math.cos(phi), 5, chart.width - 5)),
-            float(np.clip(y + 100 * math.sin(phi), 5, chart.height - 5)),
-        )
+        x, y, phi, goal, obs, nbrs = cluttered_state(chart, band, rng)
         before = planner.counters
         t0 = time.perf_counter()
         planner.plan(i * cfg.control_period_s, x, y, phi, 1.5, 0.0, goal, obs, nbrs)
@@ -308,9 +283,9 @@ def format_planner_bench(result: dict[str, Any]) -> str:
             f"  DAGRRT search   median {g['median']:.3f} ms   p95 {g['p95']:.3f} ms"
             f"   (found {result['dagrrt_found_rate']:.0%} of {result['searches']})",
             f"  vs a plain loop {lp['speedup_vs_loop']}x faster: evaluate median"
-            f" {lp['vectorised_ms']} ms against {lp['loop_ms']} ms per cycle, same pick in"
-            f" {lp['same_pick']} of {lp['cycles']} cycles (near rocks, all movers close;"
-            " swarm/lab/reference_dwa.py)",
+            f" {lp['vectorised_cpu_ms']} ms against {lp['loop_cpu_ms']} ms CPU per cycle,"
+            f" same pick in {lp['same_pick']} of {lp['cycles']} cycles (near rocks, all movers"
+            " close; swarm/lab/reference_dwa.py)",
         ]
     )
 

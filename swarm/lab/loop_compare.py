@@ -4,20 +4,20 @@
 AUVs and a dynamic obstacle close by (the full path: no open-water shortcut)
 and keeps the exact arguments each cycle handed to `DwaCore.evaluate`; then
 both evaluators score those same inputs. `compare` times them alternately
-(medians) and counts how often they pick the same command.
+(medians of thread CPU time) and counts how often they pick the same command.
 """
 
 from __future__ import annotations
 
-import math
 import statistics
 import time
 from typing import Any
 
 import numpy as np
 
-from agents.planner import NeighbourTrack, ObstacleTrack, Planner, PlannerConfig
+from agents.planner import Planner, PlannerConfig
 from agents.planner.dwa import DwaCore
+from swarm.lab.planner_states import cluttered_state, rock_band
 from swarm.lab.reference_dwa import reference_evaluate
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
@@ -42,38 +42,11 @@ def captured_cycles(
         return evaluate(*args)
 
     core.evaluate = record  # type: ignore[method-assign]
-    band = np.argwhere((chart.clearance >= 4.0) & (chart.clearance <= 8.0))
+    band = rock_band(chart)
     i = 0
     try:
         while len(cycles) < n:
-            iy, ix = band[rng.integers(len(band))]
-            x, y = float(ix) + 0.5, float(iy) + 0.5
-            phi = float(rng.uniform(-math.pi, math.pi))
-            nbrs = [
-                NeighbourTrack(
-                    k + 1,
-                    x + r * math.cos(a),
-                    y + r * math.sin(a),
-                    float(rng.uniform(-math.pi, math.pi)),
-                    1.5,
-                )
-                for k, (r, a) in enumerate(
-                    zip(rng.uniform(8, 15, 4), rng.uniform(-math.pi, math.pi, 4), strict=True)
-                )
-            ]
-            obs = [
-                ObstacleTrack(
-                    x + 12 * math.cos(phi + 0.5),
-                    y + 12 * math.sin(phi + 0.5),
-                    -0.5 * math.cos(phi),
-                    -0.5 * math.sin(phi),
-                    2.0,
-                )
-            ]
-            goal = (
-                float(np.clip(x + 100 * math.cos(phi), 5, chart.width - 5)),
-                float(np.clip(y + 100 * math.sin(phi), 5, chart.height - 5)),
-            )
+            x, y, phi, goal, obs, nbrs = cluttered_state(chart, band, rng)
             planner.plan(i * cfg.control_period_s, x, y, phi, 1.5, 0.0, goal, obs, nbrs)
             i += 1
     finally:
@@ -105,23 +78,27 @@ def loop_pick(core: DwaCore, resolution: float, cycle: Cycle) -> int:
 
 
 def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, Any]:
-    """Alternate the two evaluators over the cycles: medians, ratio and agreement."""
+    """Alternate the two evaluators over the cycles: medians, ratio and agreement.
+
+    Timed in this thread's CPU time: on a shared machine a 100 ms loop is
+    preempted far more often than a 1 ms call, which would inflate the ratio.
+    """
     vec_ms: list[float] = []
     loop_ms: list[float] = []
     same = 0
     for cycle in cycles:
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         best = core.evaluate(*cycle).best
-        vec_ms.append((time.perf_counter() - t0) * 1e3)
-        t0 = time.perf_counter()
+        vec_ms.append((time.thread_time() - t0) * 1e3)
+        t0 = time.thread_time()
         ref = loop_pick(core, resolution, cycle)
-        loop_ms.append((time.perf_counter() - t0) * 1e3)
+        loop_ms.append((time.thread_time() - t0) * 1e3)
         same += ref == best
     vec, loop = statistics.median(vec_ms), statistics.median(loop_ms)
     return {
         "cycles": len(cycles),
-        "vectorised_ms": round(vec, 4),
-        "loop_ms": round(loop, 3),
+        "vectorised_cpu_ms": round(vec, 4),
+        "loop_cpu_ms": round(loop, 3),
         "speedup_vs_loop": round(loop / vec, 1),
         "same_pick": same,
     }
