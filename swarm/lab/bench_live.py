@@ -56,6 +56,53 @@ def _cpu_ticks(pid: int) -> int | None:
     return int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15 of stat)
 
 
+def _percentiles(xs: list[float]) -> dict[str, float | int | None]:
+    if not xs:
+        return {"p50": None, "p99": None, "n": 0}
+    a = np.asarray(xs)
+    return {
+        "p50": round(float(np.percentile(a, 50)), 3),
+        "p99": round(float(np.percentile(a, 99)), 3),
+        "n": int(a.size),
+    }
+
+
+def codec_costs_us(entry: dict[str, Any], n: int = 2000) -> dict[str, float]:
+    """Median encode and decode time (us) of a state message with the swarm's codec."""
+    from agents.messages import AuvState
+
+    tx = make_codec(entry["swarm"], auth_of(entry))
+    rx = make_codec(entry["swarm"], auth_of(entry))
+    msg = AuvState(12.5, 250.0, 125.0, 0.5, 1.9, "follower", 3, 2, (12.0, 300.0, 200.0, 0.5, 0.1))
+    enc: list[float] = []
+    dec: list[float] = []
+    for seq in range(1, n + 1):
+        t0 = time.perf_counter()
+        data = tx.encode(msg, 1, seq)
+        t1 = time.perf_counter()
+        rx.decode(data)
+        t2 = time.perf_counter()
+        enc.append((t1 - t0) * 1e6)
+        dec.append((t2 - t1) * 1e6)
+    return {
+        "encode_us": round(float(np.median(enc)), 2),
+        "decode_us": round(float(np.median(dec)), 2),
+    }
+
+
+def latency_breakdown(
+    transit: list[float], hop: list[float], entry: dict[str, Any]
+) -> dict[str, Any]:
+    """Where a state message's latency goes: put to Zenoh's callback in the receiver
+    (`transit`, Zenoh and the kernel), callback to handler on the receiver's event loop
+    (`loop_hop`, which waits while the loop plans), and the codec (measured here)."""
+    return {
+        "transit_ms": _percentiles(transit),
+        "loop_hop_ms": _percentiles(hop),
+        **codec_costs_us(entry),
+    }
+
+
 def _summary(xs: list[float]) -> dict[str, float | int | None]:
     if not xs:
         return {"median": None, "max": None, "min": None, "n": 0}
@@ -172,6 +219,8 @@ async def _bench(
             raise RuntimeError("the bench swarm did not start")
         client = SwarmClient(entry, asyncio.get_running_loop())
         lat: list[float] = []
+        transit: list[float] = []
+        hop: list[float] = []
         collect = {"on": False}
         # A codec of its own: the client's would take the client's own decode of the same
         # status for a replay and drop it here.
@@ -181,6 +230,8 @@ async def _bench(
             r = tap.decode(payload) if collect["on"] else None
             if r is not None and isinstance(r.msg, NodeStatus):
                 lat.extend(r.msg.latency_ms)
+                transit.extend(r.msg.transit_ms)
+                hop.extend(r.msg.hop_ms)
 
         client.bus.subscribe(status_key(client.keys, "*"), on_node)
         bench = LiveBench(client, say)
@@ -253,6 +304,7 @@ async def _bench(
                 "p99": round(float(np.percentile(lat_arr, 99)), 3) if lat else None,
                 "n": int(lat_arr.size),
             },
+            "latency_breakdown": latency_breakdown(transit, hop, entry),
             "cpu_percent": cpu["total"],
             "cpu": cpu,
             "settings": {
@@ -313,6 +365,18 @@ def run_live_bench(
     )
 
 
+def _breakdown_lines(b: dict[str, Any] | None) -> list[str]:
+    if not b:
+        return []
+    t, h = b["transit_ms"], b["loop_hop_ms"]
+    return [
+        f"    put -> Zenoh callback  p50 {t['p50']} ms  p99 {t['p99']} ms  (n={t['n']})",
+        f"    callback -> handler    p50 {h['p50']} ms  p99 {h['p99']} ms  (the receiver's loop)",
+        f"    codec                  encode {b['encode_us']} us, decode {b['decode_us']} us"
+        " (outside the measured latency)",
+    ]
+
+
 def format_live_bench(r: dict[str, Any]) -> str:
     k, s, lat = r["failover_sigkill_ms"], r["failover_sigstop_ms"], r["latency_ms"]
     st = r["settings"]
@@ -328,6 +392,7 @@ def format_live_bench(r: dict[str, Any]) -> str:
             for k, v in r.get("split_votes", {}).items()
         ),
         f"  state-message latency    p50 {lat['p50']} ms  p99 {lat['p99']} ms  (n={lat['n']})",
+        *_breakdown_lines(r.get("latency_breakdown")),
         f"  CPU of the processes     {r['cpu_percent']} % of one core  "
         + " ".join(f"{n} {v}" for n, v in r["cpu"]["per_process"].items()),
         f"  consensus: heartbeat {st['heartbeat_s']} s, election timeout "

@@ -345,6 +345,7 @@ class AuvNode:
         r = self.agent.raft
         o = self.agent.obs
         lat = self.bus.take_latencies()[-MAX_LATENCY_SAMPLES:]
+        split = self.bus.take_latency_split()[-MAX_LATENCY_SAMPLES:]
         return NodeStatus(
             pid=os.getpid(),
             t=self.clock.now(),
@@ -357,6 +358,8 @@ class AuvNode:
             peers=tuple(sorted(self.bus.peers)),
             dropped=counts(self.dropped()),
             latency_ms=tuple(round(x, 3) for x in lat),
+            transit_ms=tuple(round(a, 3) for a, _ in split),
+            hop_ms=tuple(round(b, 3) for _, b in split),
             mode=self.agent.mode if self.host is not None else "waiting",
             restarted=bool(self.opts.restarted),
         )

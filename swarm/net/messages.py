@@ -79,6 +79,9 @@ class NodeStatus:
     peers: tuple[int, ...]  # node ids whose liveliness tokens it sees
     dropped: tuple[Count, ...] = ()
     latency_ms: tuple[float, ...] = ()  # state-message latencies measured since the last status
+    # the same messages' split (ms): put -> Zenoh's callback here, callback -> handler
+    transit_ms: tuple[float, ...] = ()
+    hop_ms: tuple[float, ...] = ()
     mode: str = ""
     restarted: bool = False
 

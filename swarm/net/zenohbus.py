@@ -122,6 +122,9 @@ class ZenohBus:
         self.on_peer_up: PeerCallback | None = None
         self.after_dispatch: Callable[[], None] | None = None
         self.latency_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES)
+        # The same messages' split: (put -> Zenoh's callback here, callback -> handler on
+        # the loop), ms; one process clock per machine, so both are true intervals.
+        self.latency_split: deque[tuple[float, float]] = deque(maxlen=LATENCY_SAMPLES)
         self._latency_prefix = f"{keys.root}/auv/" if keys is not None else None
         self._subs: list[Any] = []
         self._pubs: dict[str, Any] = {}
@@ -161,7 +164,9 @@ class ZenohBus:
                 payload = sample.payload.to_bytes()
                 att = sample.attachment
                 stamp = att.to_bytes() if att is not None else None
-                self.loop.call_soon_threadsafe(self._arrive, handler, key, payload, stamp)
+                self.loop.call_soon_threadsafe(
+                    self._arrive, handler, key, payload, stamp, time.monotonic()
+                )
             except Exception:  # noqa: BLE001 - loop closed or a malformed sample: drop it
                 pass
 
@@ -172,7 +177,15 @@ class ZenohBus:
         )
 
     # --- loop-thread side ----------------------------------------------------------------
-    def _arrive(self, handler: Handler, key: str, payload: bytes, stamp: bytes | None) -> None:
+    def _arrive(
+        self,
+        handler: Handler,
+        key: str,
+        payload: bytes,
+        stamp: bytes | None,
+        heard: float | None = None,
+    ) -> None:
+        """On the loop: a sample Zenoh's thread `heard` (monotonic) for this subscriber."""
         if self._closed:
             return
         self.stats["received"] += 1
@@ -183,13 +196,13 @@ class ZenohBus:
             return
         faults = self.faults
         if faults is None or src is None:
-            self._dispatch(handler, key, payload, stamp)
+            self._dispatch(handler, key, payload, stamp, heard)
             return
         if not faults.is_up(src) or not faults.is_up(me):
             self.stats["dropped_down"] += 1
             return
         if src == WORLD_ID or me == WORLD_ID:
-            self._dispatch(handler, key, payload, stamp)
+            self._dispatch(handler, key, payload, stamp, heard)
             return
         now = self.clock()
         times = faults.deliveries(src, me, now)
@@ -199,7 +212,7 @@ class ZenohBus:
         for t in times:
             delay = (t - now) / self.speed
             if delay <= 0.0:
-                self._dispatch(handler, key, payload, stamp)
+                self._dispatch(handler, key, payload, stamp, heard)
             else:
                 self.loop.call_later(delay, self._deliver_late, handler, key, payload, stamp)
 
@@ -211,7 +224,14 @@ class ZenohBus:
             return
         self._dispatch(handler, key, payload, stamp)
 
-    def _dispatch(self, handler: Handler, key: str, payload: bytes, stamp: bytes | None) -> None:
+    def _dispatch(
+        self,
+        handler: Handler,
+        key: str,
+        payload: bytes,
+        stamp: bytes | None,
+        heard: float | None = None,
+    ) -> None:
         if self._closed:
             return
         if (
@@ -221,9 +241,13 @@ class ZenohBus:
             and key.startswith(self._latency_prefix)
             and key.endswith("/state")
         ):
-            lat = (time.monotonic() - _STAMP.unpack(stamp)[0]) * 1000.0
+            now = time.monotonic()
+            sent = _STAMP.unpack(stamp)[0]
+            lat = (now - sent) * 1000.0
             if 0.0 <= lat < 60_000.0:
                 self.latency_ms.append(lat)
+                if heard is not None:
+                    self.latency_split.append(((heard - sent) * 1000.0, (now - heard) * 1000.0))
         self.stats["delivered"] += 1
         try:
             handler(key, payload)
@@ -282,6 +306,12 @@ class ZenohBus:
         """State-message latencies (ms) measured since the last call."""
         out = list(self.latency_ms)
         self.latency_ms.clear()
+        return out
+
+    def take_latency_split(self) -> list[tuple[float, float]]:
+        """(Zenoh transit, loop hop) in ms of the state messages since the last call."""
+        out = list(self.latency_split)
+        self.latency_split.clear()
         return out
 
     def withdraw_token(self) -> None:
