@@ -24,14 +24,6 @@ TABLE1 = str(CONFIGS / "table1.toml")
 
 
 @pytest.fixture
-def xdg(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    monkeypatch.delenv("SWARM_RUNTIME_DIR", raising=False)
-    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
-    tmp_path.chmod(0o700)
-    return tmp_path
-
-
-@pytest.fixture
 def no_spawn(xdg: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """As `xdg`, and any attempt of the launcher's supervisor to start a child fails the test."""
 

@@ -6,7 +6,7 @@ import pytest
 
 from agents.planner import PlannerConfig
 from swarm.lab.bench_planner import load_chart
-from swarm.lab.loop_compare import captured_cycles, loop_pick
+from swarm.lab.loop_compare import captured_cycles, loop_evaluate, loop_pick
 from swarm.lab.reference_dwa import reference_evaluate
 from world.kinematics import VehicleLimits
 
@@ -30,25 +30,7 @@ def test_loop_admissibility_and_totals_match(cycles) -> None:
     chart, core, got = cycles
     for c in got[:4]:
         ev = core.evaluate(*c)
-        x, y, phi, v, w, va, wa, goal, vd, obs, nbrs, avoid = c
-        ref = reference_evaluate(
-            core.cfg,
-            core.limits,
-            core.lookup,
-            chart.resolution,
-            x,
-            y,
-            phi,
-            v,
-            w,
-            [float(a) for a in va],
-            [float(a) for a in wa],
-            goal,
-            vd,
-            obs,
-            nbrs,
-            avoid,
-        )
+        ref = loop_evaluate(core, chart.resolution, c)
         assert ref.admissible == ev.admissible.tolist()
         for a, b, ok in zip(ref.total, ev.total.tolist(), ref.admissible, strict=True):
             if ok:

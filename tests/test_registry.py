@@ -22,15 +22,6 @@ from swarm.ops import registry, reservation
 from swarm.ops.process import start_time
 
 
-@pytest.fixture
-def xdg(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """A private XDG_RUNTIME_DIR; the run directory is its auv-swarm/."""
-    monkeypatch.delenv("SWARM_RUNTIME_DIR", raising=False)
-    monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
-    tmp_path.chmod(0o700)
-    return tmp_path
-
-
 def test_missing_run_dir_is_created_private(xdg):
     d = runtime_dir()
     assert d == xdg / "auv-swarm"

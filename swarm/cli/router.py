@@ -25,21 +25,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
-    from pathlib import Path
-
     from swarm.cli.common import UserError
-    from swarm.live.common import KEY_ENV
+    from swarm.live.common import KEY_ENV, swarm_key
     from swarm.live.router import run_router
-    from swarm.net.auth import SwarmKeyError, parse_key, read_key
+    from swarm.net.auth import SwarmKeyError
 
     key = None
     if args.zenoh_auth:
         try:
-            if args.key_file is not None:
-                key = read_key(Path(args.key_file))
-            elif os.environ.get(KEY_ENV, "").strip():
-                key = parse_key(os.environ[KEY_ENV].strip(), f"${KEY_ENV}")
+            key = swarm_key(args.key_file)
         except SwarmKeyError as e:
             raise UserError(str(e)) from e
         if key is None:

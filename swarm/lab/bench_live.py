@@ -289,7 +289,6 @@ async def _bench(
         stop_fail = len(stops_got) - len(stop_ms)
 
         cfg = _consensus_settings(path, overrides)
-        lat_arr = np.asarray(lat) if lat else np.zeros(0)
         return {
             "failover_sigkill_ms": {**_summary(kill_ms), "failed": kill_fail},
             "failover_sigstop_ms": {**_summary(stop_ms), "failed": stop_fail},
@@ -299,11 +298,7 @@ async def _bench(
                 verb: {"split": sum(1 for d in ds if d > 1), "of": len(ds)}
                 for verb, ds in (("sigkill", terms_used["kill"]), ("sigstop", terms_used["stop"]))
             },
-            "latency_ms": {
-                "p50": round(float(np.percentile(lat_arr, 50)), 3) if lat else None,
-                "p99": round(float(np.percentile(lat_arr, 99)), 3) if lat else None,
-                "n": int(lat_arr.size),
-            },
+            "latency_ms": _percentiles(lat),
             "latency_breakdown": latency_breakdown(transit, hop, entry),
             "cpu_percent": cpu["total"],
             "cpu": cpu,

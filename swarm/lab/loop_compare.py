@@ -18,7 +18,7 @@ import numpy as np
 from agents.planner import Planner, PlannerConfig
 from agents.planner.dwa import DwaCore
 from swarm.lab.planner_states import cluttered_state, rock_band
-from swarm.lab.reference_dwa import reference_evaluate
+from swarm.lab.reference_dwa import LoopResult, reference_evaluate
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
 
@@ -54,8 +54,8 @@ def captured_cycles(
     return core, cycles[:n]
 
 
-def loop_pick(core: DwaCore, resolution: float, cycle: Cycle) -> int:
-    """The plain loop's pick for one captured cycle."""
+def loop_evaluate(core: DwaCore, resolution: float, cycle: Cycle) -> LoopResult:
+    """The plain loop on one captured cycle, with the core's config, limits and lookup."""
     x, y, phi, v, w, v_axis, w_axis, goal, v_des, obstacles, neighbours, avoid = cycle
     return reference_evaluate(
         core.cfg,
@@ -74,7 +74,12 @@ def loop_pick(core: DwaCore, resolution: float, cycle: Cycle) -> int:
         obstacles,
         neighbours,
         avoid,
-    ).best
+    )
+
+
+def loop_pick(core: DwaCore, resolution: float, cycle: Cycle) -> int:
+    """The plain loop's pick for one captured cycle."""
+    return loop_evaluate(core, resolution, cycle).best
 
 
 def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, Any]:

@@ -17,6 +17,7 @@ Only the default clearance term ("closest_capped") is written out here.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from agents.planner.config import PlannerConfig
@@ -161,7 +162,7 @@ def _critic_terms(
     avoid_direction: float | None,
     obstacles: MovingSet,
     neighbours: MovingSet,
-) -> list[tuple[float, object]]:
+) -> list[tuple[float, Callable[[tuple], float]]]:
     """(weight, score of one sample) for each critic that has something to judge, in order."""
     gx, gy = goal
     static_min = cfg.body_radius_m + cfg.static_margin_m

@@ -22,7 +22,7 @@ import numpy as np
 
 from swarm.live.options import NodeOptions
 from swarm.mission.scenario import LoadedScenario, load_scenario
-from swarm.net.auth import SwarmAuth, parse_key
+from swarm.net.auth import SwarmAuth, parse_key, read_key
 
 EXIT_OK = 0
 EXIT_VEHICLE_FAILED = 3  # an AUV node whose vehicle failed per the scenario; not a crash
@@ -71,14 +71,21 @@ def load_for_node(opts: NodeOptions) -> LoadedScenario:
 KEY_ENV = "SWARM_KEY"  # the swarm's key as 64 hex digits, for containers (an env file)
 
 
+def swarm_key(key_file: str | None) -> bytes | None:
+    """The swarm's key from `key_file`, else $SWARM_KEY, else None; a bad key is a
+    SwarmKeyError (a ValueError: one line, exit 2)."""
+    if key_file is not None:
+        return read_key(Path(key_file))
+    text = os.environ.get(KEY_ENV, "").strip()
+    return parse_key(text, f"${KEY_ENV}") if text else None
+
+
 def load_auth(opts: NodeOptions, who: str) -> SwarmAuth | None:
     """The swarm's key from --key-file, else $SWARM_KEY; without either, say that nothing
     is checked. A bad key is a ValueError (one line, exit 2)."""
-    if opts.key_file is not None:
-        return SwarmAuth.from_file(Path(opts.key_file))
-    text = os.environ.get(KEY_ENV, "").strip()
-    if text:
-        return SwarmAuth(parse_key(text, f"${KEY_ENV}"))
+    key = swarm_key(opts.key_file)
+    if key is not None:
+        return SwarmAuth(key)
     print(
         f"{who}: no --key-file and no ${KEY_ENV}: messages are neither tagged nor checked",
         file=sys.stderr,

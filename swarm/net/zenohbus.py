@@ -123,7 +123,8 @@ class ZenohBus:
         self.after_dispatch: Callable[[], None] | None = None
         self.latency_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES)
         # The same messages' split: (put -> Zenoh's callback here, callback -> handler on
-        # the loop), ms; one process clock per machine, so both are true intervals.
+        # the loop), ms; one process clock per machine, so both are true intervals. Messages
+        # held back by an injected delay have a latency but no split (the hold is not a hop).
         self.latency_split: deque[tuple[float, float]] = deque(maxlen=LATENCY_SAMPLES)
         self._latency_prefix = f"{keys.root}/auv/" if keys is not None else None
         self._subs: list[Any] = []
