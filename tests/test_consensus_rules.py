@@ -371,6 +371,80 @@ def test_peer_lost_hint_polls_in_rank_order() -> None:
     assert m.next_deadline == pytest.approx(0.2 + 3 * step)
 
 
+def test_leader_reports_its_slowest_smoothed_round_trip() -> None:
+    """Acks echo the heartbeat's send time; the next heartbeat carries the slowest follower."""
+    lead = RaftNode(1, IDS, CFG, seed=1)
+    make_leader(lead)
+    t = CFG.election_timeout_max_s
+    lead.receive(HeartbeatAck(lead.term, 2, True, 1, t), t + 0.010)
+    lead.receive(HeartbeatAck(lead.term, 3, True, 1, t), t + 0.300)
+    (hb,) = lead.propose(task(1), t + 0.3)
+    assert hb.msg.round_trip_s == pytest.approx(0.3)
+    # Smoothed (1/8 per ack): one fast ack moves the estimate an eighth of the way.
+    lead.receive(HeartbeatAck(lead.term, 3, True, 1, t + 0.3), t + 0.310)
+    (hb,) = lead.propose(task(2), t + 0.31)
+    assert hb.msg.round_trip_s == pytest.approx(0.3 + (0.01 - 0.3) / 8)
+    # A follower silent for a lease window no longer counts.
+    late = t + 0.3 + CFG.election_timeout_min_s + 0.01
+    lead.receive(HeartbeatAck(lead.term, 2, True, 1, late - 0.001), late)
+    (hb,) = lead.propose(task(3), late)
+    assert hb.msg.round_trip_s == pytest.approx(0.01 + (0.001 - 0.01) / 8)
+
+
+def test_hint_ranks_and_confirm_grow_with_the_reported_round_trip() -> None:
+    rtt = 0.4
+    m = RaftNode(3, IDS, CFG, seed=1)
+    m.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 0.0, rtt), 0.0)
+    m.peer_lost(2, 0.2)
+    assert m.next_deadline == pytest.approx(0.2 + (CFG.peer_lost_rank_step_s + rtt))
+    n = RaftNode(1, IDS, CFG, seed=1)
+    n.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 0.0, rtt), 0.0)
+    n.peer_lost(2, 0.2)
+    n.receive(PreVoteResponse(3, 3, True, 4), 0.3)
+    n.receive(PreVoteResponse(3, 4, True, 4), 0.3)
+    assert n.next_deadline == pytest.approx(0.2 + CFG.peer_lost_confirm_s + rtt)
+
+
+@pytest.mark.parametrize("rtt", [-0.1, float("nan")])
+def test_heartbeat_with_a_bad_round_trip_is_rejected(rtt: float) -> None:
+    n = RaftNode(1, IDS, CFG, seed=1)
+    assert n.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 0.0, rtt), 0.0) == []
+    assert n.leader_id is None and n.rejected["heartbeat_stamp"] == 1
+
+
+def test_hinted_follower_granting_an_earlier_rank_stands_aside() -> None:
+    """After a hint, a follower that grants a poll waits a full timeout instead of its rank."""
+    m = follower_of(leader=2, term=3, node_id=4)
+    m.peer_lost(2, 0.2)
+    (resp,) = m.receive(PreVoteRequest(4, 1, 3, 1), 0.21)
+    assert resp.msg.granted
+    assert m.next_deadline >= 0.21 + CFG.election_timeout_min_s
+
+
+def test_hinted_poller_stands_aside_only_for_a_lower_id() -> None:
+    n = follower_of(leader=2, term=3, node_id=3)
+    n.peer_lost(2, 0.2)
+    n.tick(n.next_deadline)
+    assert n.pre_candidate
+    n.receive(PreVoteRequest(4, 5, 3, 1), 0.3)  # higher id, equally up to date: keep polling
+    assert n.pre_candidate
+    n.receive(PreVoteRequest(4, 1, 3, 1), 0.3)
+    assert not n.pre_candidate and n.next_deadline >= 0.3 + CFG.election_timeout_min_s
+
+
+def test_standing_aside_happens_once_until_a_leader_is_heard() -> None:
+    """A poller that can never win (it reaches us but not a majority) delays us only once."""
+    n = RaftNode(4, IDS, CFG, seed=1)
+    n.tick(0.0)
+    first = n.next_deadline
+    n.receive(PreVoteRequest(1, 1, 0, 0), first - 0.1)  # grants, defers once
+    deferred = n.next_deadline
+    assert deferred > first
+    n.receive(PreVoteRequest(1, 1, 0, 0), deferred - 0.1)  # grants, but no second deferral
+    assert n.next_deadline == deferred
+    assert sent(n.tick(deferred), PreVoteRequest)
+
+
 def test_hint_lifts_the_lease_for_others_polls() -> None:
     m = follower_of(leader=2, term=3)
     assert m.receive(PreVoteRequest(4, 5, 3, 1), 0.1) == []  # in lease

@@ -197,3 +197,15 @@ def test_parser_errors_name_key_and_expectation(table: dict, words: list[str]) -
 def test_parser_rejects_non_list() -> None:
     with pytest.raises(ValueError, match="list of"):
         parse_fault_events({"at_s": 1})  # type: ignore[arg-type]
+
+
+def test_transport_events_keep_latency_but_are_never_lost() -> None:
+    """Liveliness changes ride the transport: no injected loss, but no crossing a partition."""
+    model = FaultModel(3, LinkFaults(latency_s=0.2, loss=1.0))
+    assert model.deliveries(1, 2, 0.0) == []
+    assert model.transport_delivery(1, 2, 0.0) == pytest.approx(0.2)
+    model.partition([[1], [2, 3]])
+    assert model.transport_delivery(1, 2, 0.0) is None
+    assert model.transport_delivery(2, 3, 0.0) == pytest.approx(0.2)
+    model.crash(3)
+    assert model.transport_delivery(2, 3, 0.0) is None

@@ -26,8 +26,10 @@ We keep etcd's 100 ms heartbeat but not its 1000 ms election timeout:
   hint (a transport flap, a token the mesh lost while the leader's traffic
   goes on) is refuted within one round trip and starts no election. Both are
   20 ms: over five times a loopback or LAN round trip (a few ms), small
-  against the 100 ms of a heartbeat; raise them with injected latency. A
-  random spread (peer_lost_delay_max_s, 0 by default) is still available.
+  against the 100 ms of a heartbeat. Both grow by the round trip the leader
+  last reported in its heartbeats, so on 0.5 s acoustic links a poll still
+  reaches the next rank before its turn. A random spread
+  (peer_lost_delay_max_s, 0 by default) is still available.
 
 Failover (typically 2-4 s with the hint on such links) is short against a hunt
 of hundreds of seconds.
@@ -87,7 +89,8 @@ class ConsensusConfig:
         max=60.0,
         unit="s",
         help="after a liveliness hint, the surviving followers poll lowest id first, this far"
-        " apart, so one stands alone; one round trip or more (our choice; see the module doc)",
+        " plus the leader's last reported round trip apart, so one stands alone (our choice;"
+        " see the module doc)",
     )
     peer_lost_confirm_s: float = param(
         0.02,
@@ -95,8 +98,8 @@ class ConsensusConfig:
         max=60.0,
         unit="s",
         help="a poll started on a liveliness hint becomes a candidacy only after this long"
-        " without a heartbeat; a live leader answers pre-votes at once, so a false hint is"
-        " refuted if this exceeds the round trip to the leader (our choice)",
+        " plus the leader's last reported round trip without a heartbeat; a live leader"
+        " answers pre-votes at once, so a false hint is refuted (our choice)",
     )
     vote_retry_s: float = param(
         0.25,

@@ -16,6 +16,11 @@ A follower refuses votes for election_timeout_min_s after it *heard* that
 heartbeat, which is no earlier than it was sent, so the leader's own lease
 (majority-acknowledged send time + election_timeout_min_s) always ends before
 any voter of that majority can help elect someone else.
+
+Round trips. The same echo gives the leader each follower's round trip; it
+sends the slowest recent one (`round_trip_s`) in every heartbeat, so that when
+its liveliness token vanishes the followers space their ranked polls by a
+round trip of the links they actually have (see `RaftNode.peer_lost`).
 """
 
 from __future__ import annotations
@@ -93,6 +98,7 @@ class Heartbeat:
     task_version: int
     task: TaskState | None
     sent_at: float = 0.0  # the leader's clock when sent; echoed by the ack (leases)
+    round_trip_s: float = 0.0  # the slowest recent leader-follower round trip (hint ranks)
 
 
 @dataclass(frozen=True, slots=True)

@@ -209,12 +209,17 @@ class RaftNode:
 
         A hint, not a fact: the transport is not authenticated. A follower
         whose leader vanished drops the leader's lease and polls in rank
-        order (lowest id but the leader's first, peer_lost_rank_step_s apart)
-        instead of waiting a whole election timeout. The ranks ignore who else
-        may be down: every follower must compute the same ones, or two would
-        poll together and split the vote. The poll turns into a candidacy only
-        after peer_lost_confirm_s without a heartbeat, and a live leader
-        answers the poll with one, so a false hint starts no election.
+        order (lowest id but the leader's first) instead of waiting a whole
+        election timeout. The ranks are peer_lost_rank_step_s plus the round
+        trip the leader last reported apart, so a poll reaches the next rank
+        before its turn; a hinted follower that grants such a poll stands
+        aside (a full election timeout, as after a vote), and so does a
+        hinted poller that hears an equally up-to-date poller of lower rank.
+        The ranks ignore who else may be down: every follower must compute
+        the same ones, or two would poll together and split the vote. The
+        poll turns into a candidacy only after peer_lost_confirm_s plus that
+        round trip without a heartbeat, and a live leader answers the poll
+        with one, so a false hint starts no election.
         """
         if not self._ready(now):
             return []
@@ -223,9 +228,12 @@ class RaftNode:
         self._leader_id = None
         self._heard_leader_at = _NEVER
         self._hinted = True
+        self._may_defer = True
         cfg = self._cfg
+        rtt = self._path_rtt
+        self._hint_confirm_s = cfg.peer_lost_confirm_s + rtt
         rank = sum(1 for m in self._members if m < self._id and m != peer_id)
-        delay = rank * cfg.peer_lost_rank_step_s
+        delay = rank * (cfg.peer_lost_rank_step_s + rtt)
         if cfg.peer_lost_delay_max_s > 0.0:
             delay += self._rand() * cfg.peer_lost_delay_max_s
         self._election_deadline = max(self._barred_until, min(self._election_deadline, now + delay))
@@ -405,8 +413,12 @@ class RaftNode:
         self._barred_until = _NEVER
         self._armed = False
         self._hinted = False  # our leader's liveliness was lost, no heartbeat since
+        self._may_defer = True  # may stand aside once for a poller (until a heartbeat)
         self._confirm_at = _NEVER  # a hinted poll may not conclude before this
         self._poll_won = False  # a hinted poll won, waiting for _confirm_at
+        self._hint_confirm_s = self._cfg.peer_lost_confirm_s  # confirm wait of a hinted poll
+        self._path_rtt = 0.0  # follower: the round trip its leader last reported
+        self._rtt: dict[int, float] = {}  # leader: smoothed round trip to each follower
 
     def _ready(self, now: float) -> bool:
         if not self._up or not self._cfg.enabled:
@@ -447,7 +459,7 @@ class RaftNode:
         self._role = FOLLOWER
         self._pre_candidate = True
         self._poll_won = False
-        self._confirm_at = now + self._cfg.peer_lost_confirm_s if self._hinted else _NEVER
+        self._confirm_at = now + self._hint_confirm_s if self._hinted else _NEVER
         self._votes = {self._id}
         self._rejects = set()
         if len(self._votes) >= self._quorum:
@@ -505,6 +517,7 @@ class RaftNode:
         self._leader_since = now
         self._last_ack = {}
         self._acked = {}
+        self._rtt = {}
         # Re-publish the last task state under this term (single-register Raft).
         self._task_term = self._term
         self._task_version = 1
@@ -520,8 +533,16 @@ class RaftNode:
             self._task_version,
             self._task,
             self._now,
+            self._slowest_round_trip(),
         )
         return Envelope(None, hb)
+
+    def _slowest_round_trip(self) -> float:
+        """The largest smoothed round trip among followers that acked within the lease window."""
+        window = self._cfg.election_timeout_min_s
+        last = self._last_ack
+        now = self._now
+        return max((r for j, r in self._rtt.items() if now - last[j] < window), default=0.0)
 
     # --- helpers --------------------------------------------------------------------
     def _quorum_acked(self, now: float) -> bool:
@@ -559,15 +580,21 @@ class RaftNode:
                 # Refute at once: the poller may have acted on a false liveliness hint.
                 return [self._heartbeat()]
             return []
-        if self._pre_candidate and (m.task_term, m.task_version) > (
-            self._task_term,
-            self._task_version,
-        ):
+        theirs, ours = (m.task_term, m.task_version), (self._task_term, self._task_version)
+        if self._pre_candidate and theirs > ours:
             # Our addition: stand aside for a strictly more up-to-date poller. It
             # can win every vote we could and more; competing only splits the vote.
             self._pre_candidate = False
             self._poll_won = False
-        grant = m.term > self._term and self._up_to_date(m.task_term, m.task_version)
+        grant = m.term > self._term and theirs >= ours
+        if grant and self._may_defer and (not self._pre_candidate or m.sender < self._id):
+            # Our addition, liveness only: after a hint, an earlier rank is polling and
+            # can win. Wait a full election timeout, as after granting a vote.
+            self._pre_candidate = False
+            self._poll_won = False
+            self._hinted = False
+            self._may_defer = False
+            self._arm_election(now)
         return [Envelope(m.sender, PreVoteResponse(self._term, self._id, grant, m.term))]
 
     def _on_prevote_response(self, m: PreVoteResponse, now: float) -> list[Envelope]:
@@ -637,6 +664,8 @@ class RaftNode:
         self._leader_id = m.sender
         self._heard_leader_at = now
         self._hinted = False
+        self._may_defer = True
+        self._path_rtt = min(m.round_trip_s, self._cfg.election_timeout_min_s)
         if (m.task_term, m.task_version) > (self._task_term, self._task_version):
             self._task = m.task
             self._task_term = m.task_term
@@ -655,6 +684,10 @@ class RaftNode:
             return []
         if m.sent_at > self._last_ack.get(m.sender, _NEVER):
             self._last_ack[m.sender] = m.sent_at
+            sample = now - m.sent_at
+            old = self._rtt.get(m.sender)
+            # TCP's smoothing (RFC 6298, alpha = 1/8) over the newest acks only.
+            self._rtt[m.sender] = sample if old is None else old + (sample - old) / 8.0
         if m.task_version > self._acked.get(m.sender, 0):
             self._acked[m.sender] = m.task_version
         return []
@@ -665,7 +698,7 @@ def _invalid(m: Message) -> str | None:
     if not 0 <= m.term < MAX_TERM:
         return "term_out_of_range"
     if isinstance(m, Heartbeat):
-        honest = m.task_term == m.term and m.leader_id == m.sender
+        honest = m.task_term == m.term and m.leader_id == m.sender and m.round_trip_s >= 0.0
         return None if honest and 0 < m.task_version < MAX_TERM else "heartbeat_stamp"
     if isinstance(m, (VoteRequest, PreVoteRequest)):
         honest = 0 <= m.task_term < m.term and 0 <= m.task_version < MAX_TERM

@@ -183,6 +183,22 @@ class FaultModel:
             out.append(now + d)
         return out
 
+    def transport_delivery(self, src: int, dst: int, now: float) -> float | None:
+        """When a transport event from src (a liveliness change) sent at `now` reaches dst.
+
+        The link's latency and jitter apply, but not loss, duplication or
+        reordering: those are injected on messages, and the transport itself
+        retransmits (a live bus hands liveliness over outside the fault model).
+        None across a partition or when either end is down.
+        """
+        if src in self._down or dst in self._down or not self.can_talk(src, dst):
+            return None
+        f = self._links.get((src, dst), self._default) if self._links else self._default
+        d = f.latency_s
+        if f.jitter_s > 0.0:
+            d = max(0.0, d + f.jitter_s * (2.0 * self._u() - 1.0))
+        return now + d
+
 
 @dataclass(frozen=True)
 class FaultEvent:

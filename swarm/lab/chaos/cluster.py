@@ -20,7 +20,8 @@ invariants catch it; it is kept to show that they do.
 
 A crash is reported to the other nodes as a lost liveliness token
 (`RaftNode.peer_lost`) after the link's delay, as Zenoh does when a process
-dies; partitions are left to the election timers.
+dies: never lost to the injected message loss (`FaultModel.transport_delivery`),
+but not across a partition; partitions are left to the election timers.
 """
 
 from __future__ import annotations
@@ -109,9 +110,9 @@ def simulate(
         inv.crashed(i, now)
         if cfg.liveliness_hints:
             for j in peers[i]:
-                ts = deliveries(i, j, now)
-                if ts:
-                    push(heap, (ts[0], next(seq), _HINT, j, i))
+                td = model.transport_delivery(i, j, now)
+                if td is not None:
+                    push(heap, (td, next(seq), _HINT, j, i))
         n.crash()
         model.crash(i)
         armed[i] = math.inf
