@@ -445,6 +445,19 @@ def test_standing_aside_happens_once_until_a_leader_is_heard() -> None:
     assert sent(n.tick(deferred), PreVoteRequest)
 
 
+def test_a_poll_that_beat_the_hint_is_answered_when_the_hint_comes() -> None:
+    m = follower_of(leader=2, term=3, node_id=4)
+    assert m.receive(PreVoteRequest(4, 1, 3, 1), 0.1) == []  # in lease: held
+    out = m.peer_lost(2, 0.102)
+    (resp,) = sent(out, PreVoteResponse)
+    assert resp.to == 1 and resp.msg.granted and resp.msg.prevote_term == 4
+    # Held polls are dropped once the leader is heard again.
+    k = follower_of(leader=2, term=3, node_id=4)
+    k.receive(PreVoteRequest(4, 1, 3, 1), 0.1)
+    k.receive(Heartbeat(3, 2, 2, 3, 1, task(0)), 0.15)
+    assert sent(k.peer_lost(2, 0.2), PreVoteResponse) == []
+
+
 def test_hint_lifts_the_lease_for_others_polls() -> None:
     m = follower_of(leader=2, term=3)
     assert m.receive(PreVoteRequest(4, 5, 3, 1), 0.1) == []  # in lease

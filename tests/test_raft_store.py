@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import stat
+import struct
+import zlib
 
 import msgpack
 import pytest
@@ -37,14 +40,32 @@ def test_saved_state_loads_back_and_the_file_is_private(tmp_path):
     assert s.saves == 2 and s.save_seconds > 0.0
 
 
+def _slot(seq: int, payload: bytes, crc_delta: int = 0) -> bytes:
+    crc = zlib.crc32(payload, zlib.crc32(struct.pack("<QI", seq, len(payload)))) + crc_delta
+    return struct.pack("<QII", seq, len(payload), crc & 0xFFFFFFFF) + payload
+
+
+def _file(*slots: bytes, slot_size: int = 4096) -> bytes:
+    out = bytearray(4096 + 2 * slot_size)
+    out[:12] = struct.pack("<8sI", b"SWRAFT2\0", slot_size)
+    for i, body in enumerate(slots):
+        out[4096 + i * slot_size : 4096 + i * slot_size + len(body)] = body
+    return bytes(out)
+
+
+WRONG_FIELDS = msgpack.packb([SCHEMA_VERSION, "raft.hard_state", "s1", 2, 0, ["x"]])
+
+
 @pytest.mark.parametrize(
     ("content", "why"),
     [
-        (b"", "unreadable|malformed"),
-        (b"\x93garbage", "malformed"),
-        (msgpack.packb([SCHEMA_VERSION, "raft.hard_state", "s1", 2, 0, ["x"]]), "invalid"),
+        (b"", "not a state file"),
+        (b"\x93garbage", "not a state file"),
+        (_file(_slot(1, WRONG_FIELDS)), "invalid"),
+        (_file(_slot(1, b"\x93garbage", crc_delta=1)), "torn slot"),
+        (_file(), "no intact slot"),
     ],
-    ids=["empty", "garbage", "wrong fields"],
+    ids=["empty", "garbage", "wrong fields", "torn", "no slot"],
 )
 def test_unusable_file_is_an_error_that_names_it(tmp_path, content: bytes, why: str):
     s = store(tmp_path)
@@ -52,6 +73,41 @@ def test_unusable_file_is_an_error_that_names_it(tmp_path, content: bytes, why: 
     with pytest.raises(StateFileError, match=why) as e:
         s.load()
     assert str(s.path) in str(e.value)
+
+
+def test_saves_alternate_slots_and_a_torn_newest_slot_leaves_the_one_before(tmp_path):
+    s = store(tmp_path)
+    states = [dataclasses.replace(STATE, term=STATE.term + k) for k in range(3)]
+    for st in states:
+        s.save(st)
+    size = s.path.stat().st_size
+    assert store(tmp_path).load() == states[-1]
+    # The third save went to slot 0 (saves 1, 3 in slot 0; 2 in slot 1). Tear it.
+    raw = bytearray(s.path.read_bytes())
+    raw[4096 + 20] ^= 0xFF
+    s.path.write_bytes(bytes(raw))
+    assert store(tmp_path).load() == states[1]
+    assert s.path.stat().st_size == size  # saves in place never grow the file
+
+
+def test_a_reloaded_store_goes_on_in_place_and_grows_when_a_state_outgrows_its_slot(tmp_path):
+    s = store(tmp_path)
+    s.save(STATE)
+    s.close()
+    again = store(tmp_path)
+    assert again.load() == STATE
+    inode = again.path.stat().st_ino
+    newer = dataclasses.replace(STATE, term=9)
+    again.save(newer)
+    assert again.path.stat().st_ino == inode  # written in place, not replaced
+    assert store(tmp_path).load() == newer
+    long_track = tuple((k * 1.5, 1.25, 2.75) for k in range(400))
+    big = dataclasses.replace(STATE, term=10, task=TaskState(track=long_track))
+    again.save(big)
+    assert store(tmp_path).load() == big and again.path.stat().st_ino != inode  # grown
+    again.save(newer)
+    assert store(tmp_path).load() == newer
+    assert [p.name for p in tmp_path.iterdir()] == ["auv2.raft"]
 
 
 def test_file_of_another_swarm_or_auv_is_refused(tmp_path):

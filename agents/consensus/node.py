@@ -237,7 +237,11 @@ class RaftNode:
         if cfg.peer_lost_delay_max_s > 0.0:
             delay += self._rand() * cfg.peer_lost_delay_max_s
         self._election_deadline = max(self._barred_until, min(self._election_deadline, now + delay))
-        return self.tick(now)
+        # Polls that reached us before the hint did were ignored in the lease; answer them now,
+        # as if they had just arrived (a delayed delivery, which Raft always allows).
+        held, self._held_polls = self._held_polls, {}
+        out = [e for m in held.values() for e in self._on_prevote_request(m, now)]
+        return out + self.tick(now)
 
     def propose(self, task: TaskState, now: float) -> list[Envelope]:
         """Leader only: replace the task state (new version) and broadcast it at once."""
@@ -419,6 +423,7 @@ class RaftNode:
         self._hint_confirm_s = self._cfg.peer_lost_confirm_s  # confirm wait of a hinted poll
         self._path_rtt = 0.0  # follower: the round trip its leader last reported
         self._rtt: dict[int, float] = {}  # leader: smoothed round trip to each follower
+        self._held_polls: dict[int, PreVoteRequest] = {}  # ignored in our leader's lease
 
     def _ready(self, now: float) -> bool:
         if not self._up or not self._cfg.enabled:
@@ -579,6 +584,10 @@ class RaftNode:
             if self._role == LEADER:
                 # Refute at once: the poller may have acted on a false liveliness hint.
                 return [self._heartbeat()]
+            if now >= self._barred_until:
+                # The poller may have seen our leader vanish before we do: if we see it
+                # too, the hint answers this (`peer_lost`); a heartbeat discards it.
+                self._held_polls[m.sender] = m
             return []
         theirs, ours = (m.task_term, m.task_version), (self._task_term, self._task_version)
         if self._pre_candidate and theirs > ours:
@@ -665,6 +674,7 @@ class RaftNode:
         self._heard_leader_at = now
         self._hinted = False
         self._may_defer = True
+        self._held_polls.clear()
         self._path_rtt = min(m.round_trip_s, self._cfg.election_timeout_min_s)
         if (m.task_term, m.task_version) > (self._task_term, self._task_version):
             self._task = m.task
