@@ -104,7 +104,7 @@ class World:
             a_max=setup.limits.a_max,
             alpha_max=setup.limits.alpha_max,
         )
-        self.target_ctl = TargetController(ts.behaviour, self.target_limits)
+        self.target_ctl = TargetController(ts.behaviour, self.target_limits, seed=setup.seed)
         # The target's state in plain floats: one vehicle, stepped by `step_one`.
         self.tx, self.ty, self.tphi = float(ts.x), float(ts.y), float(ts.heading)
         self.tv, self.tw = float(ts.speed), 0.0
@@ -153,6 +153,11 @@ class World:
 
     def encirclement_error_m(self) -> float:
         return distance_to_encirclement(self.target_xy, self.live_xy(), self.setup.criteria)
+
+    def _hunters_xy(self) -> Array:
+        """Every AUV hull in the water, live or failed (the target's sensor filters them)."""
+        xy = np.stack([self.x, self.y], axis=1)
+        return xy[np.isfinite(xy).all(axis=1)]
 
     def _obstacles_xyr(self) -> Array:
         return self.obstacles.xy_r() if len(self.obstacles) else np.zeros((0, 3))
@@ -273,6 +278,8 @@ class World:
                 self.chart,
                 self._obstacles_xyr(),
                 self.rng,
+                auvs_xy=self._hunters_xy() if self.target_ctl.needs_bodies else None,
+                t=self.t,
             )
             self.tx, self.ty, self.tphi, self.tv, self.tw = step_one(
                 self.tx, self.ty, self.tphi, self.tv, self.tw, tv, tw, self.target_limits, dt

@@ -1,12 +1,15 @@
-"""The moving target ("enemy AUV"): heads for its own goal and avoids obstacles.
+"""The moving target ("enemy AUV"): heads where its behaviour wants and avoids obstacles.
 
 The paper only says the target is driven towards a goal point; how it
-avoids obstacles is ours. It uses a heading fan, cheap and predictable:
+avoids obstacles is ours. Where it wants to head comes from its behaviour
+(`kind`: goal, waypoints, zigzag, evasive, random-walk; world.target_behaviours),
+the desired heading of this tick. It gets there with a heading fan, cheap and
+predictable, the same for every behaviour:
 
-1. Candidate headings spread over the full circle, measured from the goal
+1. Candidate headings spread over the full circle, measured from the desired
    direction (optionally jittered by `heading_noise_std`).
 2. Each candidate is a straight look-ahead segment of `lookahead_m` (cut at
-   the goal). It is free when it keeps `clearance_m` from the static map and
+   the point it heads for). It is free when it keeps `clearance_m` from the static map and
    `obstacle_margin_m` beyond every dynamic obstacle's circle (and, with
    `avoid_auvs`, beyond the AUVs it is handed).
 3. The free candidate nearest the goal direction wins; a small hysteresis
@@ -31,7 +34,7 @@ VehicleLimits (v_max = its maximum speed).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,6 +43,15 @@ from world.geometry import TWO_PI
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
 from world.params import param
+from world.target_behaviours import (
+    BEHAVIOURS,
+    TABLE_OF,
+    EvasiveConfig,
+    RandomWalkConfig,
+    WaypointsConfig,
+    ZigzagConfig,
+    make_behaviour,
+)
 
 Array = NDArray[np.float64]
 _NO_CIRCLES = np.zeros((0, 3))
@@ -85,14 +97,45 @@ class TargetConfig:
         max=0.99,
         help="weight on deviation from the previous chosen heading; < 1 keeps goal priority",
     )
+    kind: str = param(
+        "goal",
+        choices=BEHAVIOURS,
+        help="where it wants to head (world.target_behaviours): 'goal' straight for its goal;"
+        " 'waypoints' the points of [target.behaviour.waypoints] in order; 'zigzag' about the"
+        " goal direction; 'evasive' for its goal, turning away from hunters its own sonar"
+        " detects; 'random-walk' seeded random headings ([target.behaviour.random_walk])",
+    )
+    waypoints: WaypointsConfig = field(default_factory=WaypointsConfig)
+    zigzag: ZigzagConfig = field(default_factory=ZigzagConfig)
+    evasive: EvasiveConfig = field(default_factory=EvasiveConfig)
+    random_walk: RandomWalkConfig = field(default_factory=RandomWalkConfig)
+
+    def validate(self) -> None:
+        """A kind's table set for another kind is a mistake worth a message, not a no-op."""
+        if self.kind == "waypoints" and not self.waypoints.points:
+            raise ValueError("kind 'waypoints' needs at least one point in waypoints.points")
+        for kind, table in TABLE_OF.items():
+            if kind != self.kind and getattr(self, table) != type(getattr(self, table))():
+                raise ValueError(f"[{table}] keys are set but kind is {self.kind!r}, not {kind!r}")
 
 
 class TargetController:
     """Steering of the target; keeps only its previous chosen heading (for hysteresis)."""
 
-    def __init__(self, config: TargetConfig, limits: VehicleLimits) -> None:
+    def __init__(self, config: TargetConfig, limits: VehicleLimits, seed: int = 0) -> None:
+        """`seed` feeds the behaviour's own random stream (random-walk only)."""
         self.config = config
         self.limits = limits
+        self.seed = seed
+        self.behaviour = make_behaviour(
+            config.kind,
+            config.goal_radius_m,
+            config.waypoints,
+            config.zigzag,
+            config.evasive,
+            config.random_walk,
+            seed,
+        )
         n = config.n_headings
         k = np.arange(n)
         # Offsets 0, +d, -d, +2d, -2d, ...: the order is the tie-break.
@@ -103,10 +146,26 @@ class TargetController:
         self._stations_s: Array = np.zeros(0)
 
     def reset(self) -> None:
+        """Forget the previous heading and start the behaviour again."""
         self._prev = None
+        self.behaviour = make_behaviour(
+            self.config.kind,
+            self.config.goal_radius_m,
+            self.config.waypoints,
+            self.config.zigzag,
+            self.config.evasive,
+            self.config.random_walk,
+            self.seed,
+        )
+
+    @property
+    def needs_bodies(self) -> bool:
+        """Whether `command` uses the hunters' positions (the world skips them otherwise)."""
+        return self.config.avoid_auvs or self.config.kind == "evasive"
 
     def reached(self, x: float, y: float, goal_xy: tuple[float, float]) -> bool:
-        return math.hypot(goal_xy[0] - x, goal_xy[1] - y) <= self.config.goal_radius_m
+        """Whether the target is where its behaviour ends (its goal, its last waypoint)."""
+        return self.behaviour.reached(x, y, goal_xy)
 
     def command(
         self,
@@ -120,21 +179,22 @@ class TargetController:
         obstacles_xy_r: ArrayLike | None,
         rng: np.random.Generator | None = None,
         auvs_xy: ArrayLike | None = None,
+        t: float = 0.0,
     ) -> tuple[float, float]:
-        """(v_cmd, w_cmd) for this tick; (0, 0) once within goal_radius_m of the goal.
+        """(v_cmd, w_cmd) for this tick; (0, 0) when the behaviour stops (at the goal).
 
         `obstacles_xy_r` is an (n, 3) array of dynamic obstacle (x, y, radius);
-        `auvs_xy` (n, 2) is used only when `config.avoid_auvs` (pass what the
-        target can see). `rng` is needed only with heading noise. `v` and `w`
-        are accepted for the common controller signature; the choice does not
-        depend on them.
+        `auvs_xy` (n, 2) are the hunters' positions: kept clear of when
+        `config.avoid_auvs`, and what the `evasive` behaviour filters through
+        its own sonar. `rng` is needed only with heading noise; `t` (s) is the
+        time, for the behaviours that change with it. `v` and `w` are accepted
+        for the common controller signature; the choice does not depend on them.
         """
         cfg = self.config
-        gx, gy = goal_xy
-        d_goal = math.hypot(gx - x, gy - y)
-        if d_goal <= cfg.goal_radius_m:
+        aim = self.behaviour.aim(t, x, y, phi, goal_xy, chart, auvs_xy)
+        if aim is None:
             return 0.0, 0.0
-        desired = math.atan2(gy - y, gx - x)
+        desired, d_goal = aim
         if cfg.heading_noise_std > 0.0:
             if rng is None:
                 raise ValueError("heading_noise_std > 0 needs an rng")

@@ -414,5 +414,8 @@ def _check_positions(s: Scenario, chart: GridMap, file: str) -> None:
         check(f"auvs[{i}]", a.x, a.y)
     check("target", s.target.x, s.target.y)
     check("target.goal", *s.target.goal)
+    if s.target.behaviour.kind == "waypoints":
+        for i, (x, y) in enumerate(s.target.behaviour.waypoints.points):
+            check(f"target.behaviour.waypoints.points[{i}]", x, y)
     for i, o in enumerate(s.obstacles):
         check(f"obstacles[{i}]", o.x, o.y)
