@@ -35,7 +35,7 @@ from agents.hunting.assignment import (
 )
 from agents.hunting.formation import HuntingConfig, potential_points, validate_formation
 from agents.hunting.intercept import reach_times
-from agents.hunting.prediction import PolynomialPredictor
+from agents.hunting.prediction import make_predictor
 from agents.hunting.replan import REFINING, ReplanPolicy
 from agents.hunting.ring_choice import RingChoice, RingChooser, RingContext
 from agents.task import TaskState
@@ -72,7 +72,7 @@ class HuntPlanner:
         )
         self.auv_ids = tuple(sorted(set(auv_ids)))
         validate_formation(config, len(self.auv_ids))
-        self._predictor = PolynomialPredictor(config.prediction)
+        self._predictor = make_predictor(config.prediction)
         self._replan = ReplanPolicy(config)
         self._rings = RingChooser(config, limits, clearance)
         self._t: list[float] = []

@@ -1,4 +1,4 @@
-"""Target trajectory prediction (paper 5.2.1).
+"""Target trajectory prediction (paper 5.2.1), and the adaptive choice of our own.
 
 x(t) and y(t) are fitted separately by polynomial regression on standardised
 data, as the paper does. Instead of the paper's gradient descent we solve the
@@ -149,6 +149,14 @@ class PredictionConfig:
         unit="s",
         help="The constant-velocity predictor fits its velocity on the last cv_window_s "
         "seconds (our choice).",
+    )
+    predictor: str = param(
+        "polynomial",
+        choices=("polynomial", "adaptive"),
+        help="What the leader predicts the target's track with: 'polynomial' (paper 5.2.1, "
+        "with the choices above); 'adaptive' (our addition): fit both the polynomial and the "
+        "constant-velocity line on all but the last holdout_fraction * window_s seconds and "
+        "use the one that extrapolated those seconds better.",
     )
 
     @property
@@ -513,3 +521,52 @@ class PolynomialPredictor:
         return _build_model(
             t, x, y, deg, deg, max_speed, cfg.max_speed_factor, trust_s, None, guard
         )
+
+
+@dataclass(frozen=True)
+class AdaptivePredictor:
+    """The polynomial or the constant-velocity fit, whichever extrapolated the recent past better.
+
+    The polynomial loses to a straight line on a target that turns away at
+    random (the offline "evasive" paths, the live zig-zag and evasive targets):
+    its curvature, fitted on the last minute, is not the next one's. This is
+    fit quality deciding: both are fitted on the observations up to the last
+    holdout span H = holdout_fraction * window_s, scored on how well they
+    predict the H seconds after, and the better one is refitted on all of them
+    (ties, and too few samples to tell, keep the polynomial).
+    """
+
+    config: PredictionConfig = PredictionConfig()
+
+    def choose(
+        self, ts: ArrayLike, xs: ArrayLike, ys: ArrayLike, max_speed: float | None = None
+    ) -> str:
+        """'polynomial' or 'constant_velocity' for these observations."""
+        cfg = self.config
+        t, x, y = _prepare(ts, xs, ys)
+        if t.size < 2:
+            return "polynomial"
+        train = t <= t[-1] - cfg.holdout_fraction * cfg.window_s
+        if np.count_nonzero(train) < cfg.min_samples or np.count_nonzero(~train) < 2:
+            return "polynomial"
+        poly = PolynomialPredictor(cfg).fit(t[train], x[train], y[train], max_speed)
+        line = ConstantVelocityPredictor(cfg).fit(t[train], x[train], y[train])
+        err = {}
+        for name, model in (("polynomial", poly), ("constant_velocity", line)):
+            px, py = model.predict(t[~train])
+            err[name] = float(np.mean((px - x[~train]) ** 2 + (py - y[~train]) ** 2))
+        return "constant_velocity" if err["constant_velocity"] < err["polynomial"] else "polynomial"
+
+    def fit(
+        self, ts: ArrayLike, xs: ArrayLike, ys: ArrayLike, max_speed: float | None = None
+    ) -> TrackModel:
+        if self.choose(ts, xs, ys, max_speed) == "constant_velocity":
+            return ConstantVelocityPredictor(self.config).fit(ts, xs, ys)
+        return PolynomialPredictor(self.config).fit(ts, xs, ys, max_speed)
+
+
+def make_predictor(config: PredictionConfig) -> PolynomialPredictor | AdaptivePredictor:
+    """The leader's predictor as `config.predictor` names it."""
+    if config.predictor == "adaptive":
+        return AdaptivePredictor(config)
+    return PolynomialPredictor(config)

@@ -23,13 +23,16 @@ Experiments:
 - scale: table 1 with `proposed` and 3..12 AUVs (`swarm.lab.scaling`);
 - assignment: polar-angle against optimal assignment on tables 1 and 3;
 - table6-goal: Table 6's methods on table 5 with the target's goal at several
-  distances along its bow (`swarm.lab.goal_study`).
+  distances along its bow (`swarm.lab.goal_study`);
+- targets: tables 1 and 3 with every target behaviour, proposed against tracking,
+  the leader's prediction measured on the live track (`swarm.lab.target_study`).
 Identical jobs (the zero-loss point is the zero-latency point) run once and are
 listed under each experiment that uses them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import time
@@ -80,7 +83,7 @@ def plan(spec: CampaignSpec) -> tuple[list[Entry], list[Job]]:
     )
     trace_jobs = {run_key(e.job) for e in entries if e.job.trace}
     jobs = [
-        Job(k.scenario, k.method, k.seed, k.overrides, k.auvs, k.until_s, trace=k in trace_jobs)
+        dataclasses.replace(k, trace=k in trace_jobs)
         for k in dict.fromkeys(run_key(e.job) for e in entries)
     ]
     return entries, jobs

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from swarm.lab import goal_study
+from swarm.lab import goal_study, target_study
 from swarm.lab.ablation import ABLATION_METHOD, ABLATION_SCENARIOS, variants
 from swarm.lab.scaling import load_scaled, merge_overrides
 from swarm.lab.tables import EXPERIMENTS, FULL_GRID, PAPER_TABLES, PERTURB, Grid
@@ -34,6 +34,7 @@ class Job:
     auvs: int | None = None  # scale the scenario to this many AUVs
     until_s: float | None = None
     trace: bool = False  # keep the trajectories (for figures)
+    probe: bool = False  # measure the leader's prediction on the live track (swarm.sim.probe)
 
     @property
     def path(self) -> Path:
@@ -87,6 +88,7 @@ def plan_entries(
                 until_s=until_s,
                 trace=kw.get("trace", False) and i == 0,
                 auvs=kw.get("auvs"),
+                probe=kw.get("probe", False),
             )
             out.append(Entry(exp, job, param))
 
@@ -127,12 +129,22 @@ def plan_entries(
             for m in goal_study.METHODS:
                 over = goal_study.overrides(d)
                 add("table6-goal", goal_study.SCENARIO, m, over, param={goal_study.PARAM: d})
+    if "targets" in experiments:
+        for scenario in target_study.SCENARIOS:
+            if want(scenario):
+                for kind in target_study.KINDS:
+                    over = target_study.overrides(scenario, kind)
+                    for m in target_study.METHODS:
+                        p = {target_study.PARAM: kind}
+                        add("targets", scenario, m, over, param=p, trace=True, probe=True)
     return out
 
 
 def run_key(job: Job) -> Job:
     """Jobs that differ only in whether a trace is kept are the same run."""
-    return Job(job.scenario, job.method, job.seed, job.overrides, job.auvs, job.until_s)
+    return Job(
+        job.scenario, job.method, job.seed, job.overrides, job.auvs, job.until_s, probe=job.probe
+    )
 
 
 @dataclass
@@ -152,9 +164,16 @@ def run_job(job: Job) -> RunOutput:
     else:
         loaded = load_scenario(job.path, over)
     run = InProcessRun(
-        loaded, job.method, job.seed, job.until_s, trace_every=5 if job.trace else None
+        loaded,
+        job.method,
+        job.seed,
+        job.until_s,
+        trace_every=5 if job.trace else None,
+        probe_prediction=job.probe,
     )
     result = run.run().to_json()
+    if job.probe:
+        result["prediction"] = run.prediction_summary()
     return RunOutput(result, run.trace)
 
 
@@ -186,6 +205,8 @@ def run_record(e: Entry, out: RunOutput) -> dict[str, Any]:
         "auvs": e.job.auvs,
         "until_s": e.job.until_s,
     }
+    if e.job.probe:  # only then: the lines of every other experiment stay as they were
+        head["probe"] = True
     if out.error is not None:
         return {**head, "status": "failed", "error": out.error}
     res = out.result
@@ -206,6 +227,7 @@ def record_key(rec: dict[str, Any]) -> EntryKey:
         _canon(rec["overrides"]),
         rec["auvs"],
         rec["until_s"],
+        probe=bool(rec.get("probe", False)),
     )
     return (rec["experiment"], job, tuple(rec["param"].items()))
 

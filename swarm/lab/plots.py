@@ -111,6 +111,50 @@ def plot_trajectories(
     return _save(fig, path)
 
 
+# (trace, chart, title, target goal or None, target waypoints)
+Point = tuple[float, float]
+TrajectoryRun = tuple[Trace, GridMap, str, Point | None, Sequence[Point]]
+
+
+def plot_trajectory_grid(runs: Sequence[TrajectoryRun], path: str | Path, title: str) -> Path:
+    """Several runs side by side, each a small map with the AUVs' and the target's paths.
+
+    Each run is (trace, chart, title, target goal or None, target waypoints).
+    """
+    ncols = min(2, len(runs))
+    nrows = -(-len(runs) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 5.2 * nrows), dpi=100)
+    axes = np.atleast_1d(axes).ravel()
+    for ax in axes[len(runs) :]:
+        ax.set_visible(False)
+    for ax, (trace, chart, sub, goal, waypoints) in zip(axes, runs, strict=False):
+        a = trace.arrays()
+        draw_chart(ax, chart)
+        xy, txy = a["auv_xy"], a["target_xy"]
+        for i, aid in enumerate(trace.ids):
+            c = AUV_COLOURS[i % len(AUV_COLOURS)]
+            ax.plot(xy[:, i, 0], xy[:, i, 1], "-", color=c, lw=1.0, label=f"AUV{aid}")
+            ax.plot(xy[-1, i, 0], xy[-1, i, 1], "^", color=c, ms=5, mec="k")
+        ax.plot(txy[:, 0], txy[:, 1], "--", color="crimson", lw=1.5, label="target")
+        ax.plot(*txy[0], "*", color="crimson", ms=10)
+        ax.plot(*txy[-1], "*", color="crimson", ms=12, mec="k")
+        if waypoints:
+            w = np.asarray(waypoints, float)
+            ax.plot(w[:, 0], w[:, 1], "+", color="crimson", ms=11, mew=2, label="waypoints")
+        if goal is not None:
+            ax.plot(*goal, "X", color="crimson", ms=9, label="target goal")
+        ax.set_xlim(0, chart.width)
+        ax.set_ylim(0, chart.height)
+        ax.set_aspect("equal")
+        ax.set_title(sub, fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.2)
+    axes[0].legend(loc="upper left", fontsize=6, framealpha=0.85)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 # --- experiment summaries -------------------------------------------------------------
 METHOD_COLOURS = {
     "proposed": "tab:blue",
@@ -213,6 +257,7 @@ class Series:
     lo: Sequence[float] | None = None
     hi: Sequence[float] | None = None
     colour: str = "tab:blue"
+    style: str = "-"  # matplotlib line style
 
 
 @dataclass(frozen=True)
@@ -241,11 +286,12 @@ def plot_panels(panels: Sequence[Panel], path: str | Path, title: str, ncols: in
             if s.lo is not None and s.hi is not None:
                 lo = np.maximum(y - np.asarray(s.lo, float), 0.0)
                 hi = np.maximum(np.asarray(s.hi, float) - y, 0.0)
+                fmt = "o" + s.style
                 ax.errorbar(
-                    x, y, yerr=[lo, hi], fmt="o-", color=s.colour, capsize=4, lw=1.4, label=s.label
+                    x, y, yerr=[lo, hi], fmt=fmt, color=s.colour, capsize=4, lw=1.4, label=s.label
                 )
             else:
-                ax.plot(x, y, "o-", color=s.colour, lw=1.4, label=s.label)
+                ax.plot(x, y, "o" + s.style, color=s.colour, lw=1.4, label=s.label)
         ax.set_xlabel(p.xlabel)
         ax.set_ylabel(p.ylabel)
         if p.ylim is not None:

@@ -122,12 +122,13 @@ def write_outputs(camp: Campaign) -> list[Path]:
     out = camp.out_dir
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "runs.jsonl"]
-    from swarm.lab import goal_study  # it uses this module's helpers
+    from swarm.lab import goal_study, target_study  # they use this module's helpers
 
     sections: list[str] = [_header(camp)]
     sections_of = (
         _paper_section,
         goal_study.section,
+        target_study.section,
         _loss_latency_section,
         _scale_section,
         _assignment_section,

@@ -66,6 +66,7 @@ EXPERIMENTS = (
     "ablation",
     "sensed-map",
     "table6-goal",
+    "targets",
 )
 
 

@@ -26,7 +26,10 @@ TRACE_DIR = "traces"
 
 
 def trace_path(out_dir: Path, job: Job) -> Path:
-    key = json.dumps(dataclasses.asdict(run_key(job)), sort_keys=True)
+    d = dataclasses.asdict(run_key(job))
+    if not d["probe"]:  # the names of traces kept before the probe existed stay valid
+        del d["probe"]
+    key = json.dumps(d, sort_keys=True)
     return out_dir / TRACE_DIR / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npz"
 
 

@@ -38,6 +38,7 @@ from swarm.net.bus import WORLD_ID, Keys
 from swarm.net.codec import Codec, DecodeCache
 from swarm.net.faults import FaultModel
 from swarm.net.membus import MemoryHub
+from swarm.sim.probe import PredictionProbe
 from world.simulation import World
 
 
@@ -93,9 +94,12 @@ class InProcessRun:
         publish_plans: bool = False,
         trace_every: int | None = None,
         authenticate: bool = False,
+        probe_prediction: bool = False,
     ) -> None:
         """`authenticate` tags and checks every message as a live swarm does (one key for
-        the run, one sealer per node); results are the same, only slower."""
+        the run, one sealer per node); results are the same, only slower.
+        `probe_prediction` measures the leader's prediction on the live track
+        (`swarm.sim.probe`; read with `prediction_summary()`); results are the same."""
         s = loaded.config
         self.loaded = loaded
         self.method = method or s.method
@@ -137,6 +141,9 @@ class InProcessRun:
         self.trace = Trace(self.world.ids, trace_every) if trace_every else None
         if self.trace is not None:
             self.trace.sample(self.world, force=True)
+        self.probe = PredictionProbe(self.world.dt) if probe_prediction else None
+        if self.probe is not None:
+            self.probe.note_truth(0, self.world.target_xy)
 
     def _clock(self) -> float:
         return self.hub.now
@@ -176,6 +183,8 @@ class InProcessRun:
             self.trace.sample(w, force=w.done)
         self._note_leader(w.t)
         self._note_collisions()
+        if self.probe is not None and self.probe.due(w.tick):
+            self._probe(w)
         if w.done or w.t >= self.until_s - 1e-9:
             self.finished = True
             return False
@@ -189,6 +198,17 @@ class InProcessRun:
                 last_report = time.perf_counter()
                 progress(self.world.t)
         return self.result(time.perf_counter() - t0)
+
+    def _probe(self, w: World) -> None:
+        assert self.probe is not None
+        self.probe.note_truth(w.tick, w.target_xy)
+        lead = self.leader()
+        if lead is not None:
+            self.probe.note_leader(w.tick, w.t, self.hosts[lead[0]].agent)
+
+    def prediction_summary(self) -> dict[str, Any] | None:
+        """The probe's errors of the leader's prediction (None when not probed)."""
+        return self.probe.summary() if self.probe is not None else None
 
     def _apply_failures(self, t: float) -> None:
         for f in self.supervisor.due_failures(t):
