@@ -9,13 +9,13 @@ predictable, the same for every behaviour:
 1. Candidate headings spread over the full circle, measured from the desired
    direction (optionally jittered by `heading_noise_std`).
 2. Each candidate is a straight look-ahead segment of `lookahead_m` (cut at
-   the point it heads for). It is free when it keeps `clearance_m` from the static map and
-   `obstacle_margin_m` beyond every dynamic obstacle's circle (and, with
-   `avoid_auvs`, beyond the AUVs it is handed).
-3. The free candidate nearest the goal direction wins; a small hysteresis
+   the point it heads for). It is free when it keeps `clearance_m` from the
+   static map and `obstacle_margin_m` beyond every dynamic obstacle's circle
+   (and, with `avoid_auvs`, beyond the AUVs it is handed).
+3. The free candidate nearest the desired direction wins; a small hysteresis
    term towards the previous choice breaks near-ties so the target does not
    flip between the two sides of an obstacle. Because the weight is < 1 the
-   goal direction itself always wins when free.
+   desired direction itself always wins when free.
 4. It commands its maximum speed whenever something is free, and stops and
    turns towards the most open heading when nothing is.
 
