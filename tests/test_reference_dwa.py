@@ -6,7 +6,7 @@ import pytest
 
 from agents.planner import PlannerConfig
 from swarm.lab.bench_planner import load_chart
-from swarm.lab.loop_compare import captured_cycles, loop_evaluate, loop_pick
+from swarm.lab.loop_compare import captured_cycles, compare, loop_evaluate, loop_pick
 from swarm.lab.reference_dwa import reference_evaluate
 from world.kinematics import VehicleLimits
 
@@ -60,3 +60,12 @@ def test_loop_refuses_other_clearance_terms(cycles) -> None:
             nbrs,
             avoid,
         )
+
+
+def test_compare_reports_both_ratios_from_one_loop_median(cycles) -> None:
+    chart, core, got = cycles
+    r = compare(core, chart.resolution, got[:2])
+    assert r["cycles"] == 2 and r["same_pick"] == 2
+    assert r["speedup_vs_loop"] == round(r["loop_cpu_ms"] / r["vectorised_cpu_ms"], 1)
+    steady = r["loop_cpu_ms"] / r["vectorised_steady_cpu_ms"]
+    assert r["speedup_vs_loop_steady"] == pytest.approx(steady, abs=0.06)

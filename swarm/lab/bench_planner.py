@@ -15,7 +15,8 @@ search is bounded by iterations, so the p95 is also a bound in practice.
 per-sample loop of the same window, admissibility and critics
 (`swarm.lab.reference_dwa`), timed alternately on the same captured cycles in
 this run, in thread CPU time; the cycles are near rocks with every mover close,
-the full path.
+the full path. `speedup_vs_loop_steady` times the vectorised calls back to back
+instead (warm caches), against the same loop median; see `loop_compare.compare`.
 
 Single-threaded by construction (numpy element-wise work; the one small
 matrix product stays below BLAS's threading threshold).
@@ -256,6 +257,7 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
         "dynamic_obstacles": 1,
         "loop": loop,
         "speedup_vs_loop": loop["speedup_vs_loop"],
+        "speedup_vs_loop_steady": loop["speedup_vs_loop_steady"],
     }
 
 
@@ -286,6 +288,8 @@ def format_planner_bench(result: dict[str, Any]) -> str:
             f" {lp['vectorised_cpu_ms']} ms against {lp['loop_cpu_ms']} ms CPU per cycle,"
             f" same pick in {lp['same_pick']} of {lp['cycles']} cycles (near rocks, all movers"
             " close; swarm/lab/reference_dwa.py)",
+            f"  vs a plain loop {lp['speedup_vs_loop_steady']}x faster with the vectorised calls"
+            f" back to back (warm caches): evaluate median {lp['vectorised_steady_cpu_ms']} ms",
         ]
     )
 

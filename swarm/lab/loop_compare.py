@@ -82,11 +82,20 @@ def loop_pick(core: DwaCore, resolution: float, cycle: Cycle) -> int:
     return loop_evaluate(core, resolution, cycle).best
 
 
+STEADY_ROUNDS = 5  # back-to-back passes over the cycles for the steady-state figure
+
+
 def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, Any]:
     """Alternate the two evaluators over the cycles: medians, ratio and agreement.
 
     Timed in this thread's CPU time: on a shared machine a 100 ms loop is
     preempted far more often than a 1 ms call, which would inflate the ratio.
+    Alternating one call each is the conservative figure: every vectorised
+    call runs just after 50-100 ms of interpreter work has filled the caches
+    and branch predictors with other things, as a live node's planner runs
+    after 100 ms of other processes. The steady-state figure times the
+    vectorised calls back to back (`STEADY_ROUNDS` passes over the cycles),
+    as the in-process simulator runs them; both ratios use the same loop median.
     """
     vec_ms: list[float] = []
     loop_ms: list[float] = []
@@ -99,11 +108,20 @@ def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, 
         ref = loop_pick(core, resolution, cycle)
         loop_ms.append((time.thread_time() - t0) * 1e3)
         same += ref == best
+    steady_ms: list[float] = []
+    for _ in range(STEADY_ROUNDS):
+        for cycle in cycles:
+            t0 = time.thread_time()
+            core.evaluate(*cycle)
+            steady_ms.append((time.thread_time() - t0) * 1e3)
     vec, loop = statistics.median(vec_ms), statistics.median(loop_ms)
+    steady = statistics.median(steady_ms)
     return {
         "cycles": len(cycles),
         "vectorised_cpu_ms": round(vec, 4),
+        "vectorised_steady_cpu_ms": round(steady, 4),
         "loop_cpu_ms": round(loop, 3),
         "speedup_vs_loop": round(loop / vec, 1),
+        "speedup_vs_loop_steady": round(loop / steady, 1),
         "same_pick": same,
     }
