@@ -205,10 +205,16 @@ def test_wilson_interval_known_values() -> None:
         wilson_interval(4, 3)
 
 
-@pytest.mark.parametrize("n", [3, 12, 50])
-def test_scaled_scenarios_are_valid(n: int) -> None:
+@pytest.mark.parametrize(("n", "map_scale"), [(3, 1), (12, 1), (50, 1), (100, 2), (200, 3)])
+def test_scaled_scenarios_are_valid(n: int, map_scale: int) -> None:
     loaded = load_scaled("configs/table1.toml", n)
     s = loaded.config
+    # Swarms that fit round the table's 500 m area keep it; larger ones get it drawn
+    # map_scale times larger, with room for their encirclement ring.
+    assert s.world.map_scale == map_scale
+    assert loaded.chart.width == loaded.chart.height == 500.0 * map_scale
+    assert 2 * s.hunting.r_h <= loaded.chart.width
+    assert (s.target.x, s.target.y) == (450.0 * map_scale, 390.0 * map_scale)
     assert [a.id for a in s.auvs] == list(range(1, n + 1))
     xy = np.array([(a.x, a.y) for a in s.auvs])
     assert (loaded.chart.clearance_at(xy[:, 0], xy[:, 1]) >= 8.0).all()

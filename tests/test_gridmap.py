@@ -38,6 +38,18 @@ def test_clearance_lookup_outside_is_zero_and_occupied():
     assert m.clearance_at(np.zeros((2, 3)) + 10.5, np.zeros((2, 3)) + 10.5).shape == (2, 3)
 
 
+def test_scaled_map_is_the_same_picture_k_times_larger():
+    m = random_map(3, shape=(20, 30))
+    big = m.scaled(3)
+    assert (big.width, big.height, big.resolution) == (90.0, 60.0, 1.0)
+    x, y = np.random.default_rng(4).uniform(0.0, 30.0, (2, 500)) * np.array([[1.0], [20 / 30]])
+    # A point is free in the larger map exactly when the point k times nearer the origin is.
+    assert (big.is_occupied(3 * x, 3 * y) == m.is_occupied(x, y)).all()
+    assert m.scaled(1) is m
+    with pytest.raises(MapFormatError):
+        m.scaled(0)
+
+
 def test_text_round_trip_and_north_up():
     text = "# test\nresolution_m = 0.5\n#...\n....\n...#\n"
     m = GridMap.from_text(text)

@@ -211,6 +211,21 @@ class GridMap:
         grid = np.array([[c == "#" for c in r] for r in rows], dtype=bool)[::-1]
         return cls(grid, resolution)
 
+    def scaled(self, k: int) -> GridMap:
+        """The same picture k times larger: each cell becomes k x k cells of the same size.
+
+        A point p is in free water here exactly when p / k is in the original.
+        """
+        if k < 1:
+            raise MapFormatError(f"scale must be a whole number >= 1, got {k}")
+        if k == 1:
+            return self
+        ny, nx = self.shape
+        if ny * nx * k * k > MAX_CELLS:
+            raise MapFormatError(f"{nx * k} x {ny * k} cells is more than {MAX_CELLS:,}")
+        grid = np.repeat(np.repeat(self.occupied, k, axis=0), k, axis=1)
+        return GridMap(grid, self.resolution)
+
     def to_text(self, comment: str = "") -> str:
         lines = [f"# {c}" for c in comment.splitlines()] if comment else []
         lines.append(f"resolution_m = {self.resolution:g}")

@@ -7,6 +7,16 @@ concentric arcs, 30 m further in each, once one arc cannot keep them
 `min_separation_m` apart), each nudged to free water, ids 1..N, bows at the
 centre. The target, map and everything else stay the table's.
 
+When N AUVs do not fit round the table's area (about 90 do on the 500 m maps), or
+their encirclement ring (below) is wider than the area, `scaled_overrides` takes
+the same picture `k` times larger instead (`world.map_scale = k`, the smallest k
+that holds both; 2 for 100 AUVs, 3 for 200): the map drawn k times
+larger and every position of the file (AUVs, target, goal, dynamic obstacles)
+multiplied by k, then the AUVs placed as above on the scaled arc (radius ~205 k m,
+nudged up to k times as far to free water).
+Rocks, distances and the target's path are all k times larger; speeds, sensing and
+the formation are not. Swarms that fit at k = 1 get exactly the table's area.
+
 The encirclement must hold N AUVs. The paper's capacity
 m = floor(2 pi (r_p + r_d + beta2 d_s) / (2 r_p + beta1 d_s)) gives 8 for the
 defaults, i.e. a ring of r_h = 30 m with about 2 pi r_h / 8 = 23.6 m of arc per AUV.
@@ -34,6 +44,11 @@ ROW_STEP_M = 30.0  # distance between concentric arcs when one arc is too crowde
 MIN_CLEARANCE_M = 8.0  # an AUV starts at least this far from any obstacle cell
 NUDGE_STEP_M = 4.0  # free-water search step round a nominal position
 NUDGE_MAX_M = 24.0  # ...and its reach
+MAX_MAP_SCALE = 4  # the largest world.map_scale (a 500 m map becomes 2000 m)
+
+
+class AreaTooSmall(ValueError):
+    """The AUVs do not fit on arcs round the area's centre."""
 
 
 def table_arc(s: Scenario, chart: GridMap) -> tuple[tuple[float, float], float, float, float]:
@@ -80,9 +95,10 @@ def _free_spot(
     placed: list[tuple[float, float]],
     min_sep: float,
     avoid: tuple[float, float],
+    reach_m: float = NUDGE_MAX_M,
 ) -> tuple[float, float] | None:
     """The nearest point to (x, y) on a small grid round it in free water, clear of `placed`."""
-    offs = np.arange(-NUDGE_MAX_M, NUDGE_MAX_M + 1e-9, NUDGE_STEP_M)
+    offs = np.arange(-reach_m, reach_m + 1e-9, NUDGE_STEP_M)
     dx, dy = np.meshgrid(offs, offs)
     order = np.argsort(np.hypot(dx, dy).ravel(), kind="stable")
     cand_x, cand_y = x + dx.ravel()[order], y + dy.ravel()[order]
@@ -104,9 +120,16 @@ def _free_spot(
 
 
 def ring_positions(
-    s: Scenario, chart: GridMap, n: int, min_separation_m: float = 25.0
+    s: Scenario,
+    chart: GridMap,
+    n: int,
+    min_separation_m: float = 25.0,
+    nudge_max_m: float = NUDGE_MAX_M,
 ) -> list[tuple[float, float, float]]:
-    """(x, y, heading) of n AUVs on the scenario's arc(s), in free water, facing the centre."""
+    """(x, y, heading) of n AUVs on the scenario's arc(s), in free water, facing the centre.
+
+    Each is nudged at most `nudge_max_m` per axis off its arc to reach free water.
+    """
     if n < 1:
         raise ValueError(f"expected at least one AUV, got {n}")
     (cx, cy), r0, start, span = table_arc(s, chart)
@@ -115,7 +138,7 @@ def ring_positions(
     while True:
         radii = [r0 - ROW_STEP_M * k for k in range(rows)]
         if radii[-1] <= ROW_STEP_M:
-            raise ValueError(f"{n} AUVs do not fit round the area")
+            raise AreaTooSmall(f"{n} AUVs do not fit round the area")
         if sum(max(1, int(r * span // spacing) + 1) for r in radii) >= n:
             break
         rows += 1
@@ -127,7 +150,7 @@ def ring_positions(
         angles = [start + span / 2.0] if c == 1 else start + span * np.arange(c) / (c - 1)
         for a in angles:
             x, y = cx + r * math.cos(a), cy + r * math.sin(a)
-            spot = _free_spot(chart, x, y, placed, min_separation_m, target)
+            spot = _free_spot(chart, x, y, placed, min_separation_m, target, nudge_max_m)
             if spot is None:
                 raise ValueError(f"no free water near ({x:.0f}, {y:.0f}) for an AUV")
             placed.append(spot)
@@ -158,15 +181,50 @@ def formation_overrides(n: int, hunting: HuntingConfig, success_radius_m: float)
     }
 
 
+def area_overrides(s: Scenario, k: int) -> dict[str, Any]:
+    """Overrides drawing scenario `s` k times larger: the map and every position in it."""
+    t = s.target
+    target: dict[str, Any] = {"x": t.x * k, "y": t.y * k}
+    if t.goal_distance_m > 0:
+        target["goal_distance_m"] = t.goal_distance_m * k
+    else:
+        target["goal"] = [t.goal[0] * k, t.goal[1] * k]
+    return {
+        "world": {"map_scale": s.world.map_scale * k},
+        "target": target,
+        "auvs": [{"id": a.id, "x": a.x * k, "y": a.y * k, "heading": a.heading} for a in s.auvs],
+        "obstacles": [{**dataclasses.asdict(o), "x": o.x * k, "y": o.y * k} for o in s.obstacles],
+    }
+
+
 def scaled_overrides(path: str | Path, n: int, min_separation_m: float = 25.0) -> dict[str, Any]:
-    """Scenario overrides for `path` with n AUVs (ids 1..n), formation sized to hold them."""
+    """Scenario overrides for `path` with n AUVs (ids 1..n), formation sized to hold them.
+
+    The area grows (`area_overrides`) only when the AUVs do not fit round the table's.
+    """
     base = load_scenario(path)
     s = base.config
-    auvs = [
-        {"id": i + 1, "x": x, "y": y, "heading": h}
-        for i, (x, y, h) in enumerate(ring_positions(s, base.chart, n, min_separation_m))
-    ]
-    out: dict[str, Any] = {"auvs": auvs}
+    ring_r = (
+        formation_overrides(n, s.hunting, s.success.radius_m)
+        .get("hunting", {})
+        .get("r_h", s.hunting.r_h)
+    )
+    for k in range(1, MAX_MAP_SCALE + 1):
+        area = area_overrides(s, k) if k > 1 else {}
+        scaled = load_scenario(path, area) if area else base
+        side = min(scaled.chart.width, scaled.chart.height)
+        try:
+            if 2.0 * ring_r > side and k < MAX_MAP_SCALE:
+                raise AreaTooSmall(f"a ring of {ring_r:g} m does not fit in {side:g} m")
+            # Rocks are k times larger too: the nudge to free water reaches k times as far.
+            ring = ring_positions(scaled.config, scaled.chart, n, min_separation_m, k * NUDGE_MAX_M)
+        except AreaTooSmall:
+            if k == MAX_MAP_SCALE:
+                raise
+            continue
+        break
+    auvs = [{"id": i + 1, "x": x, "y": y, "heading": h} for i, (x, y, h) in enumerate(ring)]
+    out: dict[str, Any] = {**area, "auvs": auvs}
     out.update(formation_overrides(n, s.hunting, s.success.radius_m))
     return out
 

@@ -41,6 +41,14 @@ KNOT = 0.514444  # m/s
 @dataclass(frozen=True)
 class WorldSection:
     map: str = param("", help="map file (text grid), relative to the scenario file")
+    map_scale: int = param(
+        1,
+        min=1,
+        max=4,
+        help="draw the map file this many times larger (each cell becomes map_scale x"
+        " map_scale cells of the same size); positions are in the larger area (scaled"
+        " scenarios: the same picture with room for more AUVs)",
+    )
     dt_s: float = param(0.1, min=0.01, max=1.0, unit="s", help="world integration step")
     duration_s: float = param(
         900.0, min=1.0, unit="s", help="give up (failure) after this much simulated time"
@@ -353,7 +361,7 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     map_path = (p.parent / config.world.map).resolve()
     try:
         text = read_regular(map_path, MAX_MAP_BYTES).decode("utf-8")
-        chart = GridMap.from_text(text, source=str(map_path))
+        chart = GridMap.from_text(text, source=str(map_path)).scaled(config.world.map_scale)
     except FileNotFoundError:
         raise ConfigError(file, "world.map", f"map file not found: {map_path}") from None
     except UnreadableFile as e:
