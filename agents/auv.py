@@ -292,21 +292,6 @@ class AuvAgent:
                     guide_round=False,
                 )
             )
-        neighbours = []
-        for nid, n in sorted(self.neighbours.items()):
-            if now - n.heard > self.p.neighbour_stale_s:
-                continue
-            s = n.state
-            dt = max(0.0, now - s.t)
-            neighbours.append(
-                NeighbourTrack(
-                    nid,
-                    s.x + s.v * math.cos(s.phi) * dt,
-                    s.y + s.v * math.sin(s.phi) * dt,
-                    s.phi,
-                    s.v,
-                )
-            )
         if g is None:
             self.mode = "idle"
             return [Outbound("cmd", Command(obs.tick, 0.0, 0.0))]
@@ -319,7 +304,7 @@ class AuvAgent:
             obs.w,
             g.xy,
             obstacles,
-            neighbours,
+            self._neighbour_tracks(obs.x, obs.y, now),
             final_goal=g.final,
             goal_velocity=g.velocity,
         )
@@ -340,6 +325,39 @@ class AuvAgent:
                         bool(plan.info.trap),
                         g.xy,
                     ),
+                )
+            )
+        return out
+
+    def _neighbour_tracks(self, x: float, y: float, now: float) -> list[NeighbourTrack]:
+        """Fresh neighbours near enough to (x, y) for the planner, dead-reckoned to `now`.
+
+        The planner ignores AUVs beyond its `neighbour_range_m` of (x, y); a neighbour
+        whose last report is farther than that plus its dead-reckoned run (and a metre
+        to spare for rounding) cannot come inside it, so it is not built at all. The
+        planner sees the same AUVs as with every neighbour passed, in id order.
+        """
+        reach = self.planner.neighbour_range_m + 1.0
+        stale = self.p.neighbour_stale_s
+        near = []
+        for nid, n in self.neighbours.items():
+            if now - n.heard > stale:
+                continue
+            s = n.state
+            bound = reach + abs(s.v) * max(0.0, now - s.t)
+            if abs(s.x - x) <= bound and abs(s.y - y) <= bound:
+                near.append(nid)
+        out = []
+        for nid in sorted(near):
+            s = self.neighbours[nid].state
+            dt = max(0.0, now - s.t)
+            out.append(
+                NeighbourTrack(
+                    nid,
+                    s.x + s.v * math.cos(s.phi) * dt,
+                    s.y + s.v * math.sin(s.phi) * dt,
+                    s.phi,
+                    s.v,
                 )
             )
         return out

@@ -61,3 +61,39 @@ def test_keys_reject_bad_swarm_ids():
     with pytest.raises(ValueError):
         Keys("a/b")
     assert Keys("demo").state(3) == "auv/demo/auv/3/state"
+
+
+def test_indexed_routing_finds_what_a_scan_of_every_subscription_finds():
+    # The hub looks only at expressions whose literal prefix starts the key; a plain
+    # scan of all subscriptions with key_matches must give the same receivers.
+    import random
+
+    rnd = random.Random(5)
+    words = ["a", "b", "c", "*", "**"]
+    exprs = ["/".join(rnd.choice(words) for _ in range(rnd.randint(1, 4))) for _ in range(60)]
+    hub = MemoryHub()
+    subs = [(rnd.randint(1, 8), e) for e in exprs]
+    for node, e in subs:
+        hub.bus(node).subscribe(e, lambda k, p: None)
+    for _ in range(300):
+        key = "/".join(rnd.choice("abc") for _ in range(rnd.randint(1, 5)))
+        src = rnd.randint(1, 8)
+        plain = sorted({n for n, e in subs if n != src and key_matches(e, key)})
+        assert hub._receivers(src, key) == plain, key
+        assert len(hub._handlers(src, key)) == sum(
+            1 for n, e in subs if n == src and key_matches(e, key)
+        )
+
+
+def test_a_broadcast_is_delivered_in_receiver_order_before_what_it_triggers():
+    # One queue entry per broadcast: the order is still (time, publication, receiver).
+    hub = MemoryHub(FaultModel(1, LinkFaults()))
+    got = []
+    for node in (2, 3, 4):
+        hub.bus(node).subscribe("all", lambda k, p, n=node: got.append((n, p)))
+    hub.bus(3).subscribe("reply", lambda k, p: got.append((3, p)))
+    hub.bus(2).subscribe("all", lambda k, p: hub.bus(2).publish("reply", b"r"))
+    hub.bus(1).publish("all", b"x")
+    assert hub.pending == 3
+    assert hub.run_until(0.0) == 4
+    assert got == [(2, b"x"), (3, b"x"), (4, b"x"), (3, b"r")]

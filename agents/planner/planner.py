@@ -104,6 +104,11 @@ class Planner:
         return dict(self._counters)
 
     @property
+    def neighbour_range_m(self) -> float:
+        """R_s: the planner ignores other AUVs farther than this from its own position."""
+        return self.config.r_s_m
+
+    @property
     def steps(self) -> int:
         """Rollout steps per sample (horizon / dt)."""
         return self._core.steps

@@ -17,21 +17,49 @@ from swarm.net.bus import WORLD_ID, Handler, key_matches
 from swarm.net.faults import FaultModel
 
 
+def literal_prefix(expr: str) -> str:
+    """The segments of a key expression before its first wildcard ('a/b/*/c' -> 'a/b').
+
+    Only keys that start with these segments can match the expression.
+    """
+    head: list[str] = []
+    for part in expr.split("/"):
+        if part in ("*", "**"):
+            break
+        head.append(part)
+    return "/".join(head)
+
+
+def key_prefixes(key: str) -> list[str]:
+    """'' and every leading run of whole segments of `key` ('a/b' -> ['', 'a', 'a/b'])."""
+    parts = key.split("/")
+    return ["", *("/".join(parts[: i + 1]) for i in range(len(parts)))]
+
+
 class MemoryHub:
     """Routes publications between the nodes of one process on a virtual clock.
 
-    Routing is cached: the receivers of a key (at publication) and the handlers of a
-    (node, key) pair (at delivery) are computed once and kept until the next
-    subscription, so a swarm of N nodes does not rescan every subscription for
-    every one of its O(N^2) deliveries. Queue entries are plain tuples
-    (t, seq, dst, key, payload); seq is unique, so ties never compare further.
+    Routing is indexed and cached. Subscriptions are kept by node and by the
+    literal prefix of their expression (`literal_prefix`), so finding a key's
+    receivers looks only at expressions that can match it rather than at every
+    subscription of the swarm (a swarm of N nodes has ~N^2 distinct point-to-point
+    keys: a scan per key was O(N^3) over a run). The receivers of a (src, key) and
+    the handlers of a (node, key) are cached until the next subscription.
+
+    Queue entries are plain tuples (t, seq, dsts, key, payload), seq unique so ties
+    never compare further. One publication's deliveries that are due at the same
+    time share one entry, delivered to `dsts` in order: they were consecutive in
+    (t, seq) order anyway, so a broadcast to N nodes costs one heap push and pop,
+    not N, and the order is the same as one entry per receiver.
     """
 
     def __init__(self, faults: FaultModel | None = None) -> None:
         self.now = 0.0
         self.faults = faults
         self._subs: list[tuple[int, str, Handler]] = []
-        self._queue: list[tuple[float, int, int, str, bytes]] = []
+        self._by_node: dict[int, list[tuple[str, Handler]]] = {}
+        self._by_prefix: dict[str, list[tuple[int, str]]] = {}
+        self._queue: list[tuple[float, int, tuple[int, ...], str, bytes]] = []
         self._seq = 0
         self._match_cache: dict[tuple[str, str], bool] = {}
         self._dst_cache: dict[tuple[int, str], list[int]] = {}
@@ -43,6 +71,8 @@ class MemoryHub:
 
     def _subscribe(self, node: int, expr: str, handler: Handler) -> None:
         self._subs.append((node, expr, handler))
+        self._by_node.setdefault(node, []).append((expr, handler))
+        self._by_prefix.setdefault(literal_prefix(expr), []).append((node, expr))
         self._dst_cache.clear()
         self._handler_cache.clear()
 
@@ -58,8 +88,14 @@ class MemoryHub:
         ck = (src, key)
         dsts = self._dst_cache.get(ck)
         if dsts is None:
+            by_prefix = self._by_prefix
             dsts = self._dst_cache[ck] = sorted(
-                {node for node, expr, _ in self._subs if node != src and self._matches(expr, key)}
+                {
+                    node
+                    for prefix in key_prefixes(key)
+                    for node, expr in by_prefix.get(prefix, ())
+                    if node != src and key_matches(expr, key)
+                }
             )
         return dsts
 
@@ -69,7 +105,7 @@ class MemoryHub:
         hs = self._handler_cache.get(ck)
         if hs is None:
             hs = self._handler_cache[ck] = [
-                h for node, expr, h in self._subs if node == dst and self._matches(expr, key)
+                h for expr, h in self._by_node.get(dst, ()) if self._matches(expr, key)
             ]
         return hs
 
@@ -80,19 +116,35 @@ class MemoryHub:
             return
         self.stats["published"] += 1
         now = self.now
-        queue = self._queue
-        push = heapq.heappush
-        for dst in self._receivers(src, key):
-            if faults is None or src == WORLD_ID or dst == WORLD_ID:
-                self._seq += 1
-                push(queue, (now, self._seq, dst, key, payload))
+        dsts = self._receivers(src, key)
+        if not dsts:
+            return
+        if faults is None or src == WORLD_ID:
+            self._push(now, tuple(dsts), key, payload)
+            return
+        # (time, receiver) in the order one entry per receiver would have been queued.
+        due: list[tuple[float, int]] = []
+        for dst in dsts:
+            if dst == WORLD_ID:
+                due.append((now, dst))
                 continue
             times = faults.deliveries(src, dst, now)
             if not times:
                 self.stats["dropped_fault"] += 1
             for t in times:
-                self._seq += 1
-                push(queue, (t if t > now else now, self._seq, dst, key, payload))
+                due.append((t if t > now else now, dst))
+        i = 0
+        while i < len(due):  # runs of equal times share an entry
+            t = due[i][0]
+            j = i + 1
+            while j < len(due) and due[j][0] == t:
+                j += 1
+            self._push(t, tuple(d for _, d in due[i:j]), key, payload)
+            i = j
+
+    def _push(self, t: float, dsts: tuple[int, ...], key: str, payload: bytes) -> None:
+        self._seq += 1
+        heapq.heappush(self._queue, (t, self._seq, dsts, key, payload))
 
     def run_until(self, t: float) -> int:
         """Deliver everything due at or before t, in order; returns how many."""
@@ -102,21 +154,23 @@ class MemoryHub:
         pop = heapq.heappop
         handlers = self._handlers
         while queue and queue[0][0] <= t:
-            dt, _, dst, key, payload = pop(queue)
+            dt, _, dsts, key, payload = pop(queue)
             self.now = dt
-            if faults is not None and not faults.is_up(dst):
-                self.stats["dropped_dst_down"] += 1
-                continue
-            for handler in handlers(dst, key):
-                handler(key, payload)
-            n += 1
+            for dst in dsts:
+                if faults is not None and not faults.is_up(dst):
+                    self.stats["dropped_dst_down"] += 1
+                    continue
+                for handler in handlers(dst, key):
+                    handler(key, payload)
+                n += 1
         self.now = max(self.now, t)
         self.stats["delivered"] += n
         return n
 
     @property
     def pending(self) -> int:
-        return len(self._queue)
+        """Deliveries queued and not yet made."""
+        return sum(len(e[2]) for e in self._queue)
 
 
 class MemoryBus:
