@@ -22,7 +22,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "what",
         choices=["planner", "live", "sim", "prediction"],
         help="planner: DWA cycle, SAGRRT and DAGRRT times; live: failover, latency and CPU of "
-        "a live swarm; sim: in-process real-time factor of each scenario and of 5-50 AUVs; "
+        "a live swarm; sim: in-process real-time factor of each scenario and of 5-200 AUVs, "
+        "and the cost per AUV-step against N (written with a plot to --out); "
         "prediction: offline RMSE of the target predictor (polynomial vs constant velocity) "
         "on synthetic paths, per look-ahead time",
     )
@@ -34,9 +35,15 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     b.add_argument(
         "--auvs",
-        default="5,10,20,50",
+        default="5,10,20,50,100,200",
         metavar="N,N,...",
-        help="sim: swarm sizes of the scaled table-1 scenario (default 5,10,20,50)",
+        help="sim: swarm sizes of the scaled table-1 scenario (default 5,10,20,50,100,200)",
+    )
+    b.add_argument(
+        "--out",
+        default="out/bench-sim",
+        metavar="DIR",
+        help="sim: directory for bench_sim.json and sim_scale.png (default out/bench-sim)",
     )
     b.add_argument(
         "--until",
@@ -78,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result) if args.json else format_planner_bench(result))
         return 0
     if args.what == "sim":
-        from swarm.lab.bench_sim import format_sim_bench, run_sim_bench
+        from swarm.lab.bench_sim import format_sim_bench, run_sim_bench, write_sim_bench
 
         try:
             auvs = [int(a) for a in args.auvs.split(",") if a.strip()]
@@ -93,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
             progress=not args.json and sys.stderr.isatty(),
             authenticate=args.auth,
         )
+        files = write_sim_bench(result, args.out)
         print(json.dumps(result) if args.json else format_sim_bench(result))
+        print("wrote " + ", ".join(str(f) for f in files), file=sys.stderr)
         return 0
     if args.what == "live":
         from swarm.lab.bench_live import format_live_bench, run_live_bench
