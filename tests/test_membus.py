@@ -97,3 +97,27 @@ def test_a_broadcast_is_delivered_in_receiver_order_before_what_it_triggers():
     assert hub.pending == 3
     assert hub.run_until(0.0) == 4
     assert got == [(2, b"x"), (3, b"x"), (4, b"x"), (3, b"r")]
+
+
+def test_common_delay_is_offered_only_when_every_link_delivers_once_after_it():
+    # The hub skips `deliveries` per receiver when the fault model has a common delay;
+    # that is right only if deliveries would give [now + delay] and draw nothing.
+    simple = FaultModel(3, LinkFaults(latency_s=0.25))
+    assert simple.common_delay() == 0.25
+    before = simple._u()
+    again = FaultModel(3, LinkFaults(latency_s=0.25))
+    assert all(again.deliveries(s, d, 1.0) == [1.25] for s in (1, 2) for d in (3, 4))
+    assert again._u() == before  # no random number was drawn
+    for lf in (LinkFaults(loss=0.1), LinkFaults(jitter_s=0.1), LinkFaults(duplicate=0.1)):
+        assert FaultModel(3, lf).common_delay() is None
+    f = FaultModel(3, LinkFaults())
+    f.crash(2)
+    assert f.common_delay() is None
+    f.restart(2)
+    f.partition([[1], [2]])
+    assert f.common_delay() is None
+    f.heal()
+    f.set_link(1, 2, LinkFaults(latency_s=1.0))
+    assert f.common_delay() is None
+    f.clear_links()
+    assert f.common_delay() == 0.0

@@ -193,6 +193,8 @@ class AuvHost:
         self.send(self.agent.on_peer_lost(peer, self.clock()))
 
     def send(self, outs: list[Outbound]) -> None:
+        if not outs and self.persist is None:
+            return  # most deliveries (a neighbour's state) answer nothing
         changed = self.persist is not None and self.agent.raft.hard_stamp != self._persisted
         if changed and not self._persist():
             outs = [o for o in outs if o.channel != "raft"]

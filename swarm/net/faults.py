@@ -155,6 +155,20 @@ class FaultModel:
         return frozenset(self._down)
 
     # --- the question a bus asks ----------------------------------------------------
+    def common_delay(self) -> float | None:
+        """The delay of every message on every link, when the network is that simple.
+
+        Not None only with no crash, no partition, no per-link setting and a default
+        that neither loses, duplicates, jitters nor reorders: then `deliveries` is
+        [now + delay] for any pair and draws no random number, so a bus may skip it.
+        """
+        if self._down or self._group or self._links:
+            return None
+        f = self._default
+        if f.loss > 0.0 or f.duplicate > 0.0 or f.jitter_s > 0.0 or f.reorder > 0.0:
+            return None
+        return f.latency_s
+
     def deliveries(self, src: int, dst: int, now: float) -> list[float]:
         """Delivery times of one message src -> dst sent at `now`: [] dropped, 2 = duplicated."""
         down = self._down

@@ -119,8 +119,10 @@ class MemoryHub:
         dsts = self._receivers(src, key)
         if not dsts:
             return
-        if faults is None or src == WORLD_ID:
-            self._push(now, tuple(dsts), key, payload)
+        delay = 0.0 if faults is None or src == WORLD_ID else faults.common_delay()
+        if delay is not None and (delay == 0.0 or WORLD_ID not in dsts):
+            t = now + delay
+            self._push(t if t > now else now, tuple(dsts), key, payload)
             return
         # (time, receiver) in the order one entry per receiver would have been queued.
         due: list[tuple[float, int]] = []
