@@ -8,10 +8,10 @@ concentric arcs, 30 m further in each, once one arc cannot keep them
 centre. The target, map and everything else stay the table's.
 
 When N AUVs do not fit round the table's area (about 90 do on the 500 m maps), or
-their encirclement ring (below) is wider than the area, `scaled_overrides` takes
-the same picture `k` times larger instead (`world.map_scale = k`, the smallest k
-that holds both; 2 for 100 AUVs, 3 for 200): the map drawn k times
-larger and every position of the file (AUVs, target, goal, dynamic obstacles)
+their encirclement ring (below) is wider than the area (past 66 AUVs on them),
+`scaled_overrides` takes the same picture k times larger instead (`world.map_scale
+= k`, the smallest k that holds both; 2 for 100 AUVs, 3 for 200): the map drawn k
+times larger and every position of the file (AUVs, target, goal, dynamic obstacles)
 multiplied by k, then the AUVs placed as above on the scaled arc (radius ~205 k m,
 nudged up to k times as far to free water).
 Rocks, distances and the target's path are all k times larger; speeds, sensing and
@@ -212,10 +212,9 @@ def scaled_overrides(path: str | Path, n: int, min_separation_m: float = 25.0) -
     for k in range(1, MAX_MAP_SCALE + 1):
         area = area_overrides(s, k) if k > 1 else {}
         scaled = load_scenario(path, area) if area else base
-        side = min(scaled.chart.width, scaled.chart.height)
+        if 2.0 * ring_r > min(scaled.chart.width, scaled.chart.height) and k < MAX_MAP_SCALE:
+            continue  # the encirclement ring would not fit in the area
         try:
-            if 2.0 * ring_r > side and k < MAX_MAP_SCALE:
-                raise AreaTooSmall(f"a ring of {ring_r:g} m does not fit in {side:g} m")
             # Rocks are k times larger too: the nudge to free water reaches k times as far.
             ring = ring_positions(scaled.config, scaled.chart, n, min_separation_m, k * NUDGE_MAX_M)
         except AreaTooSmall:
