@@ -30,6 +30,9 @@ from world.kinematics import VehicleLimits
 Array = NDArray[np.float64]
 Clearance = Callable[[Array, Array], Array]
 
+# Reach times evaluated per block of track points (AUVs x points x slots): ~8 MB.
+REACH_BLOCK = 1 << 20
+
 
 @dataclass(frozen=True)
 class Ring:
@@ -119,36 +122,49 @@ def _earliest_for(
     clearance: Clearance | None,
     slot_clearance_m: float,
 ) -> tuple[Ring | None, int | None]:
-    """Earliest ring with exactly these AUVs; else (None, index of the most hopeless AUV)."""
+    """Earliest ring with exactly these AUVs; else (None, index of the most hopeless AUV).
+
+    Reach times are computed only for usable track points, a block of them at a time
+    in track order, and the search stops at the first block with a ring: with N AUVs
+    a block is N x points x N times, and a ring found early needs no later block.
+    Every value is what one array over all points gives (each is elementwise).
+    """
     m = states.shape[0]
     slack = track_ts - now - margin_s  # (K,)
     ang = heads[:, None] + 2.0 * np.pi * np.arange(m)[None, :] / m  # (K, m)
     qx = px[:, None] + r_h * np.cos(ang)
     qy = py[:, None] + r_h * np.sin(ang)
-    reach = reach_times(states, qx.ravel(), qy.ravel(), limits).reshape(m, -1, m)  # (n, K, m)
-    allowed = reach <= slack[None, :, None]
     usable = slack >= 0.0
     if clearance is not None and slot_clearance_m > 0.0:
         usable &= (clearance(qx, qy) >= slot_clearance_m).all(axis=1)
-    # Hall's condition for single vertices: a cheap filter before the matching.
-    candidates = usable & allowed.any(axis=2).all(axis=0) & allowed.any(axis=0).all(axis=1)
-    for k in np.flatnonzero(candidates):
-        if _matching_exists(allowed[:, k, :]):
-            pts = potential_points((float(px[k]), float(py[k])), float(heads[k]), r_h, m)
-            return (
-                Ring(
-                    int(k),
-                    (float(px[k]), float(py[k])),
-                    float(heads[k]),
-                    pts,
-                    tuple(range(m)),
-                    reach[:, k, :],
-                    float(slack[k]),
-                ),
-                None,
-            )
-    if not usable.any():
+    ks = np.flatnonzero(usable)
+    if not ks.size:
         return None, None
+    block = max(1, REACH_BLOCK // (m * m))
+    lateness = np.full(m, np.inf)  # per AUV, its best lateness over usable points so far
+    for start in range(0, ks.size, block):
+        kb = ks[start : start + block]
+        reach = reach_times(states, qx[kb].ravel(), qy[kb].ravel(), limits).reshape(m, -1, m)
+        allowed = reach <= slack[kb][None, :, None]
+        # Hall's condition for single vertices: a cheap filter before the matching.
+        candidates = allowed.any(axis=2).all(axis=0) & allowed.any(axis=0).all(axis=1)
+        for j in np.flatnonzero(candidates):
+            if _matching_exists(allowed[:, j, :]):
+                k = int(kb[j])
+                pts = potential_points((float(px[k]), float(py[k])), float(heads[k]), r_h, m)
+                return (
+                    Ring(
+                        k,
+                        (float(px[k]), float(py[k])),
+                        float(heads[k]),
+                        pts,
+                        tuple(range(m)),
+                        reach[:, j, :],
+                        float(slack[k]),
+                    ),
+                    None,
+                )
+        late = (reach - slack[kb][None, :, None]).min(axis=2).min(axis=1)
+        lateness = np.minimum(lateness, late)
     # The most hopeless AUV: the one whose best lateness over usable points is worst.
-    lateness = (reach - slack[None, :, None]).min(axis=2)[:, usable].min(axis=1)
     return None, int(np.argmax(lateness))
