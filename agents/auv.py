@@ -138,6 +138,7 @@ class AuvAgent:
             clearance=chart.clearance_at,
         )
         self.obs: Observation | None = None
+        self._members = frozenset(params.members)  # a set: checked on every state heard
         self.neighbours: dict[int, _Neighbour] = {}
         self.track = TargetTrack(params.track_window_s)
         self._contact: tuple[float, float, float, float, float] | None = None
@@ -166,7 +167,7 @@ class AuvAgent:
         if sender == self.id:
             return []
         if isinstance(msg, AuvState):
-            if sender in self.p.members:
+            if sender in self._members:
                 self.neighbours[sender] = _Neighbour(msg, now)
                 if msg.target is not None:  # a neighbour's own sonar contact of the target
                     t, x, y, _, _ = msg.target

@@ -130,7 +130,8 @@ class RaftNode:
             raise ValueError(f"node {node_id} is not among the members {members}")
         self._id = node_id
         self._members = members
-        self._peers = tuple(m for m in members if m != node_id)
+        self._peers = tuple(m for m in members if m != node_id)  # in order, to send to
+        self._peer_set = frozenset(self._peers)  # to check a sender against
         self._quorum = len(members) // 2 + 1
         self._cfg = config if config is not None else ConsensusConfig()
         # Mix the node id in: hosts often hand every node the scenario's seed.
@@ -196,7 +197,7 @@ class RaftNode:
         if not self._ready(now):
             return []
         handler = self._handlers.get(type(msg))
-        if handler is None or msg.sender == self._id or msg.sender not in self._peers:
+        if handler is None or msg.sender == self._id or msg.sender not in self._peer_set:
             return []
         problem = _invalid(msg)
         if problem is not None:
