@@ -189,18 +189,22 @@ def write_sim_bench(r: dict[str, Any], out_dir: str | Path) -> list[Path]:
         m = r["machine"]
         panels = [
             Panel(
-                "AUVs",
+                "AUVs (log scale)",
                 "CPU us per AUV per world step",
                 [Series("table1 scaled, proposed", n, cost)],
                 title="cost per AUV-step (flat = linear in N)",
+                ylim=(0.0, 1.15 * max(cost)),
                 xticks=n,
+                xscale="log",
             ),
             Panel(
-                "AUVs",
-                "x real time (wall)",
+                "AUVs (log scale)",
+                "x real time (wall, log scale)",
                 [Series("table1 scaled, proposed", n, [row["realtime_factor"] for row in rows])],
                 title="real-time factor",
                 xticks=n,
+                xscale="log",
+                yscale="log",
             ),
         ]
         title = (

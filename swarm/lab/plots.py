@@ -223,6 +223,8 @@ class Panel:
     title: str = ""
     ylim: tuple[float, float] | None = None
     xticks: Sequence[float] | None = None
+    xscale: str = "linear"  # or "log" (matplotlib's names)
+    yscale: str = "linear"
 
 
 def plot_panels(panels: Sequence[Panel], path: str | Path, title: str, ncols: int = 2) -> Path:
@@ -248,10 +250,13 @@ def plot_panels(panels: Sequence[Panel], path: str | Path, title: str, ncols: in
                 ax.plot(x, y, "o-", color=s.colour, lw=1.4, label=s.label)
         ax.set_xlabel(p.xlabel)
         ax.set_ylabel(p.ylabel)
+        ax.set_xscale(p.xscale)
+        ax.set_yscale(p.yscale)
         if p.ylim is not None:
             ax.set_ylim(*p.ylim)
         if p.xticks is not None:
-            ax.set_xticks(list(p.xticks))
+            ax.set_xticks(list(p.xticks), [f"{t:g}" for t in p.xticks])
+            ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
         if p.title:
             ax.set_title(p.title, fontsize=10)
         ax.grid(alpha=0.3)
