@@ -138,6 +138,7 @@ class AuvAgent:
             clearance=chart.clearance_at,
         )
         self.obs: Observation | None = None
+        self._members = frozenset(params.members)  # a set: checked on every state heard
         self.neighbours: dict[int, _Neighbour] = {}
         self.track = TargetTrack(params.track_window_s)
         self._contact: tuple[float, float, float, float, float] | None = None
@@ -166,7 +167,7 @@ class AuvAgent:
         if sender == self.id:
             return []
         if isinstance(msg, AuvState):
-            if sender in self.p.members:
+            if sender in self._members:
                 self.neighbours[sender] = _Neighbour(msg, now)
                 if msg.target is not None:  # a neighbour's own sonar contact of the target
                     t, x, y, _, _ = msg.target
@@ -292,21 +293,6 @@ class AuvAgent:
                     guide_round=False,
                 )
             )
-        neighbours = []
-        for nid, n in sorted(self.neighbours.items()):
-            if now - n.heard > self.p.neighbour_stale_s:
-                continue
-            s = n.state
-            dt = max(0.0, now - s.t)
-            neighbours.append(
-                NeighbourTrack(
-                    nid,
-                    s.x + s.v * math.cos(s.phi) * dt,
-                    s.y + s.v * math.sin(s.phi) * dt,
-                    s.phi,
-                    s.v,
-                )
-            )
         if g is None:
             self.mode = "idle"
             return [Outbound("cmd", Command(obs.tick, 0.0, 0.0))]
@@ -319,7 +305,7 @@ class AuvAgent:
             obs.w,
             g.xy,
             obstacles,
-            neighbours,
+            self._neighbour_tracks(obs.x, obs.y, now),
             final_goal=g.final,
             goal_velocity=g.velocity,
         )
@@ -340,6 +326,39 @@ class AuvAgent:
                         bool(plan.info.trap),
                         g.xy,
                     ),
+                )
+            )
+        return out
+
+    def _neighbour_tracks(self, x: float, y: float, now: float) -> list[NeighbourTrack]:
+        """Fresh neighbours near enough to (x, y) for the planner, dead-reckoned to `now`.
+
+        The planner ignores AUVs beyond its `neighbour_range_m` of (x, y); a neighbour
+        whose last report is farther than that plus its dead-reckoned run (and a metre
+        to spare for rounding) cannot come inside it, so it is not built at all. The
+        planner sees the same AUVs as with every neighbour passed, in id order.
+        """
+        reach = self.planner.neighbour_range_m + 1.0
+        stale = self.p.neighbour_stale_s
+        near = []
+        for nid, n in self.neighbours.items():
+            if now - n.heard > stale:
+                continue
+            s = n.state
+            bound = reach + abs(s.v) * max(0.0, now - s.t)
+            if abs(s.x - x) <= bound and abs(s.y - y) <= bound:
+                near.append(nid)
+        out = []
+        for nid in sorted(near):
+            s = self.neighbours[nid].state
+            dt = max(0.0, now - s.t)
+            out.append(
+                NeighbourTrack(
+                    nid,
+                    s.x + s.v * math.cos(s.phi) * dt,
+                    s.y + s.v * math.sin(s.phi) * dt,
+                    s.phi,
+                    s.v,
                 )
             )
         return out
