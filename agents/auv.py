@@ -198,6 +198,10 @@ class AuvAgent:
             out.extend(self._lead(now))
         return out
 
+    def on_peer_joined(self, peer: int, now: float) -> None:
+        """The transport saw a peer's liveliness token appear (its process started)."""
+        self.raft.peer_joined(peer, now)
+
     def on_peer_lost(self, peer: int, now: float) -> list[Outbound]:
         """The transport saw a peer's liveliness token vanish."""
         self.neighbours.pop(peer, None)

@@ -371,8 +371,9 @@ def test_peer_lost_hint_polls_in_rank_order() -> None:
     assert m.next_deadline == pytest.approx(0.2 + 3 * step)
 
 
-def test_leader_reports_its_slowest_smoothed_round_trip() -> None:
-    """Acks echo the heartbeat's send time; the next heartbeat carries the slowest follower."""
+def test_leader_reports_the_round_trip_of_a_majority() -> None:
+    """Acks echo the heartbeat's send time; the next heartbeat carries the smoothed round trip
+    within which a majority answers (with two followers heard, the slower of them)."""
     lead = RaftNode(1, IDS, CFG, seed=1)
     make_leader(lead)
     t = CFG.election_timeout_max_s
@@ -389,6 +390,33 @@ def test_leader_reports_its_slowest_smoothed_round_trip() -> None:
     lead.receive(HeartbeatAck(lead.term, 2, True, 1, late - 0.001), late)
     (hb,) = lead.propose(task(3), late)
     assert hb.msg.round_trip_s == pytest.approx(0.01 + (0.001 - 0.01) / 8)
+
+
+def test_one_slow_follower_does_not_stretch_the_reported_round_trip() -> None:
+    """A follower busy starting up (slow acks) is outside the majority's round trip."""
+    lead = RaftNode(1, IDS, CFG, seed=1)
+    make_leader(lead)
+    t = CFG.election_timeout_max_s
+    for p, rtt in ((2, 0.002), (3, 0.003), (4, 0.004), (5, 0.050)):
+        lead.receive(HeartbeatAck(lead.term, p, True, 1, t), t + rtt)
+    (hb,) = lead.propose(task(1), t + 0.05)
+    assert hb.msg.round_trip_s == pytest.approx(0.003)  # 2 of 4 followers: the quorum of 5
+
+
+def test_hint_ranks_skip_a_peer_that_just_restarted() -> None:
+    """A restarted peer cannot poll during its restart bar: the ranks do not wait for it."""
+    step = CFG.peer_lost_rank_step_s
+    m = follower_of(leader=2, term=3, node_id=4)  # ranks among (1, 3, 4, 5): 2
+    m.peer_joined(1, 0.1)
+    m.peer_joined(9, 0.1)  # not a member: ignored
+    m.peer_lost(2, 0.2)
+    assert m.next_deadline == pytest.approx(0.2 + 1 * step)
+    later = follower_of(leader=2, term=3, node_id=4)
+    later.peer_joined(1, 0.1)
+    t = 0.1 + CFG.election_timeout_max_s  # long enough ago: counted again
+    later.receive(Heartbeat(3, 2, 2, 3, 1, task(0)), t - 0.05)
+    later.peer_lost(2, t)
+    assert later.next_deadline == pytest.approx(t + 2 * step)
 
 
 def test_hint_ranks_and_confirm_grow_with_the_reported_round_trip() -> None:

@@ -18,7 +18,8 @@ heartbeat, which is no earlier than it was sent, so the leader's own lease
 any voter of that majority can help elect someone else.
 
 Round trips. The same echo gives the leader each follower's round trip; it
-sends the slowest recent one (`round_trip_s`) in every heartbeat, so that when
+sends the one within which a majority answers (`round_trip_s`) in every
+heartbeat, so that when
 its liveliness token vanishes the followers space their ranked polls by a
 round trip of the links they actually have (see `RaftNode.peer_lost`).
 """
@@ -98,7 +99,7 @@ class Heartbeat:
     task_version: int
     task: TaskState | None
     sent_at: float = 0.0  # the leader's clock when sent; echoed by the ack (leases)
-    round_trip_s: float = 0.0  # the slowest recent leader-follower round trip (hint ranks)
+    round_trip_s: float = 0.0  # round trip within which a majority answers (hint ranks)
 
 
 @dataclass(frozen=True, slots=True)

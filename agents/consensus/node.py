@@ -157,6 +157,7 @@ class RaftNode:
         self._now = 0.0
         self.elections_started = 0  # terms this node opened as a candidate
         self.rejected: Counter[str] = Counter()  # invalid messages dropped, by reason
+        self._joined_at: dict[int, float] = {}  # when each peer's token last appeared
         self._reset_volatile()
         # Time after the first call during which (pre)votes are refused (see module doc).
         if lost_state:
@@ -233,7 +234,9 @@ class RaftNode:
         cfg = self._cfg
         rtt = self._path_rtt
         self._hint_confirm_s = cfg.peer_lost_confirm_s + rtt
-        rank = sum(1 for m in self._members if m < self._id and m != peer_id)
+        rank = sum(
+            1 for m in self._members if m < self._id and m != peer_id and not self._rejoined(m, now)
+        )
         delay = rank * (cfg.peer_lost_rank_step_s + rtt)
         if cfg.peer_lost_delay_max_s > 0.0:
             delay += self._rand() * cfg.peer_lost_delay_max_s
@@ -243,6 +246,21 @@ class RaftNode:
         held, self._held_polls = self._held_polls, {}
         out = [e for m in held.values() for e in self._on_prevote_request(m, now)]
         return out + self.tick(now)
+
+    def peer_joined(self, peer_id: int, now: float) -> None:
+        """The transport saw `peer_id`'s liveliness token appear: a process (re)started.
+
+        A restarted node may not poll until its restart bar ends (up to
+        election_timeout_max_s), so for that long the hint ranks leave it out
+        instead of waiting a rank step for a poll that cannot come. A hint too:
+        a wrong one costs a rank step of liveness, never safety.
+        """
+        if peer_id in self._peers:
+            self._joined_at[peer_id] = now
+
+    def _rejoined(self, peer_id: int, now: float) -> bool:
+        t = self._joined_at.get(peer_id)
+        return t is not None and now - t < self._cfg.election_timeout_max_s
 
     def propose(self, task: TaskState, now: float) -> list[Envelope]:
         """Leader only: replace the task state (new version) and broadcast it at once."""
@@ -539,16 +557,19 @@ class RaftNode:
             self._task_version,
             self._task,
             self._now,
-            self._slowest_round_trip(),
+            self._majority_round_trip(),
         )
         return Envelope(None, hb)
 
-    def _slowest_round_trip(self) -> float:
-        """The largest smoothed round trip among followers that acked within the lease window."""
+    def _majority_round_trip(self) -> float:
+        """The smoothed round trip within which a majority answers (the quorum-th fastest
+        follower that acked within the lease window); 0 before a majority has acked."""
         window = self._cfg.election_timeout_min_s
         last = self._last_ack
         now = self._now
-        return max((r for j, r in self._rtt.items() if now - last[j] < window), default=0.0)
+        rtts = sorted(r for j, r in self._rtt.items() if now - last[j] < window)
+        k = self._quorum - 2  # the leader counts itself
+        return rtts[k] if 0 <= k < len(rtts) else (rtts[-1] if rtts else 0.0)
 
     # --- helpers --------------------------------------------------------------------
     def _quorum_acked(self, now: float) -> bool:

@@ -199,6 +199,7 @@ class AuvNode:
         self.bus.subscribe(self.keys.control("fail"), self._on_fail)
         self.bus.subscribe(result_key(self.keys), self._on_result)
         self.bus.on_peer_lost = self._on_peer_lost
+        self.bus.on_peer_up = self._on_peer_up
         self.bus.after_dispatch = self._check_view
 
     # --- the persisted Raft state ------------------------------------------------------
@@ -274,6 +275,11 @@ class AuvNode:
     def _on_peer_lost(self, peer: int) -> None:
         if self.host is not None and peer != WORLD_ID:
             self.host.on_peer_lost(peer)
+
+    def _on_peer_up(self, peer: int) -> None:
+        # Before the agent starts, tokens seen are of processes already running: no news.
+        if self.host is not None and peer != WORLD_ID:
+            self.host.on_peer_joined(peer)
 
     def _on_netem(self, key: str, payload: bytes) -> None:
         r = self.codec.decode(payload)

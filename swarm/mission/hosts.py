@@ -189,6 +189,9 @@ class AuvHost:
     def on_timer(self) -> None:
         self.send(self.agent.on_timer(self.clock()))
 
+    def on_peer_joined(self, peer: int) -> None:
+        self.agent.on_peer_joined(peer, self.clock())
+
     def on_peer_lost(self, peer: int) -> None:
         self.send(self.agent.on_peer_lost(peer, self.clock()))
 

@@ -21,7 +21,8 @@ invariants catch it; it is kept to show that they do.
 A crash is reported to the other nodes as a lost liveliness token
 (`RaftNode.peer_lost`) after the link's delay, as Zenoh does when a process
 dies: never lost to the injected message loss (`FaultModel.transport_delivery`),
-but not across a partition; partitions are left to the election timers.
+but not across a partition; partitions are left to the election timers. A
+restart is reported the same way as a token appearing (`RaftNode.peer_joined`).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from swarm.lab.chaos.invariants import Invariants
 from swarm.lab.chaos.schedules import ChaosConfig, ChaosSchedule, heal_bound
 from swarm.net.faults import FaultEvent, FaultModel, FaultSchedule
 
-_DELIVER, _TICK, _FAULT, _PROPOSE, _HINT, _RESTART, _HEAL, _HEAL_CHECK, _END = range(9)
+_DELIVER, _TICK, _FAULT, _PROPOSE, _HINT, _RESTART, _HEAL, _HEAL_CHECK, _END, _JOIN = range(10)
 
 
 @dataclass
@@ -131,6 +132,11 @@ def simulate(
         else:
             nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=old.hard_state)
         inv.restarted(i)
+        if cfg.liveliness_hints:
+            for j in peers[i]:
+                td = model.transport_delivery(i, j, now)
+                if td is not None:
+                    push(heap, (td, next(seq), _JOIN, j, i))
         # The new process starts its clock now: its first call arms its timers from now
         # (a node never called reports a deadline of 0.0, which would run time backwards).
         send(i, nodes[i].tick(now))
@@ -188,6 +194,10 @@ def simulate(
             if n.up:
                 send(a, n.peer_lost(b, now))
                 observe(a)
+        elif kind == _JOIN:
+            n = nodes[a]
+            if n.up:
+                n.peer_joined(b, now)
         elif kind == _FAULT:
             ev: FaultEvent = b
             if ev.action == "crash":
