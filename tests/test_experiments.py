@@ -113,7 +113,7 @@ def test_campaign_writes_report_runs_and_figures(campaign: Path) -> None:
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name
         assert f"]({name})" in (campaign / "report.md").read_text()
     lines = load_lines(campaign)
-    want = {"paper", "loss", "latency", "scale", "assignment", "ablation"}
+    want = {"paper", "loss", "latency", "scale", "assignment", "ablation", "targets"}
     assert {x["experiment"] for x in lines} == want
     for x in lines:
         for key in ("experiment", "scenario", "method", "seed", "param", "success"):
@@ -146,6 +146,8 @@ def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
             key = ("scale", str(p["auvs"]))
         elif x["experiment"] == "assignment":
             key = ("assignment", x["scenario_file"], p["assignment"])
+        elif x["experiment"] == "targets":
+            key = ("targets", x["scenario_file"], p["behaviour"], x["method"])
         else:
             key = ("ablation", x["scenario_file"], p["variant"])
         by[key].append(x)
@@ -168,11 +170,14 @@ def test_report_numbers_agree_with_json_lines(campaign: Path) -> None:
                 check_cells(cells[2:7], by[("assignment", cells[0], cells[1])])
             elif heading.startswith("Ablation"):
                 check_cells(cells[2:7], by[("ablation", cells[0], cells[1])])
+            elif heading.endswith("(targets)"):
+                check_cells(cells[3:8], by[("targets", cells[0], cells[1], cells[2])])
             else:
                 continue
             checked += 1
     # 3 methods + (2 loss + 2 latency) + 2 sizes + 2 assignments + the ablation's variants
-    assert checked == 11 + len(variants())
+    # + table1 under 5 target behaviours x 2 methods
+    assert checked == 11 + len(variants()) + 10
 
 
 @pytest.mark.slow  # runs a whole (quick) campaign in worker processes

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from typing import Any
@@ -64,6 +65,10 @@ def watch(swarm: str | None, listen_s: float, period: float, as_json: bool) -> i
 
     tty = sys.stdout.isatty() and not as_json
     shown = 0
+    # Ctrl-C, `kill -INT` or SIGTERM stop it, also when started where SIGINT is ignored
+    # (a background job of a non-interactive shell inherits SIG_IGN).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         while True:
             s = fetch(swarm, listen_s)
