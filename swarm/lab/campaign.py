@@ -53,7 +53,7 @@ from swarm.lab.jobs import (
     run_key,
     run_record,
 )
-from swarm.lab.pool import Stopped, WorkerDied, run_jobs, stop_on_signals
+from swarm.lab.pool import Stopped, run_jobs, stop_on_signals
 from swarm.lab.progress import ProgressBar
 from swarm.lab.report import REPORT_FILE, write_outputs
 from swarm.lab.run_log import RunLog, read_runs, rewrite_runs
@@ -224,8 +224,6 @@ def run_campaign(
             f"stopped by {signal.Signals(e.signum).name}: {_kept(done, len(jobs), out)}",
             128 + e.signum,
         ) from None
-    except WorkerDied as e:
-        raise CampaignStopped(f"{e}: {_kept(done, len(jobs), out)}", 1) from None
     finally:
         if bar:
             bar.close()

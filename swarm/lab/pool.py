@@ -7,7 +7,8 @@ for whatever reason, the parent terminates (then kills) every worker it
 started, so no pool process outlives it; a parent killed outright (SIGKILL)
 cannot, so each worker also leaves by itself once its parent is gone. Each finished job is handed to
 `on_done` in the parent as it completes, so its caller can make it durable
-before the next one.
+before the next one. A worker that dies (OOM killer, `kill -9`) costs the
+campaign only the job that killed it (see `run_jobs`).
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ class Stopped(BaseException):
 
 
 class WorkerDied(RuntimeError):
-    """A worker process ended without answering (killed, out of memory)."""
+    """A worker process ended without answering (killed, out of memory): the error a job
+    that kills its worker comes back with."""
 
 
 def _worker_init(parent: int) -> None:
@@ -95,6 +97,10 @@ def _stop_workers(workers: list[multiprocessing.process.BaseProcess]) -> None:
             p.join()
 
 
+MAX_BREAKS = 2  # pools a job may be pending in when they break before it runs alone
+SOLO_TRIES = 2  # alone, a job whose worker dies this many times is the one that kills it
+
+
 def run_jobs(
     jobs: Iterable[Job],
     workers: int,
@@ -102,14 +108,44 @@ def run_jobs(
 ) -> None:
     """Run each job once on `workers` processes (in this process if workers <= 1).
 
-    A job that raises comes back as a failed `RunOutput`; `Stopped` and
-    `WorkerDied` end the whole run, after every worker has been stopped.
+    A job that raises comes back as a failed `RunOutput`. A worker that dies
+    (killed, out of memory) breaks its pool, and every job not yet finished
+    with it: those go to a fresh pool. The dead worker's job is not known,
+    so a job pending in `MAX_BREAKS` broken pools then runs alone in a pool of
+    one; if its worker dies there `SOLO_TRIES` times it is the one that kills
+    it (a worker killed from outside once does not fail it): it comes back as
+    a failed output (`WorkerDied` as its error), which `--resume` retries, and
+    the rest go on.
+    `Stopped` ends the whole run, after every worker has been stopped.
     """
     todo = list(dict.fromkeys(jobs))
     if workers <= 1:
         for job in todo:
             on_done(job, run_job_safe(job))
         return
+    breaks: dict[Job, int] = {}
+    while todo:
+        alone = [j for j in todo if breaks.get(j, 0) >= MAX_BREAKS]
+        if alone:
+            job = alone[0]
+            if all(_run_pool([job], 1, on_done) for _ in range(SOLO_TRIES)):
+                on_done(job, _died(job))
+            todo.remove(job)
+            continue
+        todo = _run_pool(todo, workers, on_done)
+        for job in todo:
+            breaks[job] = breaks.get(job, 0) + 1
+
+
+def _died(job: Job) -> RunOutput:
+    why = WorkerDied(f"its worker process died (killed, or out of memory?) running {job}")
+    return RunOutput({}, None, {"type": "WorkerDied", "message": str(why)})
+
+
+def _run_pool(
+    todo: list[Job], workers: int, on_done: Callable[[Job, RunOutput], None]
+) -> list[Job]:
+    """Run `todo` on a fresh pool; the jobs left unfinished if a worker died ([] if none)."""
     before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(
         max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),)
@@ -119,16 +155,24 @@ def run_jobs(
         pending: dict[Future[RunOutput], Job] = {pool.submit(run_job_safe, j): j for j in todo}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            broken = False
             for fut in finished:
-                job = pending.pop(fut)
                 try:
                     out = fut.result()
-                except BrokenProcessPool as e:
-                    raise WorkerDied(
-                        f"a worker process died (killed, or out of memory?) running {job}"
-                    ) from e
-                on_done(job, out)
+                except BrokenProcessPool:
+                    broken = True
+                    continue
+                on_done(pending.pop(fut), out)
+            if broken:  # the others are lost with the pool, but for any already answered
+                left = []
+                for fut, job in pending.items():
+                    if fut.done() and not fut.cancelled() and fut.exception() is None:
+                        on_done(job, fut.result())
+                    else:
+                        left.append(job)
+                return left
         clean = True
+        return []
     finally:
         with _signals_blocked():
             if not clean:
