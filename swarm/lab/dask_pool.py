@@ -65,7 +65,16 @@ def run_jobs_dask(
         # pure=False: equal jobs are deduplicated above; each submission must run.
         futures = {client.submit(run_job_safe, job, pure=False): job for job in todo}
         for fut in dd.as_completed(list(futures)):
-            on_done(futures[fut], fut.result())
+            try:
+                out = fut.result()
+            except Exception as e:  # noqa: BLE001 - the cluster's error (KilledWorker, ...)
+                # run_job_safe returns a run's own errors; this one is the cluster's: Dask
+                # has already rerun the task on other workers (distributed's
+                # allowed-failures) and they kept dying. Dask counts every task assigned
+                # to a dying worker, so a task queued behind a killer can end here too:
+                # a failed line, which --resume retries, and the campaign goes on.
+                out = RunOutput({}, None, {"type": type(e).__name__, "message": str(e)})
+            on_done(futures[fut], out)
     finally:
         pending = [f for f in futures if not f.done()]
         if pending:
