@@ -135,6 +135,15 @@ def _near(x: float, y: float, p: tuple[float, float], radius: float) -> bool:
     return math.hypot(p[0] - x, p[1] - y) <= radius
 
 
+def _to_goal(
+    x: float, y: float, goal_xy: tuple[float, float], radius: float
+) -> tuple[float, float, float] | None:
+    """(dx, dy, distance) from (x, y) to the goal; None once within `radius` of it."""
+    dx, dy = goal_xy[0] - x, goal_xy[1] - y
+    d_goal = math.hypot(dx, dy)
+    return None if d_goal <= radius else (dx, dy, d_goal)
+
+
 @dataclass
 class GoalBehaviour:
     """Straight for the goal; stops within `radius` of it."""
@@ -151,11 +160,11 @@ class GoalBehaviour:
         chart: GridMap | None,
         bodies_xy: ArrayLike | None,
     ) -> Aim | None:
-        gx, gy = goal_xy
-        d_goal = math.hypot(gx - x, gy - y)
-        if d_goal <= self.radius:
+        to_goal = _to_goal(x, y, goal_xy, self.radius)
+        if to_goal is None:
             return None
-        return Aim(math.atan2(gy - y, gx - x), d_goal)
+        dx, dy, d_goal = to_goal
+        return Aim(math.atan2(dy, dx), d_goal)
 
     def reached(self, x: float, y: float, goal_xy: tuple[float, float]) -> bool:
         return _near(x, y, goal_xy, self.radius)
@@ -221,13 +230,13 @@ class ZigzagBehaviour:
         chart: GridMap | None,
         bodies_xy: ArrayLike | None,
     ) -> Aim | None:
-        gx, gy = goal_xy
-        d_goal = math.hypot(gx - x, gy - y)
-        if d_goal <= self.radius:
+        to_goal = _to_goal(x, y, goal_xy, self.radius)
+        if to_goal is None:
             return None
+        dx, dy, d_goal = to_goal
         c = self.config
         offset = math.radians(c.amplitude_deg) * math.sin(2.0 * math.pi * t / c.period_s)
-        return Aim(math.atan2(gy - y, gx - x) + offset, d_goal)
+        return Aim(math.atan2(dy, dx) + offset, d_goal)
 
     def reached(self, x: float, y: float, goal_xy: tuple[float, float]) -> bool:
         return _near(x, y, goal_xy, self.radius)
@@ -267,11 +276,11 @@ class EvasiveBehaviour:
         chart: GridMap | None,
         bodies_xy: ArrayLike | None,
     ) -> Aim | None:
-        gx, gy = goal_xy
-        d_goal = math.hypot(gx - x, gy - y)
-        if d_goal <= self.radius:
+        to_goal = _to_goal(x, y, goal_xy, self.radius)
+        if to_goal is None:
             return None
-        ux, uy = (gx - x) / d_goal, (gy - y) / d_goal
+        dx, dy, d_goal = to_goal
+        ux, uy = dx / d_goal, dy / d_goal
         seen = self.detected(x, y, phi, bodies_xy, chart)
         if seen.shape[0] and self.config.gain > 0.0:
             dx, dy = x - seen[:, 0], y - seen[:, 1]

@@ -232,12 +232,10 @@ class RaftNode:
         self._hinted = True
         self._may_defer = True
         cfg = self._cfg
-        rtt = self._path_rtt
-        self._hint_confirm_s = cfg.peer_lost_confirm_s + rtt
         rank = sum(
             1 for m in self._members if m < self._id and m != peer_id and not self._rejoined(m, now)
         )
-        delay = rank * (cfg.peer_lost_rank_step_s + rtt)
+        delay = rank * (cfg.peer_lost_rank_step_s + self._path_rtt)
         if cfg.peer_lost_delay_max_s > 0.0:
             delay += self._rand() * cfg.peer_lost_delay_max_s
         self._election_deadline = max(self._barred_until, min(self._election_deadline, now + delay))
@@ -439,7 +437,6 @@ class RaftNode:
         self._may_defer = True  # may stand aside once for a poller (until a heartbeat)
         self._confirm_at = _NEVER  # a hinted poll may not conclude before this
         self._poll_won = False  # a hinted poll won, waiting for _confirm_at
-        self._hint_confirm_s = self._cfg.peer_lost_confirm_s  # confirm wait of a hinted poll
         self._path_rtt = 0.0  # follower: the round trip its leader last reported
         self._rtt: dict[int, float] = {}  # leader: smoothed round trip to each follower
         self._held_polls: dict[int, PreVoteRequest] = {}  # ignored in our leader's lease
@@ -483,7 +480,9 @@ class RaftNode:
         self._role = FOLLOWER
         self._pre_candidate = True
         self._poll_won = False
-        self._confirm_at = now + self._hint_confirm_s if self._hinted else _NEVER
+        # No heartbeat since the hint, so _path_rtt is still the one the hint was ranked by.
+        confirm = self._cfg.peer_lost_confirm_s + self._path_rtt
+        self._confirm_at = now + confirm if self._hinted else _NEVER
         self._votes = {self._id}
         self._rejects = set()
         if len(self._votes) >= self._quorum:

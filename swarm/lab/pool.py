@@ -138,8 +138,8 @@ def run_jobs(
 
 
 def _died(job: Job) -> RunOutput:
-    why = WorkerDied(f"its worker process died (killed, or out of memory?) running {job}")
-    return RunOutput({}, None, {"type": "WorkerDied", "message": str(why)})
+    why = f"its worker process died (killed, or out of memory?) running {job}"
+    return RunOutput({}, None, {"type": WorkerDied.__name__, "message": why})
 
 
 def _run_pool(

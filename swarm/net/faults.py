@@ -207,7 +207,7 @@ class FaultModel:
         """
         if src in self._down or dst in self._down or not self.can_talk(src, dst):
             return None
-        f = self._links.get((src, dst), self._default) if self._links else self._default
+        f = self.link(src, dst)
         d = f.latency_s
         if f.jitter_s > 0.0:
             d = max(0.0, d + f.jitter_s * (2.0 * self._u() - 1.0))

@@ -104,16 +104,22 @@ def simulate(
             armed[i] = d
             push(heap, (d, next(seq), _TICK, i, None))
 
+    def tell_peers(i: int, kind: int) -> None:
+        """Node i's liveliness token vanished (_HINT) or appeared (_JOIN): the transport
+        tells every peer it can reach, after that link's delay."""
+        if not cfg.liveliness_hints:
+            return
+        for j in peers[i]:
+            td = model.transport_delivery(i, j, now)
+            if td is not None:
+                push(heap, (td, next(seq), kind, j, i))
+
     def crash(i: int, downtime: float) -> None:
         n = nodes[i]
         if not n.up:
             return
         inv.crashed(i, now)
-        if cfg.liveliness_hints:
-            for j in peers[i]:
-                td = model.transport_delivery(i, j, now)
-                if td is not None:
-                    push(heap, (td, next(seq), _HINT, j, i))
+        tell_peers(i, _HINT)
         n.crash()
         model.crash(i)
         armed[i] = math.inf
@@ -132,11 +138,7 @@ def simulate(
         else:
             nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=old.hard_state)
         inv.restarted(i)
-        if cfg.liveliness_hints:
-            for j in peers[i]:
-                td = model.transport_delivery(i, j, now)
-                if td is not None:
-                    push(heap, (td, next(seq), _JOIN, j, i))
+        tell_peers(i, _JOIN)
         # The new process starts its clock now: its first call arms its timers from now
         # (a node never called reports a deadline of 0.0, which would run time backwards).
         send(i, nodes[i].tick(now))
