@@ -433,6 +433,40 @@ def test_hint_ranks_and_confirm_grow_with_the_reported_round_trip() -> None:
     assert n.next_deadline == pytest.approx(0.2 + CFG.peer_lost_confirm_s + rtt)
 
 
+def test_heartbeat_in_flight_at_the_hint_restores_no_lease() -> None:
+    """The dead leader's last heartbeats can land after its token vanished (injected latency
+    and jitter delay messages, not liveliness): within half a round trip of the hint they
+    carry their task state but not the lease, so this node still answers the survivors."""
+    rtt = 0.4
+    n = RaftNode(3, IDS, CFG, seed=1)
+    n.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 10.0, rtt), 0.0)
+    n.peer_lost(2, 0.2)
+    assert n.receive(Heartbeat(3, 2, 2, 3, 2, task(1), 10.1, rtt), 0.2 + 0.19) == []
+    assert n.task == task(1) and n.leader_id is None and not n.has_quorum
+    (grant,) = n.receive(PreVoteRequest(4, 1, 3, 2), 0.4)
+    assert grant.msg.granted
+
+
+def test_heartbeat_after_the_in_flight_window_refutes_the_hint() -> None:
+    rtt = 0.4
+    n = RaftNode(3, IDS, CFG, seed=1)
+    n.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 10.0, rtt), 0.0)
+    n.peer_lost(2, 0.2)
+    assert sent(n.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 10.5, rtt), 0.2 + 0.21), HeartbeatAck)
+    assert n.leader_id == 2 and n.has_quorum
+    assert n.receive(PreVoteRequest(4, 1, 3, 1), 0.45) == []  # in the lease again
+
+
+def test_reordered_older_heartbeat_does_not_extend_the_lease() -> None:
+    n = RaftNode(3, IDS, CFG, seed=1)
+    n.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 10.2), 0.0)
+    late = CFG.election_timeout_min_s + 0.1
+    assert n.receive(Heartbeat(3, 2, 2, 3, 1, task(0), 10.1), late) == []  # overtaken copy
+    assert not n.has_quorum
+    (grant,) = n.receive(PreVoteRequest(4, 1, 3, 1), late)
+    assert grant.msg.granted
+
+
 @pytest.mark.parametrize("rtt", [-0.1, float("nan")])
 def test_heartbeat_with_a_bad_round_trip_is_rejected(rtt: float) -> None:
     n = RaftNode(1, IDS, CFG, seed=1)

@@ -31,6 +31,14 @@ We keep etcd's 100 ms heartbeat but not its 1000 ms election timeout:
   reaches the next rank before its turn. A random spread
   (peer_lost_delay_max_s, 0 by default) is still available.
 
+- Resends. A (pre-)candidate resends unanswered requests every
+  vote_retry_s, vote_retries times. Resending before an answer could be back
+  costs a few small messages and beats loss; keeping all resends within
+  0.75 s keeps polls left open in a partition from concluding together at
+  the heal. Measured with `swarm chaos --schedules 1000 --seed 5`: 3 resends
+  every 0.25 s gave failover p50 2.48 s and 6.4 % split votes, 6 every
+  0.125 s 2.29 s and 3.4 %.
+
 Failover (typically 2-4 s with the hint on such links) is short against a hunt
 of hundreds of seconds.
 """
@@ -102,7 +110,7 @@ class ConsensusConfig:
         " answers pre-votes at once, so a false hint is refuted (our choice)",
     )
     vote_retry_s: float = param(
-        0.25,
+        0.125,
         min=0.001,
         max=60.0,
         unit="s",
@@ -111,11 +119,12 @@ class ConsensusConfig:
         " a whole election timeout (our choice)",
     )
     vote_retries: int = param(
-        3,
+        6,
         min=0,
         max=100,
-        help="resends per campaign; few, so that polls left open during a partition do not all"
-        " conclude at the instant it heals (our choice)",
+        help="resends per campaign: 6 x 0.125 s keeps a campaign's resends within 0.75 s, so"
+        " that polls left open during a partition do not all conclude at the instant it heals;"
+        " resending often within that window beats loss (our choice; see the module doc)",
     )
     prevote: bool = param(
         True,

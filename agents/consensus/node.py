@@ -41,6 +41,13 @@ Rules implemented (Raft paper section 5, thesis 4.2.3 and 9.6, etcd):
   (vote_retries, every vote_retry_s) instead of waiting for the next timeout.
 - CheckQuorum: a leader that has not been acknowledged by a majority within
   election_timeout_min_s steps down to follower.
+- Heartbeats as proof of life (our additions, liveness only): a heartbeat
+  older (by the leader's `sent_at`) than one already seen from the same
+  leader and term is a reordered copy and refreshes nothing; after a
+  liveliness hint, the lost leader's heartbeats that arrive within half the
+  round trip it reported may have been in flight when it died, so they bring
+  their task state but not the lease. Either would otherwise make the node
+  ignore the survivors' polls for election_timeout_min_s.
 
 Losing the majority: a leader needs votes from a majority of `members`, not of
 the nodes alive, so with 3 of 5 dead no one can be elected and survivors can
@@ -231,6 +238,8 @@ class RaftNode:
         self._heard_leader_at = _NEVER
         self._hinted = True
         self._may_defer = True
+        self._lost_leader = (peer_id, self._term)
+        self._in_flight_until = now + 0.5 * self._path_rtt
         cfg = self._cfg
         rank = sum(
             1 for m in self._members if m < self._id and m != peer_id and not self._rejoined(m, now)
@@ -440,6 +449,9 @@ class RaftNode:
         self._path_rtt = 0.0  # follower: the round trip its leader last reported
         self._rtt: dict[int, float] = {}  # leader: smoothed round trip to each follower
         self._held_polls: dict[int, PreVoteRequest] = {}  # ignored in our leader's lease
+        self._lost_leader: tuple[int, int] | None = None  # (id, term) of the hinted leader
+        self._in_flight_until = _NEVER  # its heartbeats until then may predate its death
+        self._newest_heartbeat: tuple[int, int, float] = (0, -1, _NEVER)  # sender, term, sent_at
 
     def _ready(self, now: float) -> bool:
         if not self._up or not self._cfg.enabled:
@@ -687,6 +699,12 @@ class RaftNode:
             return [Envelope(m.sender, ack)]
         if self._role == LEADER and m.term == self._term:
             return []  # another leader in our term: impossible by the voting rules
+        if self._hinted and now < self._in_flight_until and self._lost_leader == (m.sender, m.term):
+            return self._on_heartbeat_in_flight(m)
+        sender, term, sent_at = self._newest_heartbeat
+        if (m.sender, m.term) == (sender, term) and m.sent_at < sent_at:
+            return []  # overtaken by a newer one (reordered): no news, no proof of life
+        self._newest_heartbeat = (m.sender, m.term, m.sent_at)
         if m.term > self._term or self._role != FOLLOWER or self._pre_candidate:
             self._become_follower(m.term, m.sender, now)
         else:
@@ -703,6 +721,23 @@ class RaftNode:
             self._task_version = m.task_version
         ack = HeartbeatAck(self._term, self._id, True, self._task_version, m.sent_at)
         return [Envelope(m.sender, ack)]
+
+    def _on_heartbeat_in_flight(self, m: Heartbeat) -> list[Envelope]:
+        """A heartbeat of the hinted leader within half a round trip of the hint.
+
+        It may have been on its way when the leader died (injected latency, jitter
+        and reordering delay messages, not the transport's liveliness), so it is
+        no proof of life: restoring the lease would make this node ignore the
+        survivors' polls for a whole election_timeout_min_s. Its task state is
+        valid (its term's leader wrote it) and is kept. A live leader's answer to
+        a poll comes a full round trip after the poll, after this window, and
+        refutes a false hint as before.
+        """
+        if (m.task_term, m.task_version) > (self._task_term, self._task_version):
+            self._task = m.task
+            self._task_term = m.task_term
+            self._task_version = m.task_version
+        return []
 
     def _on_heartbeat_ack(self, m: HeartbeatAck, now: float) -> list[Envelope]:
         if m.term > self._term:
