@@ -145,7 +145,8 @@ def test_ack_of_a_heartbeat_never_sent_is_rejected() -> None:
     n.receive(HeartbeatAck(1, 2, True, 1, t + 50.0), t + 0.1)  # sent in the future
     n.receive(HeartbeatAck(1, 2, True, 99, t), t + 0.1)  # a version never written
     assert n.rejected["ack_from_future"] == 2
-    assert n.acked_version == 0 and not n.has_quorum
+    # The vote is the only acknowledgement: the lease runs from the campaign, not from t + 50.
+    assert n.acked_version == 0 and n.lease_expiry <= t + CFG.election_timeout_min_s
 
 
 # --- forged or absurd messages ------------------------------------------------------

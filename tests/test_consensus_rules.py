@@ -204,8 +204,45 @@ def test_at_most_one_vote_per_term() -> None:
     (again,) = n.receive(VoteRequest(1, 2, 0, 0), LATE)  # a retry gets the same answer
     assert a.msg.granted and not b.msg.granted and again.msg.granted
     assert n.voted_for == 2
-    (c,) = n.receive(VoteRequest(2, 3, 0, 0), LATE)  # a new term frees the vote
+    later = LATE + CFG.election_timeout_min_s  # after the lease our vote gave node 2
+    (c,) = n.receive(VoteRequest(2, 3, 0, 0), later)  # a new term frees the vote
     assert c.msg.granted and n.voted_for == 3 and n.term == 2
+
+
+def test_a_vote_holds_off_other_candidates_for_a_lease() -> None:
+    """Our addition: the candidate counts our vote as an acknowledgement (its lease runs
+    from its campaign), so for election_timeout_min_s we take no other (pre)vote request."""
+    n = RaftNode(1, IDS, CFG, seed=0)
+    n.tick(0.0)
+    (a,) = n.receive(VoteRequest(1, 2, 0, 0), LATE)
+    assert a.msg.granted
+    window = CFG.election_timeout_min_s
+    assert n.receive(VoteRequest(2, 3, 0, 0), LATE + window - 0.01) == [] and n.term == 1
+    assert n.receive(PreVoteRequest(2, 3, 0, 0), LATE + window - 0.01) == []
+    (b,) = n.receive(PreVoteRequest(2, 3, 0, 0), LATE + window)
+    assert b.msg.granted
+
+
+def test_a_leader_counts_its_votes_as_acknowledgements() -> None:
+    n = RaftNode(1, IDS, CFG, seed=0)
+    make_leader(n)
+    start = CFG.election_timeout_max_s  # when make_leader's candidacy began
+    assert n.has_quorum
+    assert n.lease_expiry == pytest.approx(start + CFG.election_timeout_min_s)
+    n.tick(start + CFG.election_timeout_min_s + 0.01)  # no heartbeat acked since: CheckQuorum
+    assert n.role == FOLLOWER
+
+
+def test_hint_about_the_candidate_we_voted_for_starts_the_ranked_poll() -> None:
+    """It may have won and died before its first heartbeat reached us."""
+    n = RaftNode(3, IDS, CFG, seed=0)
+    n.tick(0.0)
+    (a,) = n.receive(VoteRequest(1, 2, 0, 0), LATE)
+    assert a.msg.granted and n.leader_id is None
+    n.peer_lost(2, LATE + 0.1)
+    assert n.next_deadline == pytest.approx(LATE + 0.1 + CFG.peer_lost_rank_step_s)  # rank 1
+    (b,) = n.receive(PreVoteRequest(2, 1, 0, 0), LATE + 0.11)
+    assert b.msg.granted
 
 
 @pytest.mark.parametrize(

@@ -31,7 +31,12 @@ Rules implemented (Raft paper section 5, thesis 4.2.3 and 9.6, etcd):
   heartbeat, a granted vote, starting a campaign, a term change).
 - Leader lease: a follower that heard a leader less than election_timeout_min_s
   ago, and a leader acknowledged by a majority within that window, ignore
-  (pre)vote requests (active when prevote or check_quorum is on).
+  (pre)vote requests (active when prevote or check_quorum is on). Our
+  addition: a vote is an acknowledgement too. A voter ignores other (pre)vote
+  requests for election_timeout_min_s after granting one, so the new leader
+  counts its votes as acknowledgements dated by when its campaign began (no
+  later than any grant): it holds a lease from the moment it wins instead of
+  one heartbeat round trip later.
 - PreVote: a node first polls for term + 1 without bumping its own term; only a
   majority of grants lets it campaign. A pre-candidate still reports role
   'follower' (its term and vote are untouched), with `pre_candidate` True.
@@ -232,9 +237,13 @@ class RaftNode:
         """
         if not self._ready(now):
             return []
-        if self._role != FOLLOWER or self._leader_id != peer_id:
+        ours = self._leader_id == peer_id or (
+            self._leader_id is None and self._voted_for == peer_id  # it may lead by now
+        )
+        if self._role != FOLLOWER or not ours:
             return []
         self._leader_id = None
+        self._voted_at = _NEVER
         self._heard_leader_at = _NEVER
         self._hinted = True
         self._may_defer = True
@@ -448,10 +457,13 @@ class RaftNode:
         self._poll_won = False  # a hinted poll won, waiting for _confirm_at
         self._path_rtt = 0.0  # follower: the round trip its leader last reported
         self._rtt: dict[int, float] = {}  # leader: smoothed round trip to each follower
+        self._rtt_sampled: dict[int, float] = {}  # leader: send time of each one's last sample
         self._held_polls: dict[int, PreVoteRequest] = {}  # ignored in our leader's lease
         self._lost_leader: tuple[int, int] | None = None  # (id, term) of the hinted leader
         self._in_flight_until = _NEVER  # its heartbeats until then may predate its death
         self._newest_heartbeat: tuple[int, int, float] = (0, -1, _NEVER)  # sender, term, sent_at
+        self._campaign_at = _NEVER  # candidate: when it asked for votes (dates them as acks)
+        self._voted_at = _NEVER  # follower: when it last granted a vote (a lease for that one)
 
     def _ready(self, now: float) -> bool:
         if not self._up or not self._cfg.enabled:
@@ -475,6 +487,7 @@ class RaftNode:
         if term > self._term:
             self._term = term
             self._voted_for = None
+            self._voted_at = _NEVER
         self._role = FOLLOWER
         self._pre_candidate = False
         self._poll_won = False
@@ -506,6 +519,7 @@ class RaftNode:
     def _become_candidate(self, now: float) -> list[Envelope]:
         self._term += 1
         self._voted_for = self._id
+        self._voted_at = _NEVER
         self._role = CANDIDATE
         self._pre_candidate = False
         self._poll_won = False
@@ -514,6 +528,7 @@ class RaftNode:
         self._votes = {self._id}
         self._rejects = set()
         self.elections_started += 1
+        self._campaign_at = now
         self._arm_election(now)
         if len(self._votes) >= self._quorum:
             return self._become_leader(now)
@@ -550,9 +565,12 @@ class RaftNode:
         self._hinted = False
         self._leader_id = self._id
         self._leader_since = now
-        self._last_ack = {}
+        # A vote is an acknowledgement: its voter holds off other candidates as if in our lease
+        # (`_voted_at`), from when it granted it, which is after our campaign began.
+        self._last_ack = dict.fromkeys(self._votes - {self._id}, self._campaign_at)
         self._acked = {}
         self._rtt = {}
+        self._rtt_sampled = {}
         # Re-publish the last task state under this term (single-register Raft).
         self._task_term = self._term
         self._task_version = 1
@@ -603,10 +621,10 @@ class RaftNode:
             return False
         if self._role == LEADER:
             return self._quorum_acked(now)
-        return (
-            self._leader_id is not None
-            and now - self._heard_leader_at < self._cfg.election_timeout_min_s
-        )
+        window = self._cfg.election_timeout_min_s
+        if self._voted_for is not None and now - self._voted_at < window:
+            return True  # the candidate we voted for counts our vote as an acknowledgement
+        return self._leader_id is not None and now - self._heard_leader_at < window
 
     def _up_to_date(self, task_term: int, task_version: int) -> bool:
         return (task_term, task_version) >= (self._task_term, self._task_version)
@@ -674,6 +692,7 @@ class RaftNode:
         )
         if grant:
             self._voted_for = m.sender
+            self._voted_at = now
             self._arm_election(now)
         return [Envelope(m.sender, VoteResponse(self._term, self._id, grant))]
 
@@ -750,6 +769,8 @@ class RaftNode:
             return []
         if m.sent_at > self._last_ack.get(m.sender, _NEVER):
             self._last_ack[m.sender] = m.sent_at
+        if m.sent_at > self._rtt_sampled.get(m.sender, _NEVER):  # once per heartbeat
+            self._rtt_sampled[m.sender] = m.sent_at
             sample = now - m.sent_at
             old = self._rtt.get(m.sender)
             # TCP's smoothing (RFC 6298, alpha = 1/8) over the newest acks only.
