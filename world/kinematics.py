@@ -133,9 +133,9 @@ def command_profiles(
     length (rollout pairs them).
     """
     dv_max, dw_max = _step_changes(limits, dt, steps)
-    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), dv_max)
-    ws = ramp(w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), dw_max)
-    return vs, ws, phi + np.cumsum(ws * dt, axis=1)
+    vs = ramp(v, np.asarray(v_cmd, float).clip(0.0, limits.v_max), dv_max)
+    ws = ramp(w, np.asarray(w_cmd, float).clip(-limits.w_max, limits.w_max), dw_max)
+    return vs, ws, phi + (ws * dt).cumsum(axis=1)
 
 
 @functools.lru_cache(maxsize=64)

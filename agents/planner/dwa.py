@@ -11,8 +11,12 @@ and one triangular matrix product over (H, S). This is the same model to
 rounding (a test compares it with a full `rollout`), at a fraction of the cost
 of evaluating cos/sin on every (sample, step).
 
-Arrays are time-major (H, S) so reductions over steps are row-wise, and work
-buffers are reused across cycles (fresh ~100 kB arrays cost page faults).
+Arrays are time-major (H, S) so reductions over steps are row-wise, x and y are
+stacked on a leading axis of 2 (offsets (2, H, S), movers (5, N)) so that each step
+of the cycle is one numpy call for both, and work buffers are reused across cycles
+(fresh ~100 kB arrays cost page faults). At these sizes a numpy call's overhead is
+comparable to its work, so the hot paths also prefer ndarray methods (`a.clip`) to
+the module functions that wrap them (`np.clip` costs several microseconds more).
 
 A sample is inadmissible when, within the horizon, it
 - comes closer to a static obstacle than body radius + static margin,
@@ -51,53 +55,63 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True, eq=False)
 class MovingSet:
-    """Constant-velocity movers as arrays: positions, velocities and keep-out radii (N,)."""
+    """Constant-velocity movers as one (5, N) array: rows x, y, vx, vy and keep-out radius.
 
-    x: Array
-    y: Array
-    vx: Array
-    vy: Array
-    keep_out: Array  # centre distance below which a sample collides
+    One array, so that selecting, joining and predicting movers is one numpy call each.
+    """
+
+    state: Array  # (5, N): x, y, vx, vy, keep_out (centre distance below which a sample collides)
+
+    @classmethod
+    def of(cls, x: Array, y: Array, vx: Array, vy: Array, keep_out: Array) -> MovingSet:
+        return cls(np.array([x, y, vx, vy, keep_out], dtype=float).reshape(5, -1))
 
     @property
     def size(self) -> int:
-        return int(self.x.shape[0])
+        return int(self.state.shape[1])
+
+    @property
+    def x(self) -> Array:
+        return self.state[0]
+
+    @property
+    def y(self) -> Array:
+        return self.state[1]
+
+    @property
+    def vx(self) -> Array:
+        return self.state[2]
+
+    @property
+    def vy(self) -> Array:
+        return self.state[3]
+
+    @property
+    def keep_out(self) -> Array:
+        return self.state[4]
 
     def near(self, x: float, y: float, reach: float, horizon: float, cap: float) -> MovingSet:
         """Only the movers that can come within keep_out + cap of a sample in the horizon."""
         if not self.size:
             return self
-        dist = np.hypot(self.x - x, self.y - y)
-        speed = np.hypot(self.vx, self.vy)
-        keep = dist - self.keep_out <= cap + reach + speed * horizon
+        mx, my, vx, vy, keep_out = self.state
+        dist = np.hypot(mx - x, my - y)
+        speed = np.hypot(vx, vy)
+        keep = dist - keep_out <= cap + reach + speed * horizon
         if keep.all():
             return self
-        return MovingSet(
-            self.x[keep], self.y[keep], self.vx[keep], self.vy[keep], self.keep_out[keep]
-        )
+        return MovingSet(self.state[:, keep])
 
     def concat(self, other: MovingSet) -> MovingSet:
         if not other.size:
             return self
         if not self.size:
             return other
-        return MovingSet(
-            *(
-                np.concatenate([a, b])
-                for a, b in (
-                    (self.x, other.x),
-                    (self.y, other.y),
-                    (self.vx, other.vx),
-                    (self.vy, other.vy),
-                    (self.keep_out, other.keep_out),
-                )
-            )
-        )
+        return MovingSet(np.concatenate([self.state, other.state], axis=1))
 
     @classmethod
     def empty(cls) -> MovingSet:
-        z = np.zeros(0)
-        return cls(z, z, z, z, z)
+        return cls(np.zeros((5, 0)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,12 +143,14 @@ class _Rollout(NamedTuple):
 
     v_cmd: Array  # (S,)
     w_cmd: Array
-    end_x: Array
-    end_y: Array
+    end_x: Array  # end_xy[0]
+    end_y: Array  # end_xy[1]
     end_phi: Array
     end_v: Array
     v_profiles: Array  # (n_v, H)
     w_profiles: Array  # (n_w, H)
+    origin: Array  # (2,) the start position
+    end_xy: Array  # (2, S)
 
 
 class _Admissibility(NamedTuple):
@@ -188,9 +204,13 @@ class DwaCore:
         )
         # Offsets from the start are metres, so float32 keeps them to ~1e-6 m and
         # halves the memory traffic of the largest arrays of the cycle.
-        self._prod = np.empty((h, self.nv, self.nw), np.float32)
-        self._rx = np.empty((h, s), np.float32)
-        self._ry = np.empty((h, s), np.float32)
+        # x and y are stacked on a leading axis of 2 so that each step of the cycle is one
+        # numpy call for both.
+        self._trig64 = np.empty((2, h, self.nw))  # cos, sin of each heading profile
+        self._trig = np.empty((2, h, self.nw), np.float32)
+        self._prod = np.empty((2, h, self.nv, self.nw), np.float32)
+        self._rxy = np.empty((2, h, s), np.float32)
+        self._rx, self._ry = self._rxy
         self._mover_bufs: dict[int, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
 
     # --- rollout of the whole grid ----------------------------------------------------------
@@ -208,16 +228,21 @@ class DwaCore:
         return vs, wrap_angle(phis_raw), ws
 
     def _positions(self, vs: Array, phis: Array) -> None:
-        """Fill self._rx/_ry (H, S) with the offsets of every sample after every step."""
+        """Fill self._rxy (2, H, S) with the offsets of every sample after every step.
+
+        Leaves cos/sin of the heading profiles in self._trig64 (H, n_w): the braking
+        probe reuses them at the end headings.
+        """
         h = self.steps
-        vt = vs.T.astype(np.float32)[:, :, None]  # (H, n_v, 1)
-        np.multiply(vt, np.cos(phis).T.astype(np.float32)[:, None, :], out=self._prod)
-        np.matmul(self._cum, self._prod.reshape(h, self.samples), out=self._rx)
-        np.multiply(vt, np.sin(phis).T.astype(np.float32)[:, None, :], out=self._prod)
-        np.matmul(self._cum, self._prod.reshape(h, self.samples), out=self._ry)
+        np.cos(phis.T, out=self._trig64[0])
+        np.sin(phis.T, out=self._trig64[1])
+        np.copyto(self._trig, self._trig64, casting="same_kind")
+        vt = vs.T.astype(np.float32)[None, :, :, None]  # (1, H, n_v, 1)
+        np.multiply(vt, self._trig[:, :, None, :], out=self._prod)
+        np.matmul(self._cum, self._prod.reshape(2, h, self.samples), out=self._rxy)
 
     # --- admissibility pieces ---------------------------------------------------------
-    def _min_gaps(self, x: float, y: float, movers: MovingSet) -> Array:
+    def _min_gaps(self, origin: Array, movers: MovingSet) -> Array:
         """Per mover, smallest centre distance minus keep-out over the horizon, (N, S).
 
         In float32 like the offsets: relative positions of tens of metres, ~1e-5 m.
@@ -225,43 +250,41 @@ class DwaCore:
         n = movers.size
         bufs = self._mover_bufs.get(n)
         if bufs is None:
-            shape = (n, self.steps, self.samples)
-            bufs = (np.empty(shape, np.float32), np.empty(shape, np.float32))
+            h, s = self.steps, self.samples
+            bufs = (np.empty((2, n, h), np.float32), np.empty((2, n, h, s), np.float32))
             self._mover_bufs[n] = bufs
-        d, e = bufs
-        px = ((movers.x - x)[:, None] + movers.vx[:, None] * self.t[None, :]).astype(np.float32)
-        py = ((movers.y - y)[:, None] + movers.vy[:, None] * self.t[None, :]).astype(np.float32)
-        np.subtract(self._rx[None], px[:, :, None], out=d)
+        p, d = bufs
+        st = movers.state
+        # Each mover's offset from the start after each step, (2, N, H): float64, then float32.
+        np.add((st[:2] - origin[:, None])[:, :, None], st[2:4, :, None] * self.t, out=p)
+        np.subtract(self._rxy[:, None], p[..., None], out=d)
         np.multiply(d, d, out=d)
-        np.subtract(self._ry[None], py[:, :, None], out=e)
-        np.multiply(e, e, out=e)
-        d += e
-        closest = np.sqrt(d.min(axis=1), dtype=np.float64)  # (N, S)
-        closest -= movers.keep_out[:, None]
+        sq = d[0]
+        sq += d[1]
+        closest = np.sqrt(sq.min(axis=1), dtype=np.float64)  # (N, S)
+        closest -= st[4][:, None]
         return closest
 
-    def _can_brake(
-        self, ex: Array, ey: Array, ephi: Array, ev: Array, end_clear: Array
-    ) -> NDArray[np.bool_]:
+    def _can_brake(self, roll: _Rollout, end_clear: Array) -> NDArray[np.bool_]:
         """True where the straight stop from the end pose stays clear of static obstacles.
 
         Where the clearance at the end point exceeds the braking distance (plus the
         minimum and a cell diagonal for the grid's cell-wise field), every point the
         stop can reach is clear already; only the other samples are probed.
         """
-        need = self.limits.braking_distance(ev)  # (S,)
+        need = self.limits.braking_distance(roll.end_v)  # (S,)
         ok = end_clear >= need + self.static_min + self._cell_diag
-        todo = np.nonzero(~ok)[0]
+        todo = (~ok).nonzero()[0]
         if todo.size == 0:
             return ok
+        # cos/sin of the end headings: the profiles' table at the last step (one per w).
+        end_trig = self._trig64[:, -1][:, self._wi[todo]]  # (2, T)
         probe = self.probe[:, None]  # (J, 1)
-        px = np.cos(ephi[todo])[None, :] * probe
-        py = np.sin(ephi[todo])[None, :] * probe
-        px += ex[todo]
-        py += ey[todo]
-        blocked = self.lookup(px, py) < self.static_min  # (J, T)
-        relevant = probe <= (need[todo][None, :] + self.probe_step)
-        ok[todo] = ~(blocked & relevant).any(axis=0)
+        xy = end_trig[:, None, :] * probe  # (2, J, T)
+        xy += roll.end_xy[:, None, todo]
+        blocked = self.lookup.at_points(xy) < self.static_min  # (J, T)
+        blocked &= probe <= need[todo] + self.probe_step
+        ok[todo] = ~blocked.any(axis=0)
         return ok
 
     # --- the cycle ------------------------------------------------------------------------
@@ -283,8 +306,8 @@ class DwaCore:
         """Score the grid v_axis x w_axis (sample k = i * n_w + j) from state (x, y, phi, v, w)."""
         roll = self._rollout(x, y, phi, v, w, v_axis, w_axis)
         adm = self._admissibility(x, y, v, v_axis, roll, obstacles, neighbours)
-        total = np.full(self.samples, -np.inf)
         if not adm.ok.any():
+            total = np.full(self.samples, -np.inf)
             return self._evaluation(roll, adm.ok, total, -1, self._evade(adm))
         batch = Trajectories(
             roll.end_x,
@@ -298,26 +321,29 @@ class DwaCore:
         )
         cycle = CycleInputs(goal, v_desired, avoid_direction, adm.n_obstacles, adm.n_neighbours)
         score = self.sum_critics(cycle, batch, adm.ok)
-        total[adm.ok] = score[adm.ok]
-        return self._evaluation(roll, adm.ok, total, int(np.argmax(total)))
+        total = np.where(adm.ok, score, -np.inf)
+        return self._evaluation(roll, adm.ok, total, int(total.argmax()))
 
     def _rollout(
         self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array, w_axis: Array
     ) -> _Rollout:
-        """Every sample's profiles, offsets (into self._rx/_ry) and end state."""
+        """Every sample's profiles, offsets (into self._rxy) and end state."""
         vs, phis, ws = self.profiles(x, y, phi, v, w, v_axis, w_axis)
         self._positions(vs, phis)
         vi, wi = self._vi, self._wi
-        x64, y64 = np.float64(x), np.float64(y)  # float32 offsets + float64 origin -> float64
+        origin = np.array([x, y])
+        end_xy = self._rxy[:, -1] + origin[:, None]  # float32 offsets + float64 origin: float64
         return _Rollout(
             v_axis[vi],
             w_axis[wi],
-            self._rx[-1] + x64,
-            self._ry[-1] + y64,
+            end_xy[0],
+            end_xy[1],
             phis[:, -1][wi],
             vs[:, -1][vi],
             vs,
             ws,
+            origin,
+            end_xy,
         )
 
     def _admissibility(
@@ -343,7 +369,7 @@ class DwaCore:
             static_clear = np.full(self.samples, self.static_min + cfg.clearance_cap_m)
             ok = np.ones(self.samples, dtype=bool)
         else:
-            clr = self.lookup.at_offset(x, y, self._rx, self._ry)
+            clr = self.lookup.at_offsets(roll.origin, self._rxy)
             static_clear = clr.min(axis=0)
             # Squeezed against a rock, the cell-wise field reads up to a cell diagonal
             # lower one step on: demanding the full minimum then leaves only turning on
@@ -353,7 +379,7 @@ class DwaCore:
             if here < self.static_min + self._cell_diag:
                 floor = max(min(floor, here - self._cell_diag), cfg.body_radius_m)
             ok = static_clear >= floor
-            ok &= self._can_brake(roll.end_x, roll.end_y, roll.end_phi, roll.end_v, clr[-1])
+            ok &= self._can_brake(roll, clr[-1])
         free_dist = self._free_distance(roll, clr) if self._wants_free else None
         # Movers that cannot come within their score cap during the horizon add a
         # constant (saturated) term and can never collide: leave them out.
@@ -367,7 +393,7 @@ class DwaCore:
         dyn_gap = nbr_gap = None
         n_obs = obstacles.size
         if n_obs or neighbours.size:
-            gaps = self._min_gaps(x, y, obstacles.concat(neighbours))
+            gaps = self._min_gaps(roll.origin, obstacles.concat(neighbours))
             if n_obs:
                 dyn_gap = gaps[:n_obs].min(axis=0)
                 ok &= dyn_gap >= cfg.dynamic_margin_m

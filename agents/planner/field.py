@@ -31,38 +31,57 @@ class ClearanceLookup:
         self._nx = float(nx)
         self._ny = float(ny)
         self._stride = float(nx + 2)
-        self._bufs: dict[tuple[int, ...], tuple[Array, Array, NDArray[np.intp], Array]] = {}
+        self._hi = np.array([nx + 1.0, ny + 1.0])  # upper clip bounds of x then y
+        self._bufs: dict[tuple[int, ...], tuple[Array, NDArray[np.intp]]] = {}
 
-    def _buffers(self, shape: tuple[int, ...]) -> tuple[Array, Array, NDArray[np.intp], Array]:
+    def _buffers(self, shape: tuple[int, ...]) -> tuple[Array, NDArray[np.intp]]:
+        """(2, *shape) float64 for x then y, and (*shape) cell indices."""
         b = self._bufs.get(shape)
         if b is None:
             if len(self._bufs) > 8:  # a handful of shapes recur; do not grow without bound
                 self._bufs.clear()
-            b = (np.empty(shape), np.empty(shape), np.empty(shape, np.intp), np.empty(shape))
+            b = (np.empty((2, *shape)), np.empty(shape, np.intp))
             self._bufs[shape] = b
         return b
 
     def at_offset(self, x0: float, y0: float, dx: Array, dy: Array) -> Array:
         """Clearance at (x0 + dx, y0 + dy). The result is a reused buffer: copy to keep it."""
-        fx, fy, idx, val = self._buffers(dx.shape)
-        np.add(dx, np.float64(x0), out=fx)  # float64 loop even for float32 offsets
-        np.add(dy, np.float64(y0), out=fy)
-        return self._lookup(fx, fy, idx, val)
+        f, idx = self._buffers(dx.shape)
+        np.add(dx, np.float64(x0), out=f[0])  # float64 loop even for float32 offsets
+        np.add(dy, np.float64(y0), out=f[1])
+        return self._lookup(f, idx)
 
-    def _lookup(self, fx: Array, fy: Array, idx: NDArray[np.intp], val: Array) -> Array:
+    def at_offsets(self, origin: Array, dxy: NDArray[np.floating]) -> Array:
+        """`at_offset` with the offsets stacked, dxy (2, ...) = (dx, dy) and origin (2,) float64.
+
+        One numpy call per step of the lookup for both coordinates. Reused buffer, as above.
+        """
+        f, idx = self._buffers(dxy.shape[1:])
+        np.add(dxy, origin.reshape((2,) + (1,) * (dxy.ndim - 1)), out=f)
+        return self._lookup(f, idx)
+
+    def at_points(self, xy: Array) -> Array:
+        """Clearance at the points xy = (x, y), (2, ...) float64, which this overwrites.
+
+        For points computed just for the lookup: no copy of them is made. The result
+        is a view into xy.
+        """
+        return self._lookup(xy, np.empty(xy.shape[1:], np.intp))
+
+    def _lookup(self, f: Array, idx: NDArray[np.intp]) -> Array:
+        """Clearance at the points f = (x, y), (2, ...) float64, which this overwrites."""
         # Padded cell index = floor(x / res) + 1, clipped into the zero ring [0, n + 1].
         # After the clip the values are >= 0, so truncation (the cast) is the floor.
-        np.divide(fx, self._res, out=fx)
-        np.divide(fy, self._res, out=fy)
-        fx += 1.0
-        fy += 1.0
-        np.clip(fx, 0.0, self._nx + 1.0, out=fx)
-        np.clip(fy, 0.0, self._ny + 1.0, out=fy)
+        if self._res != 1.0:  # x / 1.0 is x, bit for bit
+            np.divide(f, self._res, out=f)
+        f += 1.0
+        f.clip(0.0, self._hi.reshape((2,) + (1,) * (f.ndim - 1)), out=f)
+        fx, fy = f
         np.floor(fy, out=fy)
         fy *= self._stride
         fy += fx  # fx's fraction is dropped by the cast: the sum's floor is the index
         np.copyto(idx, fy, casting="unsafe")
-        return np.take(self._flat, idx, out=val)
+        return self._flat.take(idx, out=fx)
 
     def point(self, x: float, y: float) -> float:
         """Clearance at one point, in plain floats."""
@@ -73,8 +92,5 @@ class ClearanceLookup:
     def __call__(self, x: ArrayLike, y: ArrayLike) -> Array:
         """Clearance at points of any shape (fresh array)."""
         xa, ya = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
-        fx = np.array(xa, dtype=float, copy=True)
-        fy = np.array(ya, dtype=float, copy=True)
-        idx = np.empty(fx.shape, np.intp)
-        val = np.empty(fx.shape)
-        return self._lookup(fx, fy, idx, val)
+        f = np.stack([xa, ya])  # a fresh copy
+        return self._lookup(f, np.empty(xa.shape, np.intp))

@@ -124,20 +124,21 @@ class Planner:
     def _obstacle_set(self, obstacles: Sequence[ObstacleTrack]) -> MovingSet:
         if not obstacles:
             return MovingSet.empty()
-        a = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=float)
-        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4] + self.config.body_radius_m)
+        state = np.array([(o.x, o.y, o.vx, o.vy, o.radius) for o in obstacles], dtype=float).T
+        state[4] += self.config.body_radius_m  # keep-out: obstacle radius + body radius
+        return MovingSet(state)
 
     def _neighbour_set(self, x: float, y: float, neighbours: Sequence[NeighbourTrack]) -> MovingSet:
         r_s2 = self.config.r_s_m**2
+        r_d = self.config.r_d_m  # keep-out of another AUV
         rows = [
-            (n.x, n.y, n.speed * math.cos(n.heading), n.speed * math.sin(n.heading))
+            (n.x, n.y, n.speed * math.cos(n.heading), n.speed * math.sin(n.heading), r_d)
             for n in neighbours
             if (n.x - x) ** 2 + (n.y - y) ** 2 <= r_s2
         ]
         if not rows:
             return MovingSet.empty()
-        a = np.array(rows, dtype=float)
-        return MovingSet(a[:, 0], a[:, 1], a[:, 2], a[:, 3], np.full(a.shape[0], self.config.r_d_m))
+        return MovingSet(np.array(rows, dtype=float).T)
 
     def _desired_speed(
         self, dist: float, final_goal: bool, goal_speed: float | None = None

@@ -30,7 +30,7 @@ def heading_score(end_x: Array, end_y: Array, end_phi: Array, gx: float, gy: flo
 
 def clearance_score(min_clearance: Array, cap: float) -> Array:
     """Closest approach to anything (m beyond the allowed minimum), saturating at cap."""
-    return np.clip(min_clearance / cap, 0.0, 1.0)
+    return (min_clearance / cap).clip(0.0, 1.0)
 
 
 def distance_to_collision_score(free_dist: Array, brake_dist: Array, d_max: float) -> Array:
@@ -41,7 +41,7 @@ def distance_to_collision_score(free_dist: Array, brake_dist: Array, d_max: floa
     cannot stop within its free distance scores 0.
     """
     span = np.maximum(d_max - brake_dist, 1e-9)
-    return np.clip((free_dist - brake_dist) / span, 0.0, 1.0)
+    return ((free_dist - brake_dist) / span).clip(0.0, 1.0)
 
 
 def speed_score(v_end: Array, v_desired: float, v_max: float) -> Array:
