@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from world.kinematics import VehicleLimits, rollout, step, step_one
+from world.kinematics import VehicleLimits, ramp, rollout, step, step_one
 
 LIM = VehicleLimits()
 
@@ -118,3 +118,19 @@ def test_step_one_equals_step_on_a_one_vehicle_array(xy, phi_v_w, cmd, limits, d
     for a, b in zip(one, array, strict=True):
         assert type(a) is float and a == b[0]
         assert math.copysign(1.0, a) == math.copysign(1.0, b[0])  # signed zeros too
+
+
+def test_ramp_is_the_clipped_change_of_sign_times_min() -> None:
+    """ramp clips the change to +-max_change: bit for bit sign(d) * min(|d|, max_change)."""
+    special = [0.0, -0.0, 1e-300, -1e-300, 0.05, -0.05, 2.0, -2.0, math.inf, -math.inf]
+    rng = np.random.default_rng(5)
+    starts = [*special[:4], 0.3, -1.2, *rng.uniform(-3.0, 3.0, 20)]
+    target = np.array([*special, math.nan, *rng.uniform(-3.0, 3.0, 40)])
+    max_change = 0.05 * np.arange(1, 31, dtype=float)[None, :]
+    for start in starts:
+        d = target[:, None] - start
+        plain = start + np.sign(d) * np.minimum(np.abs(d), max_change)
+        got = ramp(start, target, max_change)
+        assert np.array_equal(np.isnan(got), np.isnan(plain))
+        same = ~np.isnan(plain)
+        assert np.array_equal(got[same].view(np.int64), plain[same].view(np.int64))  # zeros' signs

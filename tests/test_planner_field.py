@@ -21,6 +21,5 @@ def test_every_entry_reads_clearance_at(resolution: float) -> None:
     expected = chart.clearance_at(x, y)
     assert np.array_equal(lookup(x, y), expected)
     assert np.array_equal(lookup.at_offset(x0, y0, dxy[0], dxy[1]), expected)
-    assert np.array_equal(lookup.at_offsets(np.array([x0, y0]), dxy), expected)
     assert np.array_equal(lookup.at_points(np.stack([x, y])), expected)
     assert lookup.point(float(x[3, 4]), float(y[3, 4])) == expected[3, 4]

@@ -83,9 +83,12 @@ def ramp(start: float, target: Array, max_change: Array) -> Array:
     `target` (S,) holds already bounded set-points, `max_change` (1, H) the largest
     change reachable after each step (rate limit * dt * step number): (S, H).
     `command_profiles` (and so `rollout`) is built on it.
+
+    The change is the difference clipped to +-max_change: the same bits as
+    sign(d) * min(|d|, max_change) (negation is exact), in half the numpy calls.
     """
     d = target[:, None] - start
-    return start + np.sign(d) * np.minimum(np.abs(d), max_change)
+    return start + d.clip(-max_change, max_change)
 
 
 def step_one(

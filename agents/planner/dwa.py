@@ -202,6 +202,7 @@ class DwaCore:
         self._open_water = (
             self.static_min + self._cell_diag + max(config.clearance_cap_m, d_max + self.probe_step)
         )
+        self._pts = np.empty((2, h + n_probe, s))  # points looked up: the steps, the stop probe
         # Offsets from the start are metres, so float32 keeps them to ~1e-6 m and
         # halves the memory traffic of the largest arrays of the cycle.
         # x and y are stacked on a leading axis of 2 so that each step of the cycle is one
@@ -265,26 +266,34 @@ class DwaCore:
         closest -= st[4][:, None]
         return closest
 
-    def _can_brake(self, roll: _Rollout, end_clear: Array) -> NDArray[np.bool_]:
+    def _static_lookup(self, roll: _Rollout) -> tuple[Array, NDArray[np.bool_]]:
+        """Static clearance at every step, (H, S), and where the straight stop is clear, (S,).
+
+        One lookup for both: every sample's H positions, then the J probe points of the
+        straight stop from its end pose (cos/sin of the end headings: the profiles'
+        table at the last step, one per w). The clearances are in a reused buffer.
+        """
+        h, pts = self.steps, self._pts
+        np.add(self._rxy, roll.origin[:, None, None], out=pts[:, :h])  # float64 loop
+        end_trig = self._trig64[:, -1][:, self._wi]  # (2, S)
+        np.multiply(end_trig[:, None, :], self.probe[:, None], out=pts[:, h:])
+        pts[:, h:] += roll.end_xy[:, None, :]
+        clr = self.lookup.at_points(pts)  # (H + J, S)
+        return clr[:h], self._can_brake(roll, clr[h - 1], clr[h:])
+
+    def _can_brake(self, roll: _Rollout, end_clear: Array, probe_clear: Array) -> NDArray[np.bool_]:
         """True where the straight stop from the end pose stays clear of static obstacles.
 
         Where the clearance at the end point exceeds the braking distance (plus the
         minimum and a cell diagonal for the grid's cell-wise field), every point the
-        stop can reach is clear already; only the other samples are probed.
+        stop can reach is clear already; elsewhere the probe points (J, S) within the
+        braking distance (plus one probe step) must all be clear.
         """
         need = self.limits.braking_distance(roll.end_v)  # (S,)
         ok = end_clear >= need + self.static_min + self._cell_diag
-        todo = (~ok).nonzero()[0]
-        if todo.size == 0:
-            return ok
-        # cos/sin of the end headings: the profiles' table at the last step (one per w).
-        end_trig = self._trig64[:, -1][:, self._wi[todo]]  # (2, T)
-        probe = self.probe[:, None]  # (J, 1)
-        xy = end_trig[:, None, :] * probe  # (2, J, T)
-        xy += roll.end_xy[:, None, todo]
-        blocked = self.lookup.at_points(xy) < self.static_min  # (J, T)
-        blocked &= probe <= need[todo] + self.probe_step
-        ok[todo] = ~blocked.any(axis=0)
+        blocked = probe_clear < self.static_min
+        blocked &= self.probe[:, None] <= need + self.probe_step
+        ok |= ~blocked.any(axis=0)
         return ok
 
     # --- the cycle ------------------------------------------------------------------------
@@ -369,7 +378,7 @@ class DwaCore:
             static_clear = np.full(self.samples, self.static_min + cfg.clearance_cap_m)
             ok = np.ones(self.samples, dtype=bool)
         else:
-            clr = self.lookup.at_offsets(roll.origin, self._rxy)
+            clr, can_brake = self._static_lookup(roll)
             static_clear = clr.min(axis=0)
             # Squeezed against a rock, the cell-wise field reads up to a cell diagonal
             # lower one step on: demanding the full minimum then leaves only turning on
@@ -379,7 +388,7 @@ class DwaCore:
             if here < self.static_min + self._cell_diag:
                 floor = max(min(floor, here - self._cell_diag), cfg.body_radius_m)
             ok = static_clear >= floor
-            ok &= self._can_brake(roll, clr[-1])
+            ok &= can_brake
         free_dist = self._free_distance(roll, clr) if self._wants_free else None
         # Movers that cannot come within their score cap during the horizon add a
         # constant (saturated) term and can never collide: leave them out.
@@ -447,11 +456,12 @@ class DwaCore:
         The first prepared critic's term starts the sum and the others are added to
         it in place: the same operations, in the same order, as the terms written out.
         """
+        mask = admissible.astype(float)  # once, not a cast inside every critic's sum
         score: Array | None = None
         for critic in self.critics:
             if not critic.prepare(cycle):
                 continue
-            term = critic.weight * scoring.normalise(critic.score(batch), admissible)
+            term = critic.weight * scoring.normalise(critic.score(batch), mask)
             if score is None:
                 score = term
             else:

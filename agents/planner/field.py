@@ -32,17 +32,25 @@ class ClearanceLookup:
         self._ny = float(ny)
         self._stride = float(nx + 2)
         self._hi = np.array([nx + 1.0, ny + 1.0])  # upper clip bounds of x then y
-        self._bufs: dict[tuple[int, ...], tuple[Array, NDArray[np.intp]]] = {}
+        self._points: dict[tuple[int, ...], Array] = {}
+        self._indices: dict[tuple[int, ...], NDArray[np.intp]] = {}
 
     def _buffers(self, shape: tuple[int, ...]) -> tuple[Array, NDArray[np.intp]]:
         """(2, *shape) float64 for x then y, and (*shape) cell indices."""
-        b = self._bufs.get(shape)
-        if b is None:
-            if len(self._bufs) > 8:  # a handful of shapes recur; do not grow without bound
-                self._bufs.clear()
-            b = (np.empty((2, *shape)), np.empty(shape, np.intp))
-            self._bufs[shape] = b
-        return b
+        f = self._points.get(shape)
+        if f is None:
+            if len(self._points) > 8:  # a handful of shapes recur; do not grow without bound
+                self._points.clear()
+            f = self._points[shape] = np.empty((2, *shape))
+        return f, self._index_buffer(shape)
+
+    def _index_buffer(self, shape: tuple[int, ...]) -> NDArray[np.intp]:
+        idx = self._indices.get(shape)
+        if idx is None:
+            if len(self._indices) > 8:
+                self._indices.clear()
+            idx = self._indices[shape] = np.empty(shape, np.intp)
+        return idx
 
     def at_offset(self, x0: float, y0: float, dx: Array, dy: Array) -> Array:
         """Clearance at (x0 + dx, y0 + dy). The result is a reused buffer: copy to keep it."""
@@ -51,22 +59,13 @@ class ClearanceLookup:
         np.add(dy, np.float64(y0), out=f[1])
         return self._lookup(f, idx)
 
-    def at_offsets(self, origin: Array, dxy: NDArray[np.floating]) -> Array:
-        """`at_offset` with the offsets stacked, dxy (2, ...) = (dx, dy) and origin (2,) float64.
-
-        One numpy call per step of the lookup for both coordinates. Reused buffer, as above.
-        """
-        f, idx = self._buffers(dxy.shape[1:])
-        np.add(dxy, origin.reshape((2,) + (1,) * (dxy.ndim - 1)), out=f)
-        return self._lookup(f, idx)
-
     def at_points(self, xy: Array) -> Array:
         """Clearance at the points xy = (x, y), (2, ...) float64, which this overwrites.
 
         For points computed just for the lookup: no copy of them is made. The result
         is a view into xy.
         """
-        return self._lookup(xy, np.empty(xy.shape[1:], np.intp))
+        return self._lookup(xy, self._index_buffer(xy.shape[1:]))
 
     def _lookup(self, f: Array, idx: NDArray[np.intp]) -> Array:
         """Clearance at the points f = (x, y), (2, ...) float64, which this overwrites."""

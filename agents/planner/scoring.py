@@ -58,8 +58,8 @@ def rule_score(end_phi: Array, direction: float) -> Array:
     return 1.0 - _abs_wrapped(end_phi - direction) / _PI
 
 
-def normalise(score: Array, admissible: NDArray[np.bool_]) -> Array:
-    """Divide by the sum over the admissible set.
+def normalise(score: Array, admissible: NDArray[np.bool_] | Array) -> Array:
+    """Divide by the sum over the admissible set (a bool mask, or the same as 0/1 floats).
 
     Values at inadmissible samples are left scaled, not zeroed: the caller
     discards them, and skipping the masking keeps this cheap.
