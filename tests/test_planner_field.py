@@ -23,3 +23,18 @@ def test_every_entry_reads_clearance_at(resolution: float) -> None:
     assert np.array_equal(lookup.at_offset(x0, y0, dxy[0], dxy[1]), expected)
     assert np.array_equal(lookup.at_points(np.stack([x, y])), expected)
     assert lookup.point(float(x[3, 4]), float(y[3, 4])) == expected[3, 4]
+
+
+@pytest.mark.parametrize("resolution", [1.0, 0.5])
+def test_points_in_a_held_square_skip_the_clip_and_read_the_same(resolution: float) -> None:
+    rng = np.random.default_rng(6)
+    chart = GridMap(rng.random((40, 50)) < 0.1, resolution)
+    lookup = ClearanceLookup(chart)
+    r = 6.0 * resolution
+    assert not lookup.holds(5.0 * resolution, 20.0 * resolution, r)  # too near the edge
+    x0, y0 = 25.0 * resolution, 20.0 * resolution
+    assert lookup.holds(x0, y0, r)
+    xy = np.array([x0, y0])[:, None] + rng.uniform(-r, r, size=(2, 500))
+    expected = chart.clearance_at(xy[0], xy[1])
+    assert np.array_equal(lookup.at_points(xy.copy(), inside=True), expected)
+    assert np.array_equal(lookup.at_points(xy.copy()), expected)

@@ -266,7 +266,7 @@ class DwaCore:
         closest -= st[4][:, None]
         return closest
 
-    def _static_lookup(self, roll: _Rollout) -> tuple[Array, NDArray[np.bool_]]:
+    def _static_lookup(self, roll: _Rollout, v: float) -> tuple[Array, NDArray[np.bool_]]:
         """Static clearance at every step, (H, S), and where the straight stop is clear, (S,).
 
         One lookup for both: every sample's H positions, then the J probe points of the
@@ -274,11 +274,15 @@ class DwaCore:
         table at the last step, one per w). The clearances are in a reused buffer.
         """
         h, pts = self.steps, self._pts
+        x, y = roll.origin
+        # Every point is within this of the start: the rollout's path plus the probe.
+        # (Speeds ramp from v towards set-points within [0, v_max].)
+        r = max(abs(v), self.limits.v_max) * self.t[-1] + self.probe[-1]
         np.add(self._rxy, roll.origin[:, None, None], out=pts[:, :h])  # float64 loop
         end_trig = self._trig64[:, -1][:, self._wi]  # (2, S)
         np.multiply(end_trig[:, None, :], self.probe[:, None], out=pts[:, h:])
         pts[:, h:] += roll.end_xy[:, None, :]
-        clr = self.lookup.at_points(pts)  # (H + J, S)
+        clr = self.lookup.at_points(pts, self.lookup.holds(x, y, r))  # (H + J, S)
         return clr[:h], self._can_brake(roll, clr[h - 1], clr[h:])
 
     def _can_brake(self, roll: _Rollout, end_clear: Array, probe_clear: Array) -> NDArray[np.bool_]:
@@ -378,7 +382,7 @@ class DwaCore:
             static_clear = np.full(self.samples, self.static_min + cfg.clearance_cap_m)
             ok = np.ones(self.samples, dtype=bool)
         else:
-            clr, can_brake = self._static_lookup(roll)
+            clr, can_brake = self._static_lookup(roll, v)
             static_clear = clr.min(axis=0)
             # Squeezed against a rock, the cell-wise field reads up to a cell diagonal
             # lower one step on: demanding the full minimum then leaves only turning on

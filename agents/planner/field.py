@@ -59,28 +59,37 @@ class ClearanceLookup:
         np.add(dy, np.float64(y0), out=f[1])
         return self._lookup(f, idx)
 
-    def at_points(self, xy: Array) -> Array:
+    def at_points(self, xy: Array, inside: bool = False) -> Array:
         """Clearance at the points xy = (x, y), (2, ...) float64, which this overwrites.
 
         For points computed just for the lookup: no copy of them is made. The result
-        is a view into xy.
+        is a view into xy. `inside`: the caller knows every point lies in the map
+        (`holds`), so the clip into the zero ring, which would change nothing, is skipped.
         """
-        return self._lookup(xy, self._index_buffer(xy.shape[1:]))
+        return self._lookup(xy, self._index_buffer(xy.shape[1:]), inside)
 
-    def _lookup(self, f: Array, idx: NDArray[np.intp]) -> Array:
+    def holds(self, x: float, y: float, r: float) -> bool:
+        """Whether the square of half-width r round (x, y) lies in the map, a cell to spare."""
+        hi_x, hi_y = (self._nx - 1.0) * self._res, (self._ny - 1.0) * self._res
+        return self._res <= x - r and x + r <= hi_x and self._res <= y - r and y + r <= hi_y
+
+    def _lookup(self, f: Array, idx: NDArray[np.intp], inside: bool = False) -> Array:
         """Clearance at the points f = (x, y), (2, ...) float64, which this overwrites."""
         # Padded cell index = floor(x / res) + 1, clipped into the zero ring [0, n + 1].
         # After the clip the values are >= 0, so truncation (the cast) is the floor.
         if self._res != 1.0:  # x / 1.0 is x, bit for bit
             np.divide(f, self._res, out=f)
         f += 1.0
-        f.clip(0.0, self._hi.reshape((2,) + (1,) * (f.ndim - 1)), out=f)
+        if not inside:  # inside the map, x / res + 1 is in [1, n] already
+            f.clip(0.0, self._hi.reshape((2,) + (1,) * (f.ndim - 1)), out=f)
         fx, fy = f
         np.floor(fy, out=fy)
         fy *= self._stride
         fy += fx  # fx's fraction is dropped by the cast: the sum's floor is the index
         np.copyto(idx, fy, casting="unsafe")
-        return self._flat.take(idx, out=fx)
+        # The indices are in range: mode "clip" reads the same cells, and unlike the
+        # default "raise" it does not gather into a temporary first.
+        return self._flat.take(idx, out=fx, mode="clip")
 
     def point(self, x: float, y: float) -> float:
         """Clearance at one point, in plain floats."""
