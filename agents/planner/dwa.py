@@ -62,10 +62,6 @@ class MovingSet:
 
     state: Array  # (5, N): x, y, vx, vy, keep_out (centre distance below which a sample collides)
 
-    @classmethod
-    def of(cls, x: Array, y: Array, vx: Array, vy: Array, keep_out: Array) -> MovingSet:
-        return cls(np.array([x, y, vx, vy, keep_out], dtype=float).reshape(5, -1))
-
     @property
     def size(self) -> int:
         return int(self.state.shape[1])
@@ -202,11 +198,11 @@ class DwaCore:
         self._open_water = (
             self.static_min + self._cell_diag + max(config.clearance_cap_m, d_max + self.probe_step)
         )
-        self._pts = np.empty((2, h + n_probe, s))  # points looked up: the steps, the stop probe
-        # Offsets from the start are metres, so float32 keeps them to ~1e-6 m and
-        # halves the memory traffic of the largest arrays of the cycle.
-        # x and y are stacked on a leading axis of 2 so that each step of the cycle is one
-        # numpy call for both.
+        # x and y are stacked on a leading axis of 2. Offsets from the start are metres,
+        # so float32 keeps them to ~1e-6 m and halves the memory traffic of the largest
+        # arrays of the cycle; the points looked up (the steps, then the stop probe) are
+        # absolute, float64.
+        self._pts = np.empty((2, h + n_probe, s))
         self._trig64 = np.empty((2, h, self.nw))  # cos, sin of each heading profile
         self._trig = np.empty((2, h, self.nw), np.float32)
         self._prod = np.empty((2, h, self.nv, self.nw), np.float32)
@@ -231,8 +227,8 @@ class DwaCore:
     def _positions(self, vs: Array, phis: Array) -> None:
         """Fill self._rxy (2, H, S) with the offsets of every sample after every step.
 
-        Leaves cos/sin of the heading profiles in self._trig64 (H, n_w): the braking
-        probe reuses them at the end headings.
+        Leaves cos/sin of the heading profiles in self._trig64 (2, H, n_w): the
+        braking probe reuses them at the end headings.
         """
         h = self.steps
         np.cos(phis.T, out=self._trig64[0])
