@@ -83,9 +83,12 @@ def ramp(start: float, target: Array, max_change: Array) -> Array:
     `target` (S,) holds already bounded set-points, `max_change` (1, H) the largest
     change reachable after each step (rate limit * dt * step number): (S, H).
     `command_profiles` (and so `rollout`) is built on it.
+
+    The change is the difference clipped to +-max_change: the same bits as
+    sign(d) * min(|d|, max_change) (negation is exact), in half the numpy calls.
     """
     d = target[:, None] - start
-    return start + np.sign(d) * np.minimum(np.abs(d), max_change)
+    return start + d.clip(-max_change, max_change)
 
 
 def step_one(
@@ -133,9 +136,9 @@ def command_profiles(
     length (rollout pairs them).
     """
     dv_max, dw_max = _step_changes(limits, dt, steps)
-    vs = ramp(v, np.clip(np.asarray(v_cmd, float), 0.0, limits.v_max), dv_max)
-    ws = ramp(w, np.clip(np.asarray(w_cmd, float), -limits.w_max, limits.w_max), dw_max)
-    return vs, ws, phi + np.cumsum(ws * dt, axis=1)
+    vs = ramp(v, np.asarray(v_cmd, float).clip(0.0, limits.v_max), dv_max)
+    ws = ramp(w, np.asarray(w_cmd, float).clip(-limits.w_max, limits.w_max), dw_max)
+    return vs, ws, phi + (ws * dt).cumsum(axis=1)
 
 
 @functools.lru_cache(maxsize=64)
