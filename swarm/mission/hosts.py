@@ -9,6 +9,7 @@ simulation and a live run is which bus and which clock they are handed.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import traceback
 from collections import Counter
@@ -41,6 +42,39 @@ def observation_of(s: Sensed, tick: int, t: float) -> Observation:
         failed=s.failed,
         static_hits=s.static_hits,
     )
+
+
+def claimed_sender(key: str) -> int | None:
+    """The sender a peer key names: 'auv/<swarm>/auv/3/state' and 'auv/<swarm>/raft/<to>/3' -> 3.
+
+    None when that segment is not an id as senders write it (str(int)), so no sender
+    matches it.
+    """
+    parts = key.split("/")
+    text = parts[3] if parts[2] == "auv" else parts[-1]
+    try:
+        sender = int(text)
+    except ValueError:
+        return None
+    return sender if str(sender) == text else None
+
+
+NOT_PEER, PEER, PEER_NAMING_SENDER = "not peer", "peer", "peer naming its sender"
+
+
+def peer_kind(cls: type) -> str:
+    """NOT_PEER: a kind AUVs do not send each other (the world's and viewers');
+    PEER_NAMING_SENDER: it names its sender in a `sender` field, which must be the
+    envelope's; PEER: any other message of one AUV to another."""
+    if issubclass(cls, (Observation, Command, PlanView)):
+        return NOT_PEER
+    fields = dataclasses.fields(cls) if dataclasses.is_dataclass(cls) else ()
+    if hasattr(cls, "sender") or any(f.name == "sender" for f in fields):
+        return PEER_NAMING_SENDER
+    return PEER
+
+
+_UNPARSED = object()
 
 
 class WorldHost:
@@ -149,7 +183,8 @@ class AuvHost:
             "plan": keys.plan(self.id),
             "raft": keys.raft("all", self.id),
         }
-        self._claimed: dict[str, str] = {}  # key -> the sender id it names
+        self._claimed: dict[str, int | None] = {}  # key -> the sender id it names
+        self._peer_kinds = {cls: peer_kind(cls) for cls in codec.kinds.values()}
         self.persist = persist
         self._persisted = agent.raft.hard_stamp  # what the store holds (restored or fresh)
         self.errors: Counter[str] = Counter()
@@ -171,20 +206,24 @@ class AuvHost:
         r = self.codec.decode(payload)
         if r is None:
             return
-        claimed = self._claimed.get(key)
-        if claimed is None:
-            parts = key.split("/")
-            claimed = self._claimed[key] = parts[3] if parts[2] == "auv" else parts[-1]
-        if claimed != str(r.sender) or r.sender == self.id:
-            if r.sender != self.id:
-                self.drops["mismatched"] += 1
-            return
-        if isinstance(r.msg, (Observation, Command, PlanView)) or (
-            getattr(r.msg, "sender", r.sender) != r.sender
+        sender = r.sender
+        if sender == self.id:
+            return  # our own, back from the transport
+        claimed = self._claimed.get(key, _UNPARSED)
+        if claimed is _UNPARSED:
+            claimed = self._claimed[key] = claimed_sender(key)
+        msg = r.msg
+        kind = self._peer_kinds.get(type(msg), NOT_PEER)
+        if (
+            claimed != sender
+            or kind == NOT_PEER
+            or (kind == PEER_NAMING_SENDER and msg.sender != sender)
         ):
             self.drops["mismatched"] += 1
             return
-        self.send(self.agent.on_message(r.sender, r.msg, self.clock()))
+        outs = self.agent.on_message(sender, msg, self.clock())
+        if outs or self.persist is not None:
+            self.send(outs)
 
     def on_timer(self) -> None:
         self.send(self.agent.on_timer(self.clock()))

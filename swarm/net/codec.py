@@ -19,7 +19,7 @@ import math
 import operator
 import types
 import typing
-from collections import Counter
+from collections import Counter, OrderedDict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -89,6 +89,42 @@ def _str(v: Any) -> str:
     return v
 
 
+_ONLY_FLOAT = frozenset({float})
+_ONLY_INT = frozenset({int})
+
+
+def _floats(v: list) -> tuple[float, ...]:
+    """tuple(map(_float, v)), without a Python call per value when all are finite floats."""
+    if _ONLY_FLOAT.issuperset(map(type, v)) and all(map(math.isfinite, v)):
+        return tuple(v)
+    return tuple(map(_float, v))
+
+
+def _ints(v: list) -> tuple[int, ...]:
+    """tuple(map(_int, v)), without a Python call per value when all are ints in range."""
+    if _ONLY_INT.issuperset(map(type, v)) and (not v or min(v) >= -MAX_INT and max(v) <= MAX_INT):
+        return tuple(v)
+    return tuple(map(_int, v))
+
+
+def _ints_out(v: Any) -> list[int]:
+    """list(map(_int_out, v)), without a Python call per value when all fit."""
+    try:
+        out = list(map(int, v))
+    except (TypeError, ValueError, OverflowError):
+        out = None
+    if out is None or out and (min(out) < -MAX_INT or max(out) > MAX_INT):
+        return list(map(_int_out, v))  # raises as value by value would
+    return out
+
+
+# Converters of a run of values of one type, for tuples: (to_wire, from_wire).
+_MANY: dict[type, tuple[Callable[[Any], list], Callable[[list], tuple]]] = {
+    float: (lambda v: list(map(float, v)), _floats),
+    int: (_ints_out, _ints),
+}
+
+
 def _compile(tp: Any) -> tuple[Converter, Converter]:
     """Return (to_wire, from_wire) converters for a type annotation."""
     if tp is int:
@@ -110,13 +146,30 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
     if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
             enc, dec = _compile(args[0])
+            many = _MANY.get(args[0], (lambda v: list(map(enc, v)), lambda v: tuple(map(dec, v))))
+            enc_many, dec_many = many
 
             def dec_var(v: Any) -> tuple:
                 if type(v) is not list or len(v) > MAX_SEQUENCE:
                     raise WireError("expected a bounded list")
-                return tuple(map(dec, v))
+                return dec_many(v)
 
-            return (lambda v: list(map(enc, v))), dec_var
+            return enc_many, dec_var
+        if len(set(args)) == 1 and args[0] in _MANY:  # (float, float), (int, int), ...
+            enc_many, dec_many = _MANY[args[0]]
+            arity = len(args)
+
+            def enc_same(v: Any) -> list:
+                if len(v) != arity:
+                    raise ValueError(f"expected {arity} values, got {len(v)}")
+                return enc_many(v)
+
+            def dec_same(v: Any) -> tuple:
+                if type(v) is not list or len(v) != arity:
+                    raise WireError(f"expected a list of {arity}")
+                return dec_many(v)
+
+            return enc_same, dec_same
         pairs = [_compile(a) for a in args]
         encs = tuple(e for e, _ in pairs)
         decs = tuple(d for _, d in pairs)
@@ -197,10 +250,14 @@ class DecodeCache:
 
     def __init__(self, max_entries: int = 8192) -> None:
         self.max_entries = max_entries
-        self._entries: dict[bytes, tuple[str | None, Received | None]] = {}
+        # Ordered, so the oldest entry goes in O(1) (a dict's first key after many
+        # deletions at its front is found by a scan past the holes they leave).
+        self._entries: OrderedDict[bytes, tuple[str | None, Received | None]] = OrderedDict()
         self._signature: tuple[str, tuple[tuple[str, type], ...]] | None = None
-        self.hits = 0
         self.misses = 0
+        # `get(data)`: the outcome decoded for that payload, or None (one per receiver:
+        # the dict's own method, without a Python call around it).
+        self.get = self._entries.get
 
     def bind(self, swarm: str, kinds: dict[str, type]) -> None:
         """Check (or set) what the sharing codecs decode like."""
@@ -210,19 +267,16 @@ class DecodeCache:
         elif sig != self._signature:
             raise ValueError("codecs sharing a DecodeCache must have the same swarm and kinds")
 
-    def get(self, data: bytes) -> tuple[str | None, Received | None] | None:
-        hit = self._entries.get(data)
-        if hit is None:
-            self.misses += 1
-        else:
-            self.hits += 1
-        return hit
-
-    def put(self, data: bytes, outcome: tuple[str | None, Received | None]) -> None:
+    def put(
+        self, data: bytes, outcome: tuple[str | None, Received | None]
+    ) -> tuple[str | None, Received | None]:
+        """Remember what `data` decoded to (a miss of `get`); returns `outcome`."""
+        self.misses += 1
         entries = self._entries
         if len(entries) >= self.max_entries:
-            del entries[next(iter(entries))]
+            entries.popitem(last=False)
         entries[data] = outcome
+        return outcome
 
 
 class Codec:
@@ -265,8 +319,7 @@ class Codec:
         else:
             hit = cache.get(data)
             if hit is None:
-                hit = self._decode(data)
-                cache.put(data, hit)
+                hit = cache.put(data, self._decode(data))
             reason, received = hit
         if reason is not None:
             self.dropped[reason] += 1
