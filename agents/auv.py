@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import Any, Literal
 
 import numpy as np
@@ -74,12 +75,6 @@ class Outbound:
     to: int | None = None  # raft only: None = broadcast to all members
 
 
-@dataclass
-class _Neighbour:
-    state: AuvState
-    heard: float
-
-
 class AuvAgent:
     """The composed agent; one instance per AUV, in-process or in its own process."""
 
@@ -139,7 +134,9 @@ class AuvAgent:
         )
         self.obs: Observation | None = None
         self._members = frozenset(params.members)  # a set: checked on every state heard
-        self.neighbours: dict[int, _Neighbour] = {}
+        # id -> (its newest state, when it was heard): a plain pair, stored once per
+        # state heard (N - 1 times per state period in a swarm of N).
+        self.neighbours: dict[int, tuple[AuvState, float]] = {}
         self.track = TargetTrack(params.track_window_s)
         self._contact: tuple[float, float, float, float, float] | None = None
         self._hulls: dict[int, tuple[float, Contact]] = {}  # failed AUV id -> (t seen, contact)
@@ -168,7 +165,7 @@ class AuvAgent:
             return []
         if isinstance(msg, AuvState):
             if sender in self._members:
-                self.neighbours[sender] = _Neighbour(msg, now)
+                self.neighbours[sender] = (msg, now)
                 if msg.target is not None:  # a neighbour's own sonar contact of the target
                     t, x, y, _, _ = msg.target
                     self._measure(t, x, y, self.p.contact_sigma_m)
@@ -231,9 +228,8 @@ class AuvAgent:
 
     def _lead(self, now: float) -> list[Outbound]:
         states = {self.id: self._own_state_tuple()}
-        for nid, n in self.neighbours.items():
-            if now - n.heard <= self.p.neighbour_stale_s:
-                s = n.state
+        for nid, (s, heard) in self.neighbours.items():
+            if now - heard <= self.p.neighbour_stale_s:
                 dt = max(0.0, now - s.t)
                 states[nid] = (
                     s.x + s.v * math.cos(s.phi) * dt,
@@ -345,16 +341,14 @@ class AuvAgent:
         reach = self.planner.neighbour_range_m + 1.0
         stale = self.p.neighbour_stale_s
         near = []
-        for nid, n in self.neighbours.items():
-            if now - n.heard > stale:
+        for nid, (s, heard) in self.neighbours.items():
+            if now - heard > stale:
                 continue
-            s = n.state
             bound = reach + abs(s.v) * max(0.0, now - s.t)
             if abs(s.x - x) <= bound and abs(s.y - y) <= bound:
-                near.append(nid)
+                near.append((nid, s))
         out = []
-        for nid in sorted(near):
-            s = self.neighbours[nid].state
+        for nid, s in sorted(near, key=itemgetter(0)):
             dt = max(0.0, now - s.t)
             out.append(
                 NeighbourTrack(

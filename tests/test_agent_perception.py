@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from agents.auv import AuvAgent, _Neighbour
+from agents.auv import AuvAgent
 from agents.messages import AuvState, Contact, Observation
 from agents.planner.types import NeighbourTrack
 from swarm.mission.paths import CONFIGS
@@ -60,12 +60,12 @@ def test_only_neighbours_that_can_be_in_range_are_dead_reckoned_and_the_planner_
             rng.uniform(-math.pi, math.pi),
             rng.uniform(0.0, 2.0),
         )
-        agent.neighbours[nid] = _Neighbour(state, state.t)
+        agent.neighbours[nid] = (state, state.t)
     every = []
-    for nid, n in sorted(agent.neighbours.items()):
-        if now - n.heard > agent.p.neighbour_stale_s:
+    for nid, (s, heard) in sorted(agent.neighbours.items()):
+        if now - heard > agent.p.neighbour_stale_s:
             continue
-        s, dt = n.state, max(0.0, now - n.state.t)
+        dt = max(0.0, now - s.t)
         px, py = s.x + s.v * math.cos(s.phi) * dt, s.y + s.v * math.sin(s.phi) * dt
         every.append(NeighbourTrack(nid, px, py, s.phi, s.v))
     near = agent._neighbour_tracks(x, y, now)

@@ -72,17 +72,18 @@ def test_indexed_routing_finds_what_a_scan_of_every_subscription_finds():
     words = ["a", "b", "c", "*", "**"]
     exprs = ["/".join(rnd.choice(words) for _ in range(rnd.randint(1, 4))) for _ in range(60)]
     hub = MemoryHub()
-    subs = [(rnd.randint(1, 8), e) for e in exprs]
-    for node, e in subs:
-        hub.bus(node).subscribe(e, lambda k, p: None)
+    subs = [(rnd.randint(1, 8), e, lambda k, p: None) for e in exprs]
+    for node, e, h in subs:
+        hub.bus(node).subscribe(e, h)
     for _ in range(300):
         key = "/".join(rnd.choice("abc") for _ in range(rnd.randint(1, 5)))
         src = rnd.randint(1, 8)
-        plain = sorted({n for n, e in subs if n != src and key_matches(e, key)})
+        plain = sorted({n for n, e, _ in subs if n != src and key_matches(e, key)})
         assert hub._receivers(src, key) == plain, key
-        assert len(hub._handlers(src, key)) == sum(
-            1 for n, e in subs if n == src and key_matches(e, key)
-        )
+        # A node's handlers in the order it subscribed them.
+        assert hub._handlers(src, key) == [
+            h for n, e, h in subs if n == src and key_matches(e, key)
+        ]
 
 
 def test_a_broadcast_is_delivered_in_receiver_order_before_what_it_triggers():

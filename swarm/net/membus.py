@@ -39,75 +39,70 @@ def key_prefixes(key: str) -> list[str]:
 class MemoryHub:
     """Routes publications between the nodes of one process on a virtual clock.
 
-    Routing is indexed and cached. Subscriptions are kept by node and by the
-    literal prefix of their expression (`literal_prefix`), so finding a key's
-    receivers looks only at expressions that can match it rather than at every
-    subscription of the swarm (a swarm of N nodes has ~N^2 distinct point-to-point
-    keys: a scan per key was O(N^3) over a run). The receivers of a (src, key) and
-    the handlers of a (node, key) are cached until the next subscription.
+    Routing is indexed and cached. Subscriptions are kept by the literal prefix of
+    their expression (`literal_prefix`), so finding a key's subscribers looks only
+    at expressions that can match it rather than at every subscription of the swarm
+    (a swarm of N nodes has ~N^2 distinct point-to-point keys: a scan per key was
+    O(N^3) over a run). A key's subscribers with their handlers, and the receivers
+    of a (src, key), are cached until the next subscription.
 
     Queue entries are plain tuples (t, seq, dsts, key, payload), seq unique so ties
     never compare further. One publication's deliveries that are due at the same
     time share one entry, delivered to `dsts` in order: they were consecutive in
     (t, seq) order anyway, so a broadcast to N nodes costs one heap push and pop,
-    not N, and the order is the same as one entry per receiver.
+    not N, and the order is the same as one entry per receiver. An entry's handlers
+    are looked up when its delivery starts (a subscription made by one of them
+    applies from the next entry on).
     """
 
     def __init__(self, faults: FaultModel | None = None) -> None:
         self.now = 0.0
         self.faults = faults
-        self._subs: list[tuple[int, str, Handler]] = []
-        self._by_node: dict[int, list[tuple[str, Handler]]] = {}
-        self._by_prefix: dict[str, list[tuple[int, str]]] = {}
+        self._count = 0  # subscriptions so far: a subscription's number orders its handler
+        self._by_prefix: dict[str, list[tuple[int, int, str, Handler]]] = {}
         self._queue: list[tuple[float, int, tuple[int, ...], str, bytes]] = []
         self._seq = 0
-        self._match_cache: dict[tuple[str, str], bool] = {}
         self._dst_cache: dict[tuple[int, str], list[int]] = {}
-        self._handler_cache: dict[tuple[int, str], list[Handler]] = {}
+        self._subscriber_cache: dict[str, dict[int, list[Handler]]] = {}
         self.stats: Counter[str] = Counter()
 
     def bus(self, node_id: int) -> MemoryBus:
         return MemoryBus(self, node_id)
 
     def _subscribe(self, node: int, expr: str, handler: Handler) -> None:
-        self._subs.append((node, expr, handler))
-        self._by_node.setdefault(node, []).append((expr, handler))
-        self._by_prefix.setdefault(literal_prefix(expr), []).append((node, expr))
+        self._count += 1
+        entry = (self._count, node, expr, handler)
+        self._by_prefix.setdefault(literal_prefix(expr), []).append(entry)
         self._dst_cache.clear()
-        self._handler_cache.clear()
+        self._subscriber_cache.clear()
 
-    def _matches(self, expr: str, key: str) -> bool:
-        ck = (expr, key)
-        hit = self._match_cache.get(ck)
-        if hit is None:
-            hit = self._match_cache[ck] = key_matches(expr, key)
-        return hit
+    def _subscribers(self, key: str) -> dict[int, list[Handler]]:
+        """Each node subscribed to key -> its handlers for key, in subscription order."""
+        subs = self._subscriber_cache.get(key)
+        if subs is None:
+            by_prefix = self._by_prefix
+            matching = sorted(
+                entry
+                for prefix in key_prefixes(key)
+                for entry in by_prefix.get(prefix, ())
+                if key_matches(entry[2], key)
+            )
+            subs = self._subscriber_cache[key] = {}
+            for _, node, _, handler in matching:
+                subs.setdefault(node, []).append(handler)
+        return subs
 
     def _receivers(self, src: int, key: str) -> list[int]:
         """Sorted ids of the nodes other than src subscribed to key."""
         ck = (src, key)
         dsts = self._dst_cache.get(ck)
         if dsts is None:
-            by_prefix = self._by_prefix
-            dsts = self._dst_cache[ck] = sorted(
-                {
-                    node
-                    for prefix in key_prefixes(key)
-                    for node, expr in by_prefix.get(prefix, ())
-                    if node != src and key_matches(expr, key)
-                }
-            )
+            dsts = self._dst_cache[ck] = sorted(n for n in self._subscribers(key) if n != src)
         return dsts
 
     def _handlers(self, dst: int, key: str) -> list[Handler]:
         """dst's handlers for key, in subscription order."""
-        ck = (dst, key)
-        hs = self._handler_cache.get(ck)
-        if hs is None:
-            hs = self._handler_cache[ck] = [
-                h for expr, h in self._by_node.get(dst, ()) if self._matches(expr, key)
-            ]
-        return hs
+        return self._subscribers(key).get(dst, [])
 
     def _publish(self, src: int, key: str, payload: bytes) -> None:
         faults = self.faults
@@ -154,15 +149,16 @@ class MemoryHub:
         faults = self.faults
         queue = self._queue
         pop = heapq.heappop
-        handlers = self._handlers
+        subscribers = self._subscribers
         while queue and queue[0][0] <= t:
             dt, _, dsts, key, payload = pop(queue)
             self.now = dt
+            handlers = subscribers(key)
             for dst in dsts:
                 if faults is not None and not faults.is_up(dst):
                     self.stats["dropped_dst_down"] += 1
                     continue
-                for handler in handlers(dst, key):
+                for handler in handlers[dst]:
                     handler(key, payload)
                 n += 1
         self.now = max(self.now, t)
