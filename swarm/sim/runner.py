@@ -17,6 +17,7 @@ gives the same result bit for bit; only `wall_time_s` differs between runs.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import time
 from collections.abc import Callable
@@ -123,6 +124,9 @@ class InProcessRun:
 
         self.world_host = WorldHost(self.world, self.hub.bus(WORLD_ID), codec(), self.keys)
         self.hosts: dict[int, AuvHost] = {}
+        # The virtual clock: the hub's time, read without a Python call (hosts ask for it
+        # on every delivery).
+        clock = functools.partial(getattr, self.hub, "now")
         for a in s.auvs:
             agent = AuvAgent(
                 agent_params(s, a.id, self.method, self.seed, publish_plans), loaded.chart
@@ -132,7 +136,7 @@ class InProcessRun:
                 self.hub.bus(a.id),
                 codec(),
                 self.keys,
-                self._clock,
+                clock,
             )
         self.supervisor = MissionSupervisor(loaded, self.world, self.seed, self.leader)
         self.failed = self.supervisor.failed  # the same list: AUVs failed so far
@@ -144,9 +148,6 @@ class InProcessRun:
         self.probe = PredictionProbe(self.world.dt) if probe_prediction else None
         if self.probe is not None:
             self.probe.note_truth(0, self.world.target_xy)
-
-    def _clock(self) -> float:
-        return self.hub.now
 
     # --- introspection for the harness (never used by agents) -----------------
     def leader(self) -> tuple[int, int] | None:
