@@ -23,13 +23,7 @@ from swarm.net.codec import (
     MAX_STRING,
     SCHEMA_VERSION,
     Codec,
-    WireError,
-    _float,
-    _floats,
-    _int,
-    _int_out,
-    _ints,
-    _ints_out,
+    DecodeCache,
     default_message_types,
 )
 
@@ -123,38 +117,6 @@ def test_random_bytes_never_raise(data):
 def test_random_bodies_never_raise(body, kind):
     c = Codec("s1")
     c.decode(envelope(kind, body))
-
-
-def _outcome(f, v):
-    """f(v), or the kind of error it raised."""
-    try:
-        return f(v)
-    except (WireError, ValueError, TypeError, OverflowError) as e:
-        return type(e)
-
-
-_VALUES = (
-    st.booleans()
-    | st.integers(-(2**63), 2**64 - 1)
-    | st.sampled_from([2**53, -(2**53), 2**53 + 1, -(2**53) - 1])
-    | st.floats()
-    | st.text(max_size=3)
-    | st.none()
-)
-
-
-@settings(max_examples=500, deadline=None)
-@given(st.one_of(st.lists(_VALUES, max_size=6), st.lists(st.floats(), max_size=6)))
-def test_runs_of_one_type_convert_as_value_by_value(v):
-    """The tuple fast paths (`_floats`, `_ints`, `_ints_out`) equal converting each value:
-    the same values of the same types (repr tells 1 from True and 0.0 from -0.0), or the
-    same kind of error."""
-    for fast, plain in [
-        (_floats, lambda v: tuple(map(_float, v))),
-        (_ints, lambda v: tuple(map(_int, v))),
-        (_ints_out, lambda v: list(map(_int_out, v))),
-    ]:
-        assert repr(_outcome(fast, v)) == repr(_outcome(plain, v))
 
 
 @pytest.mark.parametrize("term", [2**53 + 1, 2**64 - 1, -(2**63)])
@@ -293,3 +255,15 @@ def test_every_message_kind_refuses_to_encode_an_out_of_range_int(msg, data):
     )
     with pytest.raises(ValueError, match="range"):
         Codec("s1").encode(big, sender=1, seq=1)
+
+
+def test_a_shared_decode_cache_decodes_a_payload_once_and_forgets_the_oldest_first():
+    cache = DecodeCache(max_entries=2)
+    a, b = Codec("s1", cache=cache), Codec("s1", cache=cache)
+    payloads = [a.encode(Command(i, 1.0, 0.0), 1, i) for i in range(3)]
+    assert a.decode(payloads[0]) is b.decode(payloads[0])  # the same message, decoded once
+    assert cache.misses == 1
+    a.decode(payloads[1])
+    a.decode(payloads[2])  # full: the first goes
+    assert cache.get(payloads[0]) is None and cache.get(payloads[2]) is not None
+    assert cache.misses == 3

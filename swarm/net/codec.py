@@ -89,42 +89,6 @@ def _str(v: Any) -> str:
     return v
 
 
-_ONLY_FLOAT = frozenset({float})
-_ONLY_INT = frozenset({int})
-
-
-def _floats(v: list) -> tuple[float, ...]:
-    """tuple(map(_float, v)), without a Python call per value when all are finite floats."""
-    if _ONLY_FLOAT.issuperset(map(type, v)) and all(map(math.isfinite, v)):
-        return tuple(v)
-    return tuple(map(_float, v))
-
-
-def _ints(v: list) -> tuple[int, ...]:
-    """tuple(map(_int, v)), without a Python call per value when all are ints in range."""
-    if _ONLY_INT.issuperset(map(type, v)) and (not v or min(v) >= -MAX_INT and max(v) <= MAX_INT):
-        return tuple(v)
-    return tuple(map(_int, v))
-
-
-def _ints_out(v: Any) -> list[int]:
-    """list(map(_int_out, v)), without a Python call per value when all fit."""
-    try:
-        out = list(map(int, v))
-    except (TypeError, ValueError, OverflowError):
-        out = None
-    if out is None or out and (min(out) < -MAX_INT or max(out) > MAX_INT):
-        return list(map(_int_out, v))  # raises as value by value would
-    return out
-
-
-# Converters of a run of values of one type, for tuples: (to_wire, from_wire).
-_MANY: dict[type, tuple[Callable[[Any], list], Callable[[list], tuple]]] = {
-    float: (lambda v: list(map(float, v)), _floats),
-    int: (_ints_out, _ints),
-}
-
-
 def _compile(tp: Any) -> tuple[Converter, Converter]:
     """Return (to_wire, from_wire) converters for a type annotation."""
     if tp is int:
@@ -146,30 +110,13 @@ def _compile(tp: Any) -> tuple[Converter, Converter]:
     if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
             enc, dec = _compile(args[0])
-            many = _MANY.get(args[0], (lambda v: list(map(enc, v)), lambda v: tuple(map(dec, v))))
-            enc_many, dec_many = many
 
             def dec_var(v: Any) -> tuple:
                 if type(v) is not list or len(v) > MAX_SEQUENCE:
                     raise WireError("expected a bounded list")
-                return dec_many(v)
+                return tuple(map(dec, v))
 
-            return enc_many, dec_var
-        if len(set(args)) == 1 and args[0] in _MANY:  # (float, float), (int, int), ...
-            enc_many, dec_many = _MANY[args[0]]
-            arity = len(args)
-
-            def enc_same(v: Any) -> list:
-                if len(v) != arity:
-                    raise ValueError(f"expected {arity} values, got {len(v)}")
-                return enc_many(v)
-
-            def dec_same(v: Any) -> tuple:
-                if type(v) is not list or len(v) != arity:
-                    raise WireError(f"expected a list of {arity}")
-                return dec_many(v)
-
-            return enc_same, dec_same
+            return (lambda v: list(map(enc, v))), dec_var
         pairs = [_compile(a) for a in args]
         encs = tuple(e for e, _ in pairs)
         decs = tuple(d for _, d in pairs)
