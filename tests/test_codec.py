@@ -23,6 +23,7 @@ from swarm.net.codec import (
     MAX_STRING,
     SCHEMA_VERSION,
     Codec,
+    DecodeCache,
     default_message_types,
 )
 
@@ -254,3 +255,15 @@ def test_every_message_kind_refuses_to_encode_an_out_of_range_int(msg, data):
     )
     with pytest.raises(ValueError, match="range"):
         Codec("s1").encode(big, sender=1, seq=1)
+
+
+def test_a_shared_decode_cache_decodes_a_payload_once_and_forgets_the_oldest_first():
+    cache = DecodeCache(max_entries=2)
+    a, b = Codec("s1", cache=cache), Codec("s1", cache=cache)
+    payloads = [a.encode(Command(i, 1.0, 0.0), 1, i) for i in range(3)]
+    assert a.decode(payloads[0]) is b.decode(payloads[0])  # the same message, decoded once
+    assert cache.misses == 1
+    a.decode(payloads[1])
+    a.decode(payloads[2])  # full: the first goes
+    assert cache.get(payloads[0]) is None and cache.get(payloads[2]) is not None
+    assert cache.misses == 3

@@ -19,7 +19,7 @@ import math
 import operator
 import types
 import typing
-from collections import Counter
+from collections import Counter, OrderedDict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -197,10 +197,14 @@ class DecodeCache:
 
     def __init__(self, max_entries: int = 8192) -> None:
         self.max_entries = max_entries
-        self._entries: dict[bytes, tuple[str | None, Received | None]] = {}
+        # Ordered, so the oldest entry goes in O(1) (a dict's first key after many
+        # deletions at its front is found by a scan past the holes they leave).
+        self._entries: OrderedDict[bytes, tuple[str | None, Received | None]] = OrderedDict()
         self._signature: tuple[str, tuple[tuple[str, type], ...]] | None = None
-        self.hits = 0
         self.misses = 0
+        # `get(data)`: the outcome decoded for that payload, or None (one per receiver:
+        # the dict's own method, without a Python call around it).
+        self.get = self._entries.get
 
     def bind(self, swarm: str, kinds: dict[str, type]) -> None:
         """Check (or set) what the sharing codecs decode like."""
@@ -210,19 +214,16 @@ class DecodeCache:
         elif sig != self._signature:
             raise ValueError("codecs sharing a DecodeCache must have the same swarm and kinds")
 
-    def get(self, data: bytes) -> tuple[str | None, Received | None] | None:
-        hit = self._entries.get(data)
-        if hit is None:
-            self.misses += 1
-        else:
-            self.hits += 1
-        return hit
-
-    def put(self, data: bytes, outcome: tuple[str | None, Received | None]) -> None:
+    def put(
+        self, data: bytes, outcome: tuple[str | None, Received | None]
+    ) -> tuple[str | None, Received | None]:
+        """Remember what `data` decoded to (a miss of `get`); returns `outcome`."""
+        self.misses += 1
         entries = self._entries
         if len(entries) >= self.max_entries:
-            del entries[next(iter(entries))]
+            entries.popitem(last=False)
         entries[data] = outcome
+        return outcome
 
 
 class Codec:
@@ -265,8 +266,7 @@ class Codec:
         else:
             hit = cache.get(data)
             if hit is None:
-                hit = self._decode(data)
-                cache.put(data, hit)
+                hit = cache.put(data, self._decode(data))
             reason, received = hit
         if reason is not None:
             self.dropped[reason] += 1
