@@ -487,7 +487,6 @@ class RaftNode:
         if term > self._term:
             self._term = term
             self._voted_for = None
-            self._voted_at = _NEVER
         self._role = FOLLOWER
         self._pre_candidate = False
         self._poll_won = False
@@ -734,10 +733,7 @@ class RaftNode:
         self._may_defer = True
         self._held_polls.clear()
         self._path_rtt = min(m.round_trip_s, self._cfg.election_timeout_min_s)
-        if (m.task_term, m.task_version) > (self._task_term, self._task_version):
-            self._task = m.task
-            self._task_term = m.task_term
-            self._task_version = m.task_version
+        self._take_task(m)
         ack = HeartbeatAck(self._term, self._id, True, self._task_version, m.sent_at)
         return [Envelope(m.sender, ack)]
 
@@ -752,11 +748,15 @@ class RaftNode:
         a poll comes a full round trip after the poll, after this window, and
         refutes a false hint as before.
         """
+        self._take_task(m)
+        return []
+
+    def _take_task(self, m: Heartbeat) -> None:
+        """Replace the register with a current-term leader's newer stamp."""
         if (m.task_term, m.task_version) > (self._task_term, self._task_version):
             self._task = m.task
             self._task_term = m.task_term
             self._task_version = m.task_version
-        return []
 
     def _on_heartbeat_ack(self, m: HeartbeatAck, now: float) -> list[Envelope]:
         if m.term > self._term:

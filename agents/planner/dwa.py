@@ -139,14 +139,20 @@ class _Rollout(NamedTuple):
 
     v_cmd: Array  # (S,)
     w_cmd: Array
-    end_x: Array  # end_xy[0]
-    end_y: Array  # end_xy[1]
     end_phi: Array
     end_v: Array
     v_profiles: Array  # (n_v, H)
     w_profiles: Array  # (n_w, H)
     origin: Array  # (2,) the start position
     end_xy: Array  # (2, S)
+
+    @property
+    def end_x(self) -> Array:
+        return self.end_xy[0]
+
+    @property
+    def end_y(self) -> Array:
+        return self.end_xy[1]
 
 
 class _Admissibility(NamedTuple):
@@ -345,8 +351,6 @@ class DwaCore:
         return _Rollout(
             v_axis[vi],
             w_axis[wi],
-            end_xy[0],
-            end_xy[1],
             phis[:, -1][wi],
             vs[:, -1][vi],
             vs,

@@ -12,6 +12,7 @@ than the arithmetic on this machine (page faults of fresh mappings).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -32,25 +33,15 @@ class ClearanceLookup:
         self._ny = float(ny)
         self._stride = float(nx + 2)
         self._hi = np.array([nx + 1.0, ny + 1.0])  # upper clip bounds of x then y
-        self._points: dict[tuple[int, ...], Array] = {}
+        self._points: dict[tuple[int, ...], Array] = {}  # keyed by the buffer's own shape
         self._indices: dict[tuple[int, ...], NDArray[np.intp]] = {}
 
     def _buffers(self, shape: tuple[int, ...]) -> tuple[Array, NDArray[np.intp]]:
         """(2, *shape) float64 for x then y, and (*shape) cell indices."""
-        f = self._points.get(shape)
-        if f is None:
-            if len(self._points) > 8:  # a handful of shapes recur; do not grow without bound
-                self._points.clear()
-            f = self._points[shape] = np.empty((2, *shape))
-        return f, self._index_buffer(shape)
+        return _reused(self._points, (2, *shape), np.float64), self._index_buffer(shape)
 
     def _index_buffer(self, shape: tuple[int, ...]) -> NDArray[np.intp]:
-        idx = self._indices.get(shape)
-        if idx is None:
-            if len(self._indices) > 8:
-                self._indices.clear()
-            idx = self._indices[shape] = np.empty(shape, np.intp)
-        return idx
+        return _reused(self._indices, shape, np.intp)
 
     def at_offset(self, x0: float, y0: float, dx: Array, dy: Array) -> Array:
         """Clearance at (x0 + dx, y0 + dy). The result is a reused buffer: copy to keep it."""
@@ -102,3 +93,16 @@ class ClearanceLookup:
         xa, ya = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
         f = np.stack([xa, ya])  # a fresh copy
         return self._lookup(f, np.empty(xa.shape, np.intp))
+
+
+def _reused(buffers: dict[tuple[int, ...], Any], shape: tuple[int, ...], dtype: type) -> Any:
+    """An empty array of `shape` kept in `buffers` for the next call of that shape.
+
+    A handful of shapes recur; the store is emptied past 8 so it does not grow without bound.
+    """
+    buf = buffers.get(shape)
+    if buf is None:
+        if len(buffers) > 8:
+            buffers.clear()
+        buf = buffers[shape] = np.empty(shape, dtype)
+    return buf

@@ -221,9 +221,7 @@ class AuvHost:
         ):
             self.drops["mismatched"] += 1
             return
-        outs = self.agent.on_message(sender, msg, self.clock())
-        if outs or self.persist is not None:
-            self.send(outs)
+        self.send(self.agent.on_message(sender, msg, self.clock()))
 
     def on_timer(self) -> None:
         self.send(self.agent.on_timer(self.clock()))
