@@ -24,11 +24,19 @@ We keep etcd's 100 ms heartbeat but not its 1000 ms election timeout:
   peer_lost_confirm_s without word from the leader. A live leader answers
   every pre-vote request in its lease with an immediate heartbeat, so a false
   hint (a transport flap, a token the mesh lost while the leader's traffic
-  goes on) is refuted within one round trip and starts no election. Both are
-  20 ms: over five times a loopback or LAN round trip (a few ms), small
-  against the 100 ms of a heartbeat. Both grow by the round trip the leader
-  last reported in its heartbeats, so on 0.5 s acoustic links a poll still
-  reaches the next rank before its turn. A random spread
+  goes on) is refuted within one round trip and starts no election. Both grow
+  by the round trip the leader last reported in its heartbeats, so on 0.5 s
+  acoustic links a poll still reaches the next rank before its turn, and the
+  constants are margins over it: the rank step is 20 ms, over five times a
+  loopback or LAN round trip (a few ms); the confirm margin is 10 ms, as the
+  refutation is already one measured round trip away. On a 2-core machine
+  running six live processes, the reported round trip was about 5 ms, and a
+  SIGKILL's token vanished 14-22 ms after the kill (the kernel closes a dead
+  process's sockets only after it has unmapped its memory, which takes about
+  10 ms for a process with scipy loaded). With `swarm bench live --kills 10`,
+  a 10 ms margin gave a median failover of 44 ms, against 55 ms with 20 ms. A
+  false hint that outlasts the margin costs one needless leader change, never
+  safety. A random spread
   (peer_lost_delay_max_s, 0 by default) is still available.
 
 - Resends. A (pre-)candidate resends unanswered requests every
@@ -101,7 +109,7 @@ class ConsensusConfig:
         " see the module doc)",
     )
     peer_lost_confirm_s: float = param(
-        0.02,
+        0.01,
         min=0.0,
         max=60.0,
         unit="s",

@@ -11,9 +11,10 @@ the agent starts when the first observation arrives, which also puts every
 AUV of a launch on the world's time from its first tick, and a restarted node
 straight onto the mission's current time.
 
-Timers. A task calls `AuvHost.on_timer` every `TIMER_S` sim seconds, or
-sooner when the consensus node's next deadline is nearer, so elections and
-heartbeats are not quantised by world ticks. A peer's liveliness token
+Timers. A `DeadlineTimer` calls `AuvHost.on_timer` every `TIMER_S` sim
+seconds, or sooner when the consensus node's next deadline is nearer, so
+elections and heartbeats are not quantised by world ticks; every handled
+message or liveliness change pulls it in if it brought a deadline nearer. A peer's liveliness token
 vanishing is passed to the agent at once (`on_peer_lost`).
 
 End. The node exits 0 when the world publishes the mission's result (or on
@@ -53,6 +54,7 @@ from swarm.live.common import (
     run_node,
     transport_key,
 )
+from swarm.live.deadline_timer import DeadlineTimer
 from swarm.live.options import AuvOptions
 from swarm.live.raft_store import RaftStore, StateFileError, state_file_path
 from swarm.mission.hosts import AuvHost
@@ -194,13 +196,14 @@ class AuvNode:
         self._view: tuple[str, int, int | None] = ("", -1, None)
         self.leader_since = time.monotonic()
         self.lifetime: Lifetime | None = None
+        self.timer = DeadlineTimer(loop, self._on_timer, self._deadline_ahead, TIMER_S, self.speed)
         self.bus.subscribe(self.keys.obs(self.id), self._on_obs)
         self.bus.subscribe(self.keys.control("netem"), self._on_netem)
         self.bus.subscribe(self.keys.control("fail"), self._on_fail)
         self.bus.subscribe(result_key(self.keys), self._on_result)
         self.bus.on_peer_lost = self._on_peer_lost
         self.bus.on_peer_up = self._on_peer_up
-        self.bus.after_dispatch = self._check_view
+        self.bus.after_dispatch = self._after_dispatch
 
     # --- the persisted Raft state ------------------------------------------------------
     def _open_store(self, opts: AuvOptions) -> RaftStore | None:
@@ -376,23 +379,26 @@ class AuvNode:
         self.bus.publish(status_key(self.keys, self.id), self.codec.encode(msg, self.id, self.seq))
 
     # --- tasks -------------------------------------------------------------------------
-    async def timer_loop(self) -> None:
-        while True:
-            host = self.host
-            if host is not None:
-                try:
-                    host.on_timer()
-                except Exception:  # noqa: BLE001 - count and go on, like a bad message
-                    self.bus.stats["handler_error"] += 1
-                    if self.bus.stats["handler_error"] == 1:
-                        traceback.print_exc(file=sys.stderr)
-                self._check_view()
-            step = TIMER_S
-            if host is not None:
-                ahead = self.agent.raft.next_deadline - self.clock.now()
-                if 0.0 < ahead < step:
-                    step = max(0.001, ahead)  # wake for the next election or heartbeat deadline
-            await asyncio.sleep(step / self.speed)
+    def _deadline_ahead(self) -> float:
+        """Sim seconds to the consensus node's next deadline (inf before the agent starts)."""
+        if self.host is None:
+            return float("inf")
+        return self.agent.raft.next_deadline - self.clock.now()
+
+    def _on_timer(self) -> None:
+        host = self.host
+        if host is not None:
+            try:
+                host.on_timer()
+            except Exception:  # noqa: BLE001 - count and go on, like a bad message
+                self.bus.stats["handler_error"] += 1
+                if self.bus.stats["handler_error"] == 1:
+                    traceback.print_exc(file=sys.stderr)
+            self._check_view()
+
+    def _after_dispatch(self) -> None:
+        self._check_view()
+        self.timer.pull_in()
 
     async def status_loop(self) -> None:
         while True:
@@ -401,13 +407,12 @@ class AuvNode:
 
     async def run(self, lifetime: Lifetime) -> int:
         self.lifetime = lifetime
-        tasks = [
-            self.loop.create_task(self.timer_loop()),
-            self.loop.create_task(self.status_loop()),
-        ]
+        tasks = [self.loop.create_task(self.status_loop())]
+        self.timer.start()
         try:
             await lifetime.wait()
         finally:
+            self.timer.stop()
             for t in tasks:
                 t.cancel()
             for t in tasks:
