@@ -195,6 +195,21 @@ class AuvAgent:
             out.extend(self._lead(now))
         return out
 
+    @property
+    def next_timer_at(self) -> float:
+        """When `on_timer` next has something to do, for a host that calls it only then.
+
+        The nearest of the consensus node's deadline (while it runs elections),
+        the next state message (once the AUV has been observed) and the
+        leader's next hunting round; inf for none.
+        """
+        due = self.raft.next_deadline if self._runs_elections else math.inf
+        if self.obs is not None:
+            due = min(due, self._last_state_t + self.p.state_period_s)
+        if self.raft.role == "leader" and self.strategy.plans_ring:
+            due = min(due, self._last_hunt_t + self.p.hunt_period_s)
+        return due
+
     def on_peer_joined(self, peer: int, now: float) -> None:
         """The transport saw a peer's liveliness token appear (its process started)."""
         self.raft.peer_joined(peer, now)
@@ -220,6 +235,10 @@ class AuvAgent:
         never start another election: after the leader fails they keep the
         assignment they last received, the paper's Table 6 failure mode.
         """
+        return self._runs_elections
+
+    @property
+    def _runs_elections(self) -> bool:
         return self.p.method.reelect or not self._seen_leader or self.raft.role == "leader"
 
     def _note_leader(self) -> None:

@@ -11,9 +11,10 @@ the agent starts when the first observation arrives, which also puts every
 AUV of a launch on the world's time from its first tick, and a restarted node
 straight onto the mission's current time.
 
-Timers. A `DeadlineTimer` calls `AuvHost.on_timer` every `TIMER_S` sim
-seconds, or sooner when the consensus node's next deadline is nearer, so
-elections and heartbeats are not quantised by world ticks; every handled
+Timers. A `DeadlineTimer` calls `AuvHost.on_timer` at the agent's next
+deadline (`AuvAgent.next_timer_at`: an election, a heartbeat, a vote resend,
+a state message, a hunting round), and every `TIMER_S` sim seconds at least,
+so elections and heartbeats are not quantised by world ticks; every handled
 message or liveliness change pulls it in if it brought a deadline nearer. A peer's liveliness token
 vanishing is passed to the agent at once (`on_peer_lost`).
 
@@ -77,7 +78,7 @@ from swarm.net.messages import (
 )
 from swarm.net.zenohbus import ZenohBus, open_session
 
-TIMER_S = 0.02  # sim seconds between timer calls (at most)
+TIMER_S = 0.5  # sim seconds between timer calls at most (the agent names its deadlines)
 STATUS_PERIOD_S = 0.25  # wall seconds between node status messages
 MAX_LATENCY_SAMPLES = 256  # per status message
 CLOCK_SLACK_WALL_S = 0.5  # an observation may be this far (wall s, times speed) ahead of the clock
@@ -380,10 +381,10 @@ class AuvNode:
 
     # --- tasks -------------------------------------------------------------------------
     def _deadline_ahead(self) -> float:
-        """Sim seconds to the consensus node's next deadline (inf before the agent starts)."""
+        """Sim seconds to the agent's next timer deadline (inf before the agent starts)."""
         if self.host is None:
             return float("inf")
-        return self.agent.raft.next_deadline - self.clock.now()
+        return self.agent.next_timer_at - self.clock.now()
 
     def _on_timer(self) -> None:
         host = self.host

@@ -1,10 +1,12 @@
-"""The live AUV node's timer: every `period` at most, sooner when a deadline is nearer.
+"""The live AUV node's timer: called at the agent's next deadline, not on a fixed grid.
 
-The consensus node's deadlines (a hinted poll's confirm time, a vote resend,
-the next heartbeat) move with every message and liveliness change. A timer
-re-armed only when it fires would act on them up to one period late (20 ms
-of a 45 ms failover), so the node calls `pull_in` after each of them and the
-timer moves earlier when the new deadline is nearer than the armed one.
+The agent's deadlines (the consensus node's: a hinted poll's confirm time, a
+vote resend, the next heartbeat or election; the next state message; the
+leader's next hunting round) move with every message and liveliness change.
+Polling them every 20 ms acted up to 20 ms late (of a 45 ms failover) and
+cost a quarter of an idle AUV process's CPU in wake-ups, so the timer sleeps
+until the next deadline, and the node calls `pull_in` after each message or
+liveliness change, which moves the timer earlier if the deadline came nearer.
 """
 
 from __future__ import annotations
@@ -13,13 +15,14 @@ import asyncio
 from collections.abc import Callable
 
 REARM_SLACK_S = 0.0005  # loop seconds: a deadline this much nearer is not worth re-arming
+MIN_STEP_S = 0.001  # caller's seconds: the soonest a call comes after the last
 
 
 class DeadlineTimer:
-    """Calls `fire` on `loop`, `period` after the last call or `ahead()` from now if sooner.
+    """Calls `fire` on `loop` `ahead()` from now, and at least every `period`.
 
     `ahead()` gives the time to the next deadline in the caller's (sim)
-    seconds, or a value <= 0 or >= period for none; `speed` converts those
+    seconds (inf for none, <= 0 for one already due); `speed` converts those
     seconds to the loop's.
     """
 
@@ -44,9 +47,13 @@ class DeadlineTimer:
         return None if self._handle is None else self._handle.when()
 
     def step(self) -> float:
-        """Caller's seconds to the next call if armed now."""
-        ahead = self._ahead()
-        return max(0.001, ahead) if 0.0 < ahead < self._period else self._period
+        """Caller's seconds to the next call if armed now: to the deadline, within limits.
+
+        At most one period (a safety net: the deadline is the caller's word),
+        at least MIN_STEP_S, so a deadline already due fires at once without
+        spinning the loop if the caller does not act on it.
+        """
+        return min(self._period, max(MIN_STEP_S, self._ahead()))
 
     def start(self) -> None:
         """Arm (or re-arm) for one step from now."""
