@@ -1,9 +1,10 @@
 """`AuvAgent.next_timer_at`: a host that calls `on_timer` only then misses nothing.
 
-The live node sleeps until the agent's next deadline instead of polling it, so
-every call of `on_timer` before that deadline must be a no-op. The in-process
-runner still calls it every world tick: run real missions (an election, a
-hunt, the leader's failure and a new election) and check each early call.
+The live node sleeps until the agent's next deadline instead of polling it,
+and the in-process runner skips agents that are not due, so every call of
+`on_timer` before that deadline must be a no-op. Run real missions (an
+election, a hunt, the leader's failure and a new election), call every live
+agent's timer at every world tick as well, and check each early call.
 """
 
 from __future__ import annotations
@@ -27,25 +28,23 @@ def _visible(agent: AuvAgent) -> tuple[object, ...]:
 def test_on_timer_before_next_timer_at_does_nothing(scenario: str, terms: int) -> None:
     run = InProcessRun(load_scenario(CONFIGS / scenario), "proposed", 3, 90.0)
     early = due = 0
-    for host in run.hosts.values():
-        agent = host.agent
-        on_timer = agent.on_timer
-
-        def checked(now: float, agent: AuvAgent = agent, on_timer=on_timer) -> list:
-            nonlocal early, due
+    while True:
+        t = run.world.t
+        for aid, host in run.hosts.items():
+            if aid in run.failed:
+                continue
+            agent = host.agent
             before = _visible(agent)
-            out = on_timer(now)
-            if now < before[-1] - 1e-9:
+            out = agent.on_timer(t)
+            if t < before[-1] - 1e-9:
                 early += 1
-                assert out == [], f"AUV{agent.id} had work at {now} before {before[-1]}"
+                assert out == [], f"AUV{aid} had work at {t} before {before[-1]}"
                 assert _visible(agent) == before
             else:
                 due += 1
-            return out
-
-        agent.on_timer = checked  # type: ignore[method-assign]
-    while run.step():
-        pass
+                host.send(out)  # what the runner would have sent at this tick
+        if not run.step():
+            break
     assert early > due > 0, (early, due)  # followers are due every state period only
     assert max(h.agent.raft.term for h in run.hosts.values()) >= terms  # table5: re-election
 

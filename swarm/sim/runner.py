@@ -175,7 +175,8 @@ class InProcessRun:
         self._apply_faults(t)
         self.hub.run_until(t)
         for aid, host in self.hosts.items():
-            if aid not in self.failed:
+            # Before its next deadline an agent's timer has nothing to do (tests/test_agent_timer)
+            if aid not in self.failed and host.agent.next_timer_at <= t + 1e-9:
                 host.on_timer()
         self.world_host.publish_observations()
         self.hub.run_until(t)
