@@ -60,6 +60,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     b.add_argument("--scenario", default=None, help="live: scenario (default configs/table1.toml)")
     b.add_argument(
+        "--no-baseline",
+        action="store_true",
+        help="live: skip the bare Zenoh mesh run after the swarm (as many plain processes as"
+        " AUVs, a state-sized put each state period, for --cpu-window s) that shows the"
+        " transport's own latency on this machine beside the swarm's",
+    )
+    b.add_argument(
         "--set",
         action="append",
         default=[],
@@ -115,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
             progress=not args.json,
             overrides=args.set,
             raft_state=args.raft_state,
+            baseline=not args.no_baseline,
         )
         print(json.dumps(result) if args.json else format_live_bench(result))
         return 0

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm.lab.zenoh_mesh import mesh_latency
 from swarm.mission.paths import child_env, resolve_scenario
 from swarm.net.authcodec import make_codec
 from swarm.net.messages import NodeStatus, RestartRequest, status_key
@@ -44,6 +45,7 @@ from swarm.ops.client import SwarmClient, auth_of
 SETTLE_S = 1.0  # the swarm must agree this long before the next fault
 FAILOVER_TIMEOUT_S = 20.0
 REJOIN_TIMEOUT_S = 30.0
+MESH_PAYLOAD_B = 250  # about an AuvState message with a target contact, tag included
 
 
 def _cpu_ticks(pid: int) -> int | None:
@@ -342,6 +344,15 @@ def _consensus_settings(path: Any, overrides: list[str]) -> dict[str, Any]:
     }
 
 
+def _mesh_shape(path: Any, overrides: list[str]) -> tuple[int, float]:
+    """(AUV processes, state period s) of the benchmarked swarm, for the bare-Zenoh baseline."""
+    from swarm.live.common import parse_overrides
+    from swarm.mission.scenario import load_scenario
+
+    s = load_scenario(path, parse_overrides(overrides) or None).config
+    return len(s.auvs), s.agent.state_period_s
+
+
 def run_live_bench(
     scenario: str | None = None,
     kills: int = 10,
@@ -350,14 +361,22 @@ def run_live_bench(
     progress: bool = True,
     overrides: list[str] | None = None,
     raft_state: str = "fsync",
+    baseline: bool = True,
 ) -> dict[str, Any]:
+    """Bench a live swarm; with `baseline`, then a bare Zenoh mesh of its shape (same run)."""
+
     def say(text: str) -> None:
         if progress:
             print(text, file=sys.stderr, flush=True)
 
-    return asyncio.run(
-        _bench(scenario, kills, stops, cpu_window_s, list(overrides or []), say, raft_state)
-    )
+    over = list(overrides or [])
+    result = asyncio.run(_bench(scenario, kills, stops, cpu_window_s, over, say, raft_state))
+    result["transport_baseline"] = None
+    if baseline:
+        n, period = _mesh_shape(resolve_scenario(scenario), over)
+        say(f"bare Zenoh mesh of {n} processes, a {MESH_PAYLOAD_B} B put every {period:g} s ...")
+        result["transport_baseline"] = mesh_latency(n, cpu_window_s, period, MESH_PAYLOAD_B)
+    return result
 
 
 def _breakdown_lines(b: dict[str, Any] | None) -> list[str]:
@@ -369,6 +388,17 @@ def _breakdown_lines(b: dict[str, Any] | None) -> list[str]:
         f"    callback -> handler    p50 {h['p50']} ms  p99 {h['p99']} ms  (the receiver's loop)",
         f"    codec                  encode {b['encode_us']} us, decode {b['decode_us']} us"
         " (outside the measured latency)",
+    ]
+
+
+def _baseline_lines(b: dict[str, Any] | None) -> list[str]:
+    if not b:
+        return []
+    lat, tr = b["latency_ms"], b["transit_ms"]
+    return [
+        f"    bare Zenoh, same run   p50 {lat['p50']} ms  p99 {lat['p99']} ms  (n={lat['n']};"
+        f" put -> callback p50 {tr['p50']} ms; {b['processes']} plain processes, a"
+        f" {b['payload_bytes']} B put every {b['period_s']:g} s)",
     ]
 
 
@@ -388,6 +418,7 @@ def format_live_bench(r: dict[str, Any]) -> str:
         ),
         f"  state-message latency    p50 {lat['p50']} ms  p99 {lat['p99']} ms  (n={lat['n']})",
         *_breakdown_lines(r.get("latency_breakdown")),
+        *_baseline_lines(r.get("transport_baseline")),
         f"  CPU of the processes     {r['cpu_percent']} % of one core  "
         + " ".join(f"{n} {v}" for n, v in r["cpu"]["per_process"].items()),
         f"  consensus: heartbeat {st['heartbeat_s']} s, election timeout "

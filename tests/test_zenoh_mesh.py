@@ -1,0 +1,31 @@
+"""The bare Zenoh mesh behind `swarm bench live`'s transport baseline."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+from swarm.lab.zenoh_mesh import mesh_latency
+
+pytestmark = pytest.mark.live
+
+
+def _mesh_nodes() -> list[str]:
+    out = subprocess.run(["pgrep", "-f", "swarm.lab.zenoh_mesh"], capture_output=True, text=True)
+    return out.stdout.split()
+
+
+def test_every_node_hears_every_other_and_none_is_left_running() -> None:
+    got = mesh_latency(n=3, duration_s=1.0, period_s=0.1, payload_bytes=64)
+    # 3 nodes x 2 peers x ~10 puts each; a put may fall just outside the window
+    assert 30 <= got["latency_ms"]["n"] <= 66
+    assert got["transit_ms"]["n"] == got["latency_ms"]["n"]
+    assert 0.0 < got["transit_ms"]["p50"] <= got["latency_ms"]["p50"]
+    assert got["processes"] == 3 and got["payload_bytes"] == 64
+    assert _mesh_nodes() == []
+
+
+def test_a_mesh_of_one_is_refused() -> None:
+    with pytest.raises(ValueError, match="at least 2"):
+        mesh_latency(n=1)
