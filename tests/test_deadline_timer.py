@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import asyncio
 
-import pytest
-
 from swarm.live.deadline_timer import DeadlineTimer
 
 
@@ -23,8 +21,9 @@ def test_armed_one_period_ahead_without_a_deadline() -> None:
     loop = asyncio.new_event_loop()
     try:
         timer = DeadlineTimer(loop, lambda: None, Deadline(), period=0.02)
+        before = loop.time()
         timer.start()
-        assert timer.when == pytest.approx(loop.time() + 0.02, abs=1e-3)
+        assert before + 0.02 <= timer.when <= loop.time() + 0.02
     finally:
         timer.stop()
         loop.close()
@@ -41,8 +40,9 @@ def test_a_nearer_deadline_pulls_the_armed_call_in_and_a_farther_one_does_not() 
         timer.pull_in()
         assert timer.when == armed
         deadline.ahead = 0.004
+        before = loop.time()
         timer.pull_in()
-        assert timer.when == pytest.approx(loop.time() + 0.004, abs=1e-3)
+        assert before + 0.004 <= timer.when <= loop.time() + 0.004
         assert timer.when < armed
     finally:
         timer.stop()
@@ -55,8 +55,9 @@ def test_speed_scales_the_callers_seconds_to_the_loops() -> None:
     timer = DeadlineTimer(loop, lambda: None, deadline, period=0.02, speed=4.0)
     try:
         deadline.ahead = 0.008
+        before = loop.time()
         timer.start()
-        assert timer.when == pytest.approx(loop.time() + 0.002, abs=5e-4)
+        assert before + 0.002 <= timer.when <= loop.time() + 0.002
     finally:
         timer.stop()
         loop.close()
