@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import subprocess
+import sys
 
 import pytest
 
@@ -29,3 +30,10 @@ def test_every_node_hears_every_other_and_none_is_left_running() -> None:
 def test_a_mesh_of_one_is_refused() -> None:
     with pytest.raises(ValueError, match="at least 2"):
         mesh_latency(n=1)
+
+
+def test_a_mesh_node_is_a_plain_process() -> None:
+    # The baseline is the transport alone: a node loads neither numpy nor scipy.
+    code = "import sys, swarm.lab.zenoh_mesh; print(sorted({'numpy', 'scipy'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm.lab.stats import p50_p99
 from swarm.lab.zenoh_mesh import mesh_latency
 from swarm.mission.paths import child_env, resolve_scenario
 from swarm.net.authcodec import make_codec
@@ -56,17 +57,6 @@ def _cpu_ticks(pid: int) -> int | None:
         return None
     fields = stat.rsplit(")", 1)[1].split()
     return int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15 of stat)
-
-
-def _percentiles(xs: list[float]) -> dict[str, float | int | None]:
-    if not xs:
-        return {"p50": None, "p99": None, "n": 0}
-    a = np.asarray(xs)
-    return {
-        "p50": round(float(np.percentile(a, 50)), 3),
-        "p99": round(float(np.percentile(a, 99)), 3),
-        "n": int(a.size),
-    }
 
 
 def codec_costs_us(entry: dict[str, Any], n: int = 2000) -> dict[str, float]:
@@ -99,8 +89,8 @@ def latency_breakdown(
     (`transit`, Zenoh and the kernel), callback to handler on the receiver's event loop
     (`loop_hop`, which waits while the loop plans), and the codec (measured here)."""
     return {
-        "transit_ms": _percentiles(transit),
-        "loop_hop_ms": _percentiles(hop),
+        "transit_ms": p50_p99(transit),
+        "loop_hop_ms": p50_p99(hop),
         **codec_costs_us(entry),
     }
 
@@ -300,7 +290,7 @@ async def _bench(
                 verb: {"split": sum(1 for d in ds if d > 1), "of": len(ds)}
                 for verb, ds in (("sigkill", terms_used["kill"]), ("sigstop", terms_used["stop"]))
             },
-            "latency_ms": _percentiles(lat),
+            "latency_ms": p50_p99(lat),
             "latency_breakdown": latency_breakdown(transit, hop, entry),
             "cpu_percent": cpu["total"],
             "cpu": cpu,

@@ -18,6 +18,18 @@ import numpy as np
 Z95 = 1.959963984540054  # two-sided 95% normal quantile
 
 
+def p50_p99(xs: Sequence[float]) -> dict[str, float | int | None]:
+    """Median and 99th percentile (numpy's linear interpolation), rounded to 3 places, and n."""
+    if not len(xs):
+        return {"p50": None, "p99": None, "n": 0}
+    a = np.asarray(xs, dtype=float)
+    return {
+        "p50": round(float(np.percentile(a, 50)), 3),
+        "p99": round(float(np.percentile(a, 99)), 3),
+        "n": int(a.size),
+    }
+
+
 def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion; (0, 1) when n == 0."""
     if n <= 0:

@@ -8,8 +8,8 @@ processes (no agent, no codec, no planning) in a full peer-to-peer mesh on
 loopback, each publishing a payload of the swarm's size every `period_s`
 (express, as `ZenohBus` does) and timing the others' samples exactly as
 `ZenohBus` does: put -> Zenoh's callback thread, and callback -> handler on
-an asyncio loop. The difference to the swarm's figure is what the project's
-processes add.
+an asyncio loop, summarised as the swarm's are (`swarm.lab.stats.p50_p99`).
+The difference to the swarm's figure is what the project's processes add.
 
 Run as a module, one process is one mesh node; `mesh_latency` starts them,
 collects their samples and stops them on every path (each node also exits
@@ -30,8 +30,6 @@ import sys
 import time
 from typing import Any
 
-from swarm.mission.paths import child_env
-from swarm.ops.launcher import free_ports
 from swarm.ops.parent_watch import set_parent_death_signal
 
 _STAMP = struct.Struct("<d")
@@ -91,21 +89,15 @@ async def _node(
     return {"transit_ms": transit, "loop_ms": [a + b for a, b in zip(transit, hop, strict=True)]}
 
 
-def _percentiles(xs: list[float]) -> dict[str, float | int | None]:
-    if not xs:
-        return {"p50": None, "p99": None, "n": 0}
-    s = sorted(xs)
-    return {
-        "p50": round(s[len(s) // 2], 3),
-        "p99": round(s[min(len(s) - 1, int(len(s) * 0.99))], 3),
-        "n": len(s),
-    }
-
-
 def mesh_latency(
     n: int = 5, duration_s: float = 10.0, period_s: float = 0.5, payload_bytes: int = 250
 ) -> dict[str, Any]:
     """Start an n-process bare Zenoh mesh, gather its latencies (ms), stop it."""
+    # Here, not at the top: the nodes themselves stay plain processes (no numpy, no scipy).
+    from swarm.lab.stats import p50_p99
+    from swarm.mission.paths import child_env
+    from swarm.ops.launcher import free_ports
+
     if n < 2:
         raise ValueError("a mesh needs at least 2 nodes")
     ports = free_ports(n)
@@ -145,8 +137,8 @@ def mesh_latency(
         "processes": n,
         "period_s": period_s,
         "payload_bytes": payload_bytes,
-        "latency_ms": _percentiles(total),
-        "transit_ms": _percentiles(transit),
+        "latency_ms": p50_p99(total),
+        "transit_ms": p50_p99(transit),
     }
 
 
