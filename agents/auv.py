@@ -170,7 +170,7 @@ class AuvAgent:
                     t, x, y, _, _ = msg.target
                     self._measure(t, x, y, self.p.contact_sigma_m)
             return []
-        if self.raft_active(now):
+        if self.raft_active:
             out = self.raft.receive(msg, now)
         else:
             out = self.raft.receive(msg, now) if isinstance(msg, Heartbeat) else []
@@ -180,7 +180,7 @@ class AuvAgent:
     def on_timer(self, now: float) -> list[Outbound]:
         """Called often (every world tick in-process): consensus, state, leader duties."""
         out: list[Outbound] = []
-        if self.raft_active(now):
+        if self.raft_active:
             out.extend(Outbound("raft", e.msg, e.to) for e in self.raft.tick(now))
         self._note_leader()
         if self.obs is not None and now - self._last_state_t >= self.p.state_period_s - 1e-9:
@@ -203,7 +203,7 @@ class AuvAgent:
         the next state message (once the AUV has been observed) and the
         leader's next hunting round; inf for none.
         """
-        due = self.raft.next_deadline if self._runs_elections else math.inf
+        due = self.raft.next_deadline if self.raft_active else math.inf
         if self.obs is not None:
             due = min(due, self._last_state_t + self.p.state_period_s)
         if self.raft.role == "leader" and self.strategy.plans_ring:
@@ -217,7 +217,7 @@ class AuvAgent:
     def on_peer_lost(self, peer: int, now: float) -> list[Outbound]:
         """The transport saw a peer's liveliness token vanish."""
         self.neighbours.pop(peer, None)
-        if not self.raft_active(now):
+        if not self.raft_active:
             return []
         return [Outbound("raft", e.msg, e.to) for e in self.raft.peer_lost(peer, now)]
 
@@ -227,7 +227,8 @@ class AuvAgent:
         return self.track.estimate()
 
     # --- consensus --------------------------------------------------------------
-    def raft_active(self, now: float) -> bool:
+    @property
+    def raft_active(self) -> bool:
         """Whether this node still runs elections.
 
         Without the consistency algorithm (method no-consensus) the first
@@ -235,10 +236,6 @@ class AuvAgent:
         never start another election: after the leader fails they keep the
         assignment they last received, the paper's Table 6 failure mode.
         """
-        return self._runs_elections
-
-    @property
-    def _runs_elections(self) -> bool:
         return self.p.method.reelect or not self._seen_leader or self.raft.role == "leader"
 
     def _note_leader(self) -> None:

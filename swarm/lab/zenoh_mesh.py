@@ -37,12 +37,8 @@ SETTLE_S = 2.0  # after the last node opened its session, before the first put
 END_GRACE_S = 1.0  # after the last put, for samples still in flight
 
 
-def _endpoint(port: int) -> str:
-    return f"tcp/127.0.0.1:{port}"
-
-
 async def _node(
-    index: int, ports: list[int], root: str, duration: float, period: float, size: int
+    index: int, endpoints: list[str], root: str, duration: float, period: float, size: int
 ) -> dict[str, list[float]]:
     import zenoh  # here: the parent process only spawns nodes
 
@@ -50,8 +46,8 @@ async def _node(
     c = zenoh.Config()
     c.insert_json5("mode", json.dumps("peer"))
     c.insert_json5("scouting/multicast/enabled", "false")
-    c.insert_json5("listen/endpoints", json.dumps([_endpoint(ports[index])]))
-    c.insert_json5("connect/endpoints", json.dumps([_endpoint(p) for p in ports[:index]]))
+    c.insert_json5("listen/endpoints", json.dumps([endpoints[index]]))
+    c.insert_json5("connect/endpoints", json.dumps(endpoints[:index]))
     session = zenoh.open(c)
     loop = asyncio.get_running_loop()
     transit: list[float] = []
@@ -97,12 +93,13 @@ def mesh_latency(
     from swarm.lab.stats import p50_p99
     from swarm.mission.paths import child_env
     from swarm.ops.launcher import free_ports
+    from swarm.ops.plan import endpoint
 
     if n < 2:
         raise ValueError("a mesh needs at least 2 nodes")
-    ports = free_ports(n)
+    endpoints = [endpoint(p) for p in free_ports(n)]
     root = f"mesh-{os.getpid()}-{random.getrandbits(32):08x}"
-    argv = [sys.executable, "-m", "swarm.lab.zenoh_mesh", "--ports", ",".join(map(str, ports))]
+    argv = [sys.executable, "-m", "swarm.lab.zenoh_mesh", "--endpoints", ",".join(endpoints)]
     argv += ["--root", root, "--duration", str(duration_s), "--period", str(period_s)]
     argv += ["--size", str(payload_bytes)]
     procs: list[subprocess.Popen[str]] = []
@@ -145,15 +142,15 @@ def mesh_latency(
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="one node of the bare Zenoh mesh (internal)")
     ap.add_argument("--index", type=int, required=True)
-    ap.add_argument("--ports", required=True)
+    ap.add_argument("--endpoints", required=True, help="every node's, comma-separated")
     ap.add_argument("--root", required=True)
     ap.add_argument("--duration", type=float, required=True)
     ap.add_argument("--period", type=float, required=True)
     ap.add_argument("--size", type=int, required=True)
     a = ap.parse_args(argv)
     set_parent_death_signal()
-    ports = [int(p) for p in a.ports.split(",")]
-    got = asyncio.run(_node(a.index, ports, a.root, a.duration, a.period, a.size))
+    endpoints = a.endpoints.split(",")
+    got = asyncio.run(_node(a.index, endpoints, a.root, a.duration, a.period, a.size))
     print(json.dumps(got), flush=True)
     return 0
 

@@ -15,8 +15,9 @@ Timers. A `DeadlineTimer` calls `AuvHost.on_timer` at the agent's next
 deadline (`AuvAgent.next_timer_at`: an election, a heartbeat, a vote resend,
 a state message, a hunting round), and every `TIMER_S` sim seconds at least,
 so elections and heartbeats are not quantised by world ticks; every handled
-message or liveliness change pulls it in if it brought a deadline nearer. A peer's liveliness token
-vanishing is passed to the agent at once (`on_peer_lost`).
+message or liveliness change pulls it in if it brought a deadline nearer. A
+peer's liveliness token vanishing is passed to the agent at once
+(`on_peer_lost`).
 
 End. The node exits 0 when the world publishes the mission's result (or on
 SIGTERM, or when its launcher goes), and 3 when the world reports its vehicle
