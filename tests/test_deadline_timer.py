@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Iterator
+
+import pytest
 
 from swarm.live.deadline_timer import DeadlineTimer
 
@@ -17,50 +20,48 @@ class Deadline:
         return self.ahead
 
 
-def test_armed_one_period_ahead_without_a_deadline() -> None:
-    loop = asyncio.new_event_loop()
-    try:
-        timer = DeadlineTimer(loop, lambda: None, Deadline(), period=0.02)
-        before = loop.time()
-        timer.start()
-        assert before + 0.02 <= timer.when <= loop.time() + 0.02
-    finally:
-        timer.stop()
-        loop.close()
+@pytest.fixture
+def loop() -> Iterator[asyncio.AbstractEventLoop]:
+    """A loop that is never run: the tests read the times the timer arms on it."""
+    lp = asyncio.new_event_loop()
+    yield lp
+    lp.close()
 
 
-def test_a_nearer_deadline_pulls_the_armed_call_in_and_a_farther_one_does_not() -> None:
-    loop = asyncio.new_event_loop()
+def test_armed_one_period_ahead_without_a_deadline(loop: asyncio.AbstractEventLoop) -> None:
+    timer = DeadlineTimer(loop, lambda: None, Deadline(), period=0.02)
+    before = loop.time()
+    timer.start()
+    assert before + 0.02 <= timer.when <= loop.time() + 0.02
+    timer.stop()
+
+
+def test_a_nearer_deadline_pulls_the_armed_call_in_and_a_farther_one_does_not(
+    loop: asyncio.AbstractEventLoop,
+) -> None:
     deadline = Deadline()
     timer = DeadlineTimer(loop, lambda: None, deadline, period=0.02)
-    try:
-        timer.start()
-        armed = timer.when
-        deadline.ahead = 0.05  # beyond the period: the periodic call stays
-        timer.pull_in()
-        assert timer.when == armed
-        deadline.ahead = 0.004
-        before = loop.time()
-        timer.pull_in()
-        assert before + 0.004 <= timer.when <= loop.time() + 0.004
-        assert timer.when < armed
-    finally:
-        timer.stop()
-        loop.close()
+    timer.start()
+    armed = timer.when
+    deadline.ahead = 0.05  # beyond the period: the periodic call stays
+    timer.pull_in()
+    assert timer.when == armed
+    deadline.ahead = 0.004
+    before = loop.time()
+    timer.pull_in()
+    assert before + 0.004 <= timer.when <= loop.time() + 0.004
+    assert timer.when < armed
+    timer.stop()
 
 
-def test_speed_scales_the_callers_seconds_to_the_loops() -> None:
-    loop = asyncio.new_event_loop()
+def test_speed_scales_the_callers_seconds_to_the_loops(loop: asyncio.AbstractEventLoop) -> None:
     deadline = Deadline()
     timer = DeadlineTimer(loop, lambda: None, deadline, period=0.02, speed=4.0)
-    try:
-        deadline.ahead = 0.008
-        before = loop.time()
-        timer.start()
-        assert before + 0.002 <= timer.when <= loop.time() + 0.002
-    finally:
-        timer.stop()
-        loop.close()
+    deadline.ahead = 0.008
+    before = loop.time()
+    timer.start()
+    assert before + 0.002 <= timer.when <= loop.time() + 0.002
+    timer.stop()
 
 
 def test_fires_at_the_pulled_in_deadline_then_rearms_for_the_next() -> None:
@@ -87,18 +88,14 @@ def test_fires_at_the_pulled_in_deadline_then_rearms_for_the_next() -> None:
     assert len(fired) == 1
 
 
-def test_pull_in_after_stop_does_not_restart() -> None:
-    loop = asyncio.new_event_loop()
+def test_pull_in_after_stop_does_not_restart(loop: asyncio.AbstractEventLoop) -> None:
     deadline = Deadline()
     timer = DeadlineTimer(loop, lambda: None, deadline, period=0.02)
-    try:
-        timer.start()
-        timer.stop()
-        deadline.ahead = 0.001
-        timer.pull_in()
-        assert timer.when is None
-    finally:
-        loop.close()
+    timer.start()
+    timer.stop()
+    deadline.ahead = 0.001
+    timer.pull_in()
+    assert timer.when is None
 
 
 def test_a_failing_callback_still_rearms() -> None:
