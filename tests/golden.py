@@ -30,7 +30,8 @@ SIM_CASES: dict[str, tuple[str, ...]] = {
     "table5_2kn": ("no-consensus", "proposed"),
     "table7": ("dwa-tracking", "proposed"),
 }
-UNTIMED = ("wall_time_s",)  # fields that measure the machine, not the run
+# Fields that measure the machine, or how many processes shared the run, not the run.
+UNTIMED = ("wall_time_s", "schedules_per_s", "workers")
 
 
 def sim_cases() -> dict[str, tuple[str, str]]:

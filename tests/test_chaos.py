@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -11,6 +17,7 @@ from agents.consensus import ConsensusConfig, RaftNode, VoteResponse
 from agents.consensus.node import Envelope
 from swarm.lab.chaos import ChaosConfig, format_chaos_report, heal_bound, run_chaos
 
+ROOT = Path(__file__).resolve().parents[1]
 KEYS = {
     "schedules",
     "seed",
@@ -42,9 +49,13 @@ def test_thousand_schedules_without_violations() -> None:
     json.dumps(r)  # JSON-ready as is
 
 
+def _untimed(result: dict) -> dict:
+    return {k: v for k, v in result.items() if k not in ("wall_time_s", "schedules_per_s")}
+
+
 def test_deterministic_for_a_seed() -> None:
     a, b = run_chaos(15, seed=5), run_chaos(15, seed=5)
-    a.pop("wall_time_s"), b.pop("wall_time_s")
+    a, b = _untimed(a), _untimed(b)
     assert a == b
     c = run_chaos(15, seed=6)
     assert c["sim_time_s"] != a["sim_time_s"] or c["failover_ms"] != a["failover_ms"]
@@ -110,3 +121,59 @@ def test_detects_leases_that_overlap(monkeypatch: pytest.MonkeyPatch) -> None:
     )
     r = run_chaos(60, seed=11, consensus=ConsensusConfig(check_quorum=False))
     assert any("leases overlap" in v for v in r["violation_examples"])
+
+
+def test_worker_processes_give_the_serial_result() -> None:
+    """Schedules are spread over processes in chunks that finish in any order: the
+    aggregate (percentiles, examples of violations, counts) is still the serial one."""
+    calls: list[tuple[int, int]] = []
+    cfg = ChaosConfig(restart_mode="amnesia")  # violations too, so their order is checked
+    serial = run_chaos(70, seed=2, chaos=cfg)
+    spread = run_chaos(70, seed=2, chaos=cfg, workers=2, progress=lambda k, n: calls.append((k, n)))
+    assert serial.pop("workers") == 1 and spread.pop("workers") == 2
+    assert _untimed(spread) == _untimed(serial)
+    assert serial["violations"] > 0 and serial["violation_examples"]
+    assert calls[-1] == (70, 70) and [k for k, _ in calls] == sorted(k for k, _ in calls)
+
+
+def _children(pid: int) -> set[int]:
+    try:
+        return {int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()}
+    except FileNotFoundError:
+        return set()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_stops_chaos_and_its_workers(sig: signal.Signals) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "swarm.cli", "chaos", "--schedules", "100000", "--jobs", "2"],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    workers: set[int] = set()
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None and len(workers) < 2:
+            workers |= _children(proc.pid)
+            time.sleep(0.02)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 128 + sig, err
+    assert f"stopped by {sig.name}" in err and not out
+    assert len(workers) == 2, "the worker processes were not seen"
+    assert not [p for p in workers if _alive(p)], "a chaos worker outlived the command"

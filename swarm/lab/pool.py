@@ -142,16 +142,35 @@ def _died(job: Job) -> RunOutput:
     return RunOutput({}, None, {"type": WorkerDied.__name__, "message": why})
 
 
-def _run_pool(
-    todo: list[Job], workers: int, on_done: Callable[[Job, RunOutput], None]
-) -> list[Job]:
-    """Run `todo` on a fresh pool; the jobs left unfinished if a worker died ([] if none)."""
+@contextlib.contextmanager
+def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """A process pool whose workers ignore SIGINT and leave when this process dies.
+
+    Left by an exception (a `Stopped` signal included), the block first
+    terminates, then kills, every worker it started, with SIGINT and SIGTERM
+    held so that a second Ctrl-C cannot orphan them; left normally, the pool
+    is shut down and joined.
+    """
     before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(
         max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),)
     )
     clean = False
     try:
+        yield pool
+        clean = True
+    finally:
+        with _signals_blocked():
+            if not clean:
+                _stop_workers([p for p in multiprocessing.active_children() if p not in before])
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_pool(
+    todo: list[Job], workers: int, on_done: Callable[[Job, RunOutput], None]
+) -> list[Job]:
+    """Run `todo` on a fresh pool; the jobs left unfinished if a worker died ([] if none)."""
+    with worker_pool(workers) as pool:
         pending: dict[Future[RunOutput], Job] = {pool.submit(run_job_safe, j): j for j in todo}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -171,10 +190,4 @@ def _run_pool(
                     else:
                         left.append(job)
                 return left
-        clean = True
         return []
-    finally:
-        with _signals_blocked():
-            if not clean:
-                _stop_workers([p for p in multiprocessing.active_children() if p not in before])
-            pool.shutdown(wait=True, cancel_futures=True)

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import as_completed
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
 from agents.consensus import ConsensusConfig
-from swarm.lab.chaos.cluster import simulate
+from swarm.lab.chaos.cluster import ScheduleOutcome, simulate
 from swarm.lab.chaos.schedules import ChaosConfig, heal_bound, random_schedule
+from swarm.lab.pool import WorkerDied, worker_pool
 
 EXAMPLES_KEPT = 5
 
@@ -27,6 +30,62 @@ def _percentiles_ms(samples_s: list[float]) -> dict[str, float | int | None]:
     }
 
 
+CHUNK = 20  # schedules per worker task: a few per cent of a run each, for progress
+
+
+def schedule_outcome(seed: int, k: int, cc: ConsensusConfig, cfg: ChaosConfig) -> ScheduleOutcome:
+    """Schedule k of `seed`: its own generator, (seed, k), whichever process runs it."""
+    rng = np.random.default_rng((seed, k))
+    schedule = random_schedule(rng, cfg)
+    return simulate(schedule, int(rng.integers(0, 2**63)), cc, cfg)
+
+
+def _chunk(seed: int, ks: range, cc: ConsensusConfig, cfg: ChaosConfig) -> list[ScheduleOutcome]:
+    return [schedule_outcome(seed, k, cc, cfg) for k in ks]
+
+
+def _outcomes(
+    schedules: int,
+    seed: int,
+    cc: ConsensusConfig,
+    cfg: ChaosConfig,
+    workers: int,
+    progress: Callable[[int, int], None] | None,
+) -> Iterator[ScheduleOutcome]:
+    """Every schedule's outcome, in schedule order, run here or on `workers` processes.
+
+    In parallel, chunks finish in any order; they are held until the ones
+    before them are in, so the aggregate is the serial one, bit for bit.
+    """
+    if workers <= 1:
+        for k in range(schedules):
+            yield schedule_outcome(seed, k, cc, cfg)
+            if progress is not None:
+                progress(k + 1, schedules)
+        return
+    starts = range(0, schedules, CHUNK)
+    done: dict[int, list[ScheduleOutcome]] = {}
+    finished = 0
+    with worker_pool(workers) as pool:
+        futures = {
+            pool.submit(_chunk, seed, range(a, min(a + CHUNK, schedules)), cc, cfg): a
+            for a in starts
+        }
+        for fut in as_completed(futures):
+            try:
+                chunk = fut.result()
+            except BrokenProcessPool:
+                raise WorkerDied(
+                    "a chaos worker process died (killed, or out of memory?)"
+                ) from None
+            done[futures[fut]] = chunk
+            finished += len(chunk)
+            if progress is not None:
+                progress(finished, schedules)
+    for a in starts:
+        yield from done.pop(a)
+
+
 def run_chaos(
     schedules: int,
     seed: int,
@@ -34,8 +93,13 @@ def run_chaos(
     *,
     consensus: ConsensusConfig | None = None,
     chaos: ChaosConfig | None = None,
+    workers: int = 1,
 ) -> dict:
-    """Run `schedules` random schedules; deterministic for `seed` (schedule i uses (seed, i))."""
+    """Run `schedules` random schedules; deterministic for `seed` (schedule i uses (seed, i)).
+
+    `workers` > 1 runs them on that many processes; the result is the same but
+    for `workers`, `wall_time_s` and `schedules_per_s`.
+    """
     cc = consensus if consensus is not None else ConsensusConfig()
     cfg = chaos if chaos is not None else ChaosConfig()
     start = time.perf_counter()
@@ -46,10 +110,7 @@ def run_chaos(
     unresolved = elections = leaderless = 0
     sim_time = 0.0
     events = 0
-    for k in range(schedules):
-        rng = np.random.default_rng((seed, k))
-        schedule = random_schedule(rng, cfg)
-        res = simulate(schedule, int(rng.integers(0, 2**63)), cc, cfg)
+    for k, res in enumerate(_outcomes(schedules, seed, cc, cfg, workers, progress)):
         violations += len(res.violations)
         for v in res.violations:
             if len(examples) < EXAMPLES_KEPT:
@@ -62,11 +123,11 @@ def run_chaos(
             heal_times.append(res.heal_to_leader_s)
         sim_time += res.sim_time_s
         events += res.events
-        if progress is not None:
-            progress(k + 1, schedules)
+    wall = time.perf_counter() - start
     return {
         "schedules": schedules,
         "seed": seed,
+        "workers": max(1, workers),
         "violations": violations,
         "violation_examples": examples,
         "failover_ms": _percentiles_ms(failovers),
@@ -77,7 +138,8 @@ def run_chaos(
         "heal_bound_s": round(heal_bound(cc, cfg), 3),
         "sim_time_s": round(sim_time, 1),
         "events": events,
-        "wall_time_s": round(time.perf_counter() - start, 2),
+        "wall_time_s": round(wall, 2),
+        "schedules_per_s": round(schedules / max(wall, 1e-9), 1),
         "consensus": dataclasses.asdict(cc),
         "liveliness_hints": cfg.liveliness_hints,
         "restart_mode": cfg.restart_mode,
@@ -108,6 +170,8 @@ def format_chaos_report(result: dict) -> str:
         )
     lines.append(
         f"  simulated {result['sim_time_s']:.0f} s in {result['wall_time_s']:.1f} s wall time"
+        f" ({result['schedules_per_s']:.0f} schedules/s on {result['workers']} process"
+        f"{'es' if result['workers'] > 1 else ''})"
     )
     for ex in result["violation_examples"]:
         lines.append(f"  violation: {ex}")
