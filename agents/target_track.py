@@ -7,15 +7,16 @@ fix (noisy, periodic). A Kalman filter would need them in time order; a
 weighted least-squares fit of x(t), y(t) = p + v (t - t_ref) over the last
 `window_s` seconds does not, costs microseconds at these rates, and gives a
 velocity (hence a heading) that is steady even with metres of fix noise.
+Pure Python: the fit runs once per planning cycle of every AUV, on a few
+dozen samples, where numpy's per-call overhead is most of the cost.
 """
 
 from __future__ import annotations
 
-import itertools
+import math
 from collections import deque
 from dataclasses import dataclass
-
-import numpy as np
+from operator import itemgetter
 
 
 @dataclass(frozen=True)
@@ -69,38 +70,46 @@ class TargetTrack:
         return max((s[0] for s in self._samples), default=None)
 
     def estimate(self) -> TargetEstimate | None:
-        """The fitted position at the newest measurement time, and the velocity."""
+        """The fitted position at the newest measurement time, and the velocity.
+
+        The weighted straight-line fit in closed form, about the weighted mean time:
+        v = S_tx / S_tt, p = mean(x) - v * mean(dt). Two parameters over a few
+        dozen samples: plain sums cost a tenth of a LAPACK call's overhead, and
+        centring keeps them as well conditioned as the least-squares solver (the
+        spread S_tt / W is at least 1 s^2 whenever a velocity is fitted).
+        `tests/test_target_track.py` checks it against `numpy.linalg.lstsq`.
+        """
         if not self._dirty:
             return self._cache
         self._dirty = False
-        if not self._samples:
+        samples = self._samples
+        if not samples:
             self._cache = None
             return None
-        n = len(self._samples)
-        a = np.fromiter(itertools.chain.from_iterable(self._samples), float, 4 * n).reshape(n, 4)
-        t, x, y, w = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-        t_ref = float(t.max())
-        dt = t - t_ref
-        sw = w.sum()
-        # ndarray.sum is np.sum's reduction without its dispatch (the same bits).
-        spread = float((w * (dt - (w * dt).sum() / sw) ** 2).sum() / sw)
-        if len(a) < 3 or spread < 1.0:  # too little time span to trust a velocity
-            i = int(np.argmax(t))
-            self._cache = TargetEstimate(t_ref, float(x[i]), float(y[i]))
+        t_ref = self._newest
+        assert t_ref is not None  # set by the first `add`
+        sw = swt = swx = swy = 0.0
+        for t, x, y, w in samples:
+            sw += w
+            swt += w * (t - t_ref)
+            swx += w * x
+            swy += w * y
+        mt, mx, my = swt / sw, swx / sw, swy / sw
+        stt = stx = sty = 0.0
+        for t, x, y, w in samples:
+            c = t - t_ref - mt
+            wc = w * c
+            stt += wc * c
+            stx += wc * (x - mx)
+            sty += wc * (y - my)
+        if len(samples) < 3 or stt / sw < 1.0:  # too little time span to trust a velocity
+            newest = max(samples, key=itemgetter(0))
+            self._cache = TargetEstimate(t_ref, newest[1], newest[2])
             return self._cache
-        # Weighted rows [1, dt] and [x, y] times sqrt(w), filled column by column (the same
-        # products as stacking and scaling, with one sqrt and no temporaries).
-        sq = np.sqrt(w)
-        design = np.empty((n, 2))
-        design[:, 0] = sq
-        np.multiply(dt, sq, out=design[:, 1])
-        rhs = np.empty((n, 2))
-        np.multiply(x, sq, out=rhs[:, 0])
-        np.multiply(y, sq, out=rhs[:, 1])
-        coef = np.linalg.lstsq(design, rhs, rcond=None)[0]
-        (px, py), (vx, vy) = coef
-        speed = float(np.hypot(vx, vy))
+        vx, vy = stx / stt, sty / stt
+        px, py = mx - vx * mt, my - vy * mt
+        speed = math.hypot(vx, vy)
         if self.max_speed is not None and speed > self.max_speed > 0:
             vx, vy = vx * self.max_speed / speed, vy * self.max_speed / speed
-        self._cache = TargetEstimate(t_ref, float(px), float(py), float(vx), float(vy))
+        self._cache = TargetEstimate(t_ref, px, py, vx, vy)
         return self._cache
