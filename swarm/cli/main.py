@@ -33,6 +33,7 @@ from swarm.cli import (
     router,
     sim,
     status,
+    tls,
 )
 from swarm.cli.common import EXIT_USAGE, UserError
 
@@ -49,6 +50,7 @@ COMMANDS = (
     restart,
     netem,
     router,
+    tls,
     config,
 )
 

@@ -8,7 +8,11 @@ import argparse
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     ro = sub.add_parser("router", help="a Zenoh router (router mode, in Python) for multi-host")
     ro.add_argument(
-        "--listen", action="append", default=[], metavar="EP", help="default tcp/0.0.0.0:7447"
+        "--listen",
+        action="append",
+        default=[],
+        metavar="EP",
+        help="default tcp/0.0.0.0:7447 (tls/0.0.0.0:7447 with --tls)",
     )
     ro.add_argument("--connect", action="append", default=[], metavar="EP", help="other routers")
     ro.add_argument("--multicast", action="store_true", help="also answer multicast scouting")
@@ -21,6 +25,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     ro.add_argument(
         "--key-file", default=None, metavar="PATH", help="the swarm's key, for --zenoh-auth"
     )
+    ro.add_argument(
+        "--tls",
+        default=None,
+        metavar="DIR",
+        help="mutual TLS on every link: DIR is the router's directory from `swarm tls`"
+        " (ca.pem, cert.pem, key.pem); endpoints must be tls/HOST:PORT",
+    )
     ro.set_defaults(func=run)
 
 
@@ -29,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from swarm.live.common import KEY_ENV, swarm_key
     from swarm.live.router import run_router
     from swarm.net.auth import SwarmKeyError
+    from swarm.net.tls import TlsError, TlsFiles
 
     key = None
     if args.zenoh_auth:
@@ -38,4 +50,8 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(str(e)) from e
         if key is None:
             raise UserError(f"--zenoh-auth needs the swarm's key: --key-file or ${KEY_ENV}")
-    return run_router(args.listen, args.connect, args.multicast, transport_key=key)
+    try:
+        tls = TlsFiles.from_dir(args.tls) if args.tls is not None else None
+        return run_router(args.listen, args.connect, args.multicast, transport_key=key, tls=tls)
+    except TlsError as e:
+        raise UserError(str(e)) from None

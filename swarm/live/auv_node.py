@@ -54,6 +54,7 @@ from swarm.live.common import (
     node_seed,
     parse_partition,
     run_node,
+    tls_files,
     transport_key,
 )
 from swarm.live.deadline_timer import DeadlineTimer
@@ -177,7 +178,11 @@ class AuvNode:
         if opts.partition:
             self.faults.partition(parse_partition(opts.partition))
         self.session = open_session(
-            opts.listen, opts.connect, mode=opts.zenoh_mode, transport_key=zenoh_key
+            opts.listen,
+            opts.connect,
+            mode=opts.zenoh_mode,
+            transport_key=zenoh_key,
+            tls=tls_files(opts),
         )
         self.bus = ZenohBus(
             self.session,

@@ -23,6 +23,7 @@ import numpy as np
 from swarm.live.options import NodeOptions
 from swarm.mission.scenario import LoadedScenario, load_scenario
 from swarm.net.auth import SwarmAuth, parse_key, read_key
+from swarm.net.tls import TlsFiles
 
 EXIT_OK = 0
 EXIT_VEHICLE_FAILED = 3  # an AUV node whose vehicle failed per the scenario; not a crash
@@ -100,6 +101,11 @@ def transport_key(opts: NodeOptions, auth: SwarmAuth | None) -> bytes | None:
     if auth is None:
         raise ValueError(f"--zenoh-auth needs the swarm's key: --key-file or ${KEY_ENV}")
     return auth.key
+
+
+def tls_files(opts: NodeOptions) -> TlsFiles | None:
+    """The node's TLS files from --tls, checked (a TlsError, one line, if unusable)."""
+    return TlsFiles.from_dir(opts.tls) if opts.tls is not None else None
 
 
 def node_seed(seed: int, node: int, salt: int) -> int:

@@ -30,6 +30,14 @@ def add_node_options(p: argparse.ArgumentParser, methods: list[str]) -> None:
         " swarm's key, so sessions without it cannot even join the mesh (the multi-host"
         " layout; every node and the `swarm router` need it); needs the key",
     )
+    p.add_argument(
+        "--tls",
+        default=None,
+        metavar="DIR",
+        help="encrypt every Zenoh link with mutual TLS: DIR holds ca.pem, cert.pem and key.pem"
+        " (one host's directory from `swarm tls`); every --listen/--connect endpoint must then be"
+        " tls/HOST:PORT, and only holders of the swarm CA's certificates get a link",
+    )
     p.add_argument("--method", choices=methods, default=None, help="hunting method")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
     p.add_argument(

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
 
 from swarm.live import checks
+from swarm.net.tls import check_endpoints
 
 ZenohMode = Literal["peer", "client"]
 RaftStateMode = Literal["fsync", "off"]
@@ -40,9 +41,11 @@ class NodeOptions:
     parent_fd: int | None = None  # read end of the launcher's lifetime pipe
     key_file: str | None = None  # the swarm's key; None: messages are not authenticated
     zenoh_auth: bool = False  # also authenticate Zenoh transports (user/password from the key)
+    tls: str | None = None  # a host's TLS directory (`swarm tls`): mutual TLS on every link
 
     def __post_init__(self) -> None:
         checks.positive("--speed", self.speed)
+        check_endpoints([*self.listen, *self.connect], self.tls is not None)
         checks.faults(self.latency, self.jitter, self.loss)
         checks.seed("--seed", self.seed)
         if self.parent_fd is not None and self.parent_fd < 0:

@@ -46,6 +46,7 @@ from swarm.live.common import (
     node_seed,
     parse_partition,
     run_node,
+    tls_files,
     transport_key,
 )
 from swarm.live.options import WorldOptions
@@ -121,7 +122,11 @@ class WorldNode:
         auth = load_auth(opts, "world")  # a bad key stops the node before anything opens
         zenoh_key = transport_key(opts, auth)
         self.session = open_session(
-            opts.listen, opts.connect, mode=opts.zenoh_mode, transport_key=zenoh_key
+            opts.listen,
+            opts.connect,
+            mode=opts.zenoh_mode,
+            transport_key=zenoh_key,
+            tls=tls_files(opts),
         )
         self.bus = ZenohBus(
             self.session,

@@ -40,6 +40,7 @@ import zenoh
 
 from swarm.net.bus import WORLD_ID, Handler, Keys
 from swarm.net.faults import FaultModel
+from swarm.net.tls import TlsFiles, check_endpoints
 from swarm.net.transport_auth import usrpwd_settings
 
 Clock = Callable[[], float]
@@ -54,6 +55,7 @@ def open_session(
     mode: str = "peer",
     multicast: bool = False,
     transport_key: bytes | None = None,
+    tls: TlsFiles | None = None,
 ) -> zenoh.Session:
     """Open a Zenoh session on explicit endpoints.
 
@@ -62,15 +64,21 @@ def open_session(
     endpoints it is given (and what they gossip). With `transport_key` (the
     swarm's key) the session authenticates its transports with the user and
     password derived from it, and accepts only sessions that do the same
-    (`swarm.net.transport_auth`). Zenoh's own logging stays off unless RUST_LOG
-    asks for it.
+    (`swarm.net.transport_auth`). With `tls` every endpoint must be `tls/`:
+    links are encrypted and open only between holders of the swarm CA's
+    certificates (`swarm.net.tls`). Zenoh's own logging stays off unless
+    RUST_LOG asks for it.
     """
+    check_endpoints([*listen, *connect], tls is not None)
     zenoh.try_init_log_from_env()
     c = zenoh.Config()
     c.insert_json5("mode", json.dumps(mode))
     c.insert_json5("listen/endpoints", json.dumps(list(listen)))
     c.insert_json5("connect/endpoints", json.dumps([e for e in connect if e not in listen]))
     c.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    if tls is not None:
+        c.insert_json5("transport/link/protocols", json.dumps(["tls"]))
+        c.insert_json5("transport/link/tls", json.dumps(tls.zenoh_settings()))
     if transport_key is None:
         return zenoh.open(c)
     with usrpwd_settings(transport_key) as usrpwd:
