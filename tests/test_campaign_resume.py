@@ -30,6 +30,7 @@ from swarm.lab.campaign import run_campaign
 from swarm.lab.campaign_file import CampaignSpec
 from swarm.lab.jobs import Job, RunOutput
 from swarm.lab.pool import run_jobs
+from tests.processes import alive, children
 
 ROOT = Path(__file__).resolve().parent.parent
 ARGS = ["--runs", "2", "--scenarios", "table1", "--experiments", "paper", "loss", "--quick"]
@@ -66,22 +67,6 @@ def swarm_cmd(*argv: str) -> list[str]:
 
 def env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(ROOT)}
-
-
-def children(pid: int) -> set[int]:
-    try:
-        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
-    except FileNotFoundError:
-        return set()
-    return {int(x) for x in text.split()}
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except FileNotFoundError:
-        return False
-    return state != "Z"
 
 
 def whole_lines(path: Path) -> int:

@@ -16,6 +16,7 @@ import pytest
 from agents.consensus import ConsensusConfig, RaftNode, VoteResponse
 from agents.consensus.node import Envelope
 from swarm.lab.chaos import ChaosConfig, format_chaos_report, heal_bound, run_chaos
+from tests.processes import alive, children
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = {
@@ -136,21 +137,6 @@ def test_worker_processes_give_the_serial_result() -> None:
     assert calls[-1] == (70, 70) and [k for k, _ in calls] == sorted(k for k, _ in calls)
 
 
-def _children(pid: int) -> set[int]:
-    try:
-        return {int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()}
-    except FileNotFoundError:
-        return set()
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except FileNotFoundError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_stops_chaos_and_its_workers(sig: signal.Signals) -> None:
     proc = subprocess.Popen(
@@ -165,7 +151,7 @@ def test_a_signal_stops_chaos_and_its_workers(sig: signal.Signals) -> None:
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and proc.poll() is None and len(workers) < 2:
-            workers |= _children(proc.pid)
+            workers |= children(proc.pid)
             time.sleep(0.02)
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=30)
@@ -176,4 +162,4 @@ def test_a_signal_stops_chaos_and_its_workers(sig: signal.Signals) -> None:
     assert proc.returncode == 128 + sig, err
     assert f"stopped by {sig.name}" in err and not out
     assert len(workers) == 2, "the worker processes were not seen"
-    assert not [p for p in workers if _alive(p)], "a chaos worker outlived the command"
+    assert not [p for p in workers if alive(p)], "a chaos worker outlived the command"
