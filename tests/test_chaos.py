@@ -16,6 +16,7 @@ import pytest
 from agents.consensus import ConsensusConfig, RaftNode, VoteResponse
 from agents.consensus.node import Envelope
 from swarm.lab.chaos import ChaosConfig, format_chaos_report, heal_bound, run_chaos
+from swarm.lab.chaos.report import CHUNK
 from tests.processes import alive, children
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,10 +37,10 @@ KEYS = {
 @pytest.mark.slow
 def test_thousand_schedules_without_violations() -> None:
     calls: list[tuple[int, int]] = []
-    r = run_chaos(1000, seed=2024, progress=lambda k, n: calls.append((k, n)))
+    r = run_chaos(1000, seed=2024, progress=lambda k, n: calls.append((k, n)), workers=2)
     assert r["violations"] == 0, r["violation_examples"]
     assert set(r) >= KEYS and r["schedules"] == 1000
-    assert calls[0] == (1, 1000) and calls[-1] == (1000, 1000)
+    assert calls[0] == (CHUNK, 1000) and calls[-1] == (1000, 1000)
     f = r["failover_ms"]
     assert f["count"] > 300 and 0 < f["p50"] <= f["p95"] <= f["max"]
     assert 0.0 <= r["split_vote_rate"] < 0.5 and r["elections"] > 1000
@@ -55,7 +56,9 @@ def _untimed(result: dict) -> dict:
 
 
 def test_deterministic_for_a_seed() -> None:
-    a, b = run_chaos(15, seed=5), run_chaos(15, seed=5)
+    calls: list[tuple[int, int]] = []
+    a, b = run_chaos(15, seed=5, progress=lambda k, n: calls.append((k, n))), run_chaos(15, seed=5)
+    assert calls == [(k, 15) for k in range(1, 16)]  # one process: after every schedule
     a, b = _untimed(a), _untimed(b)
     assert a == b
     c = run_chaos(15, seed=6)

@@ -15,8 +15,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm.ops import client as ops
+    from swarm.ops.kill import kill
 
-    pid = ops_call(ops.kill, args.swarm, args.id)
+    pid = ops_call(kill, args.swarm, args.id)
     print(f"killed AUV{args.id} (pid {pid}, SIGKILL)")
     return 0

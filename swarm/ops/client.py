@@ -3,7 +3,7 @@
 Each command finds the swarm in the registry (swarm.ops.registry), joins its mesh
 as a plain Zenoh peer that listens nowhere and declares no liveliness token,
 and either listens (status) or publishes an operator message (restart, netem).
-`kill` needs no bus: it SIGKILLs the AUV's process, exactly like `kill -9`.
+`kill` needs no bus and lives apart (`swarm.ops.kill`), so that it is instant.
 `swarm status` asks the launcher's status socket first (swarm.ops.status_socket)
 and listens here only when no socket answers.
 """
@@ -12,9 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import os
 import secrets
-import signal
 import time
 from pathlib import Path
 from typing import Any
@@ -38,7 +36,7 @@ from swarm.ops import registry
 from swarm.ops.errors import OpsError
 from swarm.ops.status_view import build_status, format_status
 
-__all__ = ["OpsError", "SwarmClient", "format_status", "kill", "netem", "restart", "status"]
+__all__ = ["OpsError", "SwarmClient", "format_status", "netem", "restart", "status"]
 
 
 def find(swarm: str | None) -> dict[str, Any]:
@@ -132,32 +130,6 @@ def status(swarm: str | None, listen_s: float = 1.0) -> dict[str, Any]:
     """The status heard by listening to the swarm's mesh itself (slow: a Zenoh session and
     `listen_s` of listening); the fallback when the launcher's status socket does not answer."""
     return asyncio.run(_status(swarm, listen_s))
-
-
-# --- kill ------------------------------------------------------------------------------
-def _cmdline(pid: int) -> list[str]:
-    try:
-        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
-    except OSError:
-        return []
-    return [x.decode(errors="replace") for x in raw.split(b"\0") if x]
-
-
-def kill(swarm: str | None, auv: int, sig: int = signal.SIGKILL) -> int:
-    """SIGKILL one AUV's process (what `kill -9 PID` does); returns its pid."""
-    entry = find(swarm)
-    pid = entry.get("pids", {}).get("auv", {}).get(str(auv))
-    if pid is None:
-        raise OpsError(f"swarm {entry['swarm']} has no AUV {auv} (ids {entry.get('ids')})")
-    cmd = _cmdline(int(pid))
-    if not registry.pid_alive(int(pid)) or not cmd:
-        raise OpsError(f"AUV{auv} (pid {pid}) is not running")
-    want = ["--id", str(auv)]
-    ok = any(cmd[i : i + 2] == want for i in range(len(cmd))) and entry["swarm"] in cmd
-    if not ok:
-        raise OpsError(f"pid {pid} is no longer AUV{auv} of swarm {entry['swarm']}; not killing")
-    os.kill(int(pid), sig)
-    return int(pid)
 
 
 # --- restart ---------------------------------------------------------------------------
