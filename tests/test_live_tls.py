@@ -20,7 +20,7 @@ import pytest
 import zenoh
 
 from swarm.net.tls import TlsFiles
-from swarm.net.zenohbus import open_session
+from swarm.net.zenohbus import SessionError, open_session
 from swarm.ops.certs import make_certs
 from swarm.ops.launcher import free_ports
 from tests.live_swarm import REPO, SCENARIO, swarm_pids
@@ -82,9 +82,9 @@ def test_a_swarm_hunts_over_mutual_tls_and_outsiders_hear_nothing(tmp_path: Path
         assert out["sim_time_s"] >= 19.0
         assert out["travel_distance_m"] > 10.0, "the AUVs' commands did not reach the world"
         spy_files = TlsFiles.from_dir(tmp_path / "other/spy")
-        with pytest.raises(zenoh.ZError, match="Unable to connect"):
+        with pytest.raises(SessionError, match="Unable to connect"):
             open_session([], [ep], mode="client", tls=spy_files)  # another CA's certificate
-        with pytest.raises(zenoh.ZError, match="Unable to connect"):
+        with pytest.raises(SessionError, match="Unable to connect"):
             open_session([], [ep.replace("tls/", "tcp/")], mode="client")  # no TLS at all
         assert heard == [], f"an outsider heard {heard[:3]}"
     finally:

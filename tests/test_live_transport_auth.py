@@ -15,11 +15,10 @@ import sys
 import time
 
 import pytest
-import zenoh
 
 from swarm.net.auth import generate_key, write_key
 from swarm.net.transport_auth import transport_password
-from swarm.net.zenohbus import open_session
+from swarm.net.zenohbus import SessionError, open_session
 from swarm.ops.launcher import endpoint, free_ports
 from tests.live_swarm import wait_for
 
@@ -50,7 +49,7 @@ def test_router_with_transport_auth_serves_only_the_swarm(tmp_path):
         sessions.append(writer)
         wait_for(lambda: writer.put("t/x", b"member") or b"member" in got, 10, step=0.2)
         for name, creds in ((b"outsider", None), (b"other-swarm", other)):
-            with pytest.raises(zenoh.ZError, match="Unable to connect"):
+            with pytest.raises(SessionError, match="Unable to connect"):
                 open_session([], [ep], mode="client", transport_key=creds)  # refused outright
             s = open_session([], [ep], mode="peer", transport_key=creds)  # opens, links nowhere
             sessions.append(s)

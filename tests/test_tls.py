@@ -13,7 +13,9 @@ from cryptography import x509
 
 from swarm.live.options import AuvOptions
 from swarm.net.tls import TlsError, TlsFiles, check_endpoints
+from swarm.net.zenohbus import SessionError, open_session
 from swarm.ops.certs import CA_KEY_FILE, CertError, make_certs
+from swarm.ops.launcher import free_ports
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -122,3 +124,18 @@ def test_cli_makes_certificates_and_refuses_bad_input_in_one_line(tmp_path: Path
     assert r.returncode == 2 and "not a directory" in r.stderr
     r = swarm("router", "--tls", str(out / "router"), "--listen", "tcp/127.0.0.1:1")
     assert r.returncode == 2 and "must be tls/" in r.stderr
+
+
+def test_a_session_that_reaches_nothing_is_one_line_naming_the_endpoint(tmp_path: Path) -> None:
+    (port,) = free_ports(1)  # nothing listens there
+    with pytest.raises(SessionError, match=f"tcp/127.0.0.1:{port}") as e:
+        open_session([], [f"tcp/127.0.0.1:{port}"], mode="client")
+    assert "\n" not in str(e.value) and ".rs:" not in str(e.value)
+    make_certs(tmp_path / "c", ["auv1"])
+    r = swarm(
+        "node", "auv", str(ROOT / "configs" / "table1.toml"), "--id", "1", "--swarm", "t",
+        "--raft-state", "off", "--tls", str(tmp_path / "c" / "auv1"),
+        "--connect", f"tls/127.0.0.1:{port}",
+    )  # fmt: skip
+    assert r.returncode == 2 and "same swarm CA" in r.stderr
+    assert "Traceback" not in r.stderr and r.stderr.strip().splitlines()[-1].startswith("swarm:")

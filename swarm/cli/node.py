@@ -59,6 +59,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    from swarm.net.zenohbus import SessionError
+
     try:
         from swarm.live.options import AuvOptions, WorldOptions, options_from_args
 
@@ -69,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         from swarm.live.auv_node import run_auv_node
 
         return run_auv_node(options_from_args(AuvOptions, args))
-    except ValueError as e:
+    except (ValueError, SessionError) as e:
         raise UserError(str(e)) from None
 
 

@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from swarm.live.router import run_router
     from swarm.net.auth import SwarmKeyError
     from swarm.net.tls import TlsError, TlsFiles
+    from swarm.net.zenohbus import SessionError
 
     key = None
     if args.zenoh_auth:
@@ -53,5 +54,5 @@ def run(args: argparse.Namespace) -> int:
     try:
         tls = TlsFiles.from_dir(args.tls) if args.tls is not None else None
         return run_router(args.listen, args.connect, args.multicast, transport_key=key, tls=tls)
-    except TlsError as e:
+    except (TlsError, SessionError) as e:
         raise UserError(str(e)) from None

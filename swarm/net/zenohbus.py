@@ -80,10 +80,32 @@ def open_session(
         c.insert_json5("transport/link/protocols", json.dumps(["tls"]))
         c.insert_json5("transport/link/tls", json.dumps(tls.zenoh_settings()))
     if transport_key is None:
-        return zenoh.open(c)
+        return _open(c, listen, connect, tls is not None)
     with usrpwd_settings(transport_key) as usrpwd:
         c.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
-        return zenoh.open(c)  # Zenoh reads the dictionary file here, once
+        return _open(c, listen, connect, tls is not None)  # Zenoh reads the file here, once
+
+
+class SessionError(RuntimeError):
+    """Zenoh would not open the session (nothing reachable, an endpoint in use): one line."""
+
+
+def _open(
+    c: zenoh.Config, listen: Sequence[str], connect: Sequence[str], tls: bool
+) -> zenoh.Session:
+    """`zenoh.open`, with its error said in one line that names the endpoints and a likely cause."""
+    try:
+        return zenoh.open(c)
+    except zenoh.ZError as e:
+        why = str(e).split(" at /", 1)[0].strip()  # drop the Rust source location
+        if "listener" in why.lower():
+            hint = "is another process using that port?"
+        else:
+            hint = "is a router or peer listening there?"
+            if tls:
+                hint += " With --tls, both ends need certificates from the same swarm CA."
+        eps = ", ".join([*listen, *connect]) or "no endpoint"
+        raise SessionError(f"cannot open a Zenoh session on {eps}: {why} ({hint})") from None
 
 
 def src_of(key: str) -> int | None:
