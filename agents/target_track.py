@@ -65,10 +65,6 @@ class TargetTrack:
             old = self._samples.popleft()
             self._seen.discard(old[:3])
 
-    @property
-    def newest_t(self) -> float | None:
-        return max((s[0] for s in self._samples), default=None)
-
     def estimate(self) -> TargetEstimate | None:
         """The fitted position at the newest measurement time, and the velocity.
 

@@ -8,7 +8,6 @@ the closing notes and the experiments report; these tests pin what holds across 
 
 from __future__ import annotations
 
-import json
 import os
 import statistics
 from functools import cache
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from swarm.lab.jobs import Job, RunOutput
+from swarm.lab.jobs import Job, RunOutput, canonical_overrides
 from swarm.lab.pool import run_jobs
 from swarm.lab.tables import PERTURB
 from swarm.mission.scenario import load_scenario
@@ -49,7 +48,7 @@ def swept() -> Results:
         assert o.error is None, f"{job}: {o.error}"
         out[(job.scenario, job.method, job.seed)] = o.result
 
-    perturbed = json.dumps(PERTURB, sort_keys=True, separators=(",", ":"))
+    perturbed = canonical_overrides(PERTURB)
     jobs = [Job(sc, method, seed, perturbed) for sc, method in SWEPT for seed in SEEDS]
     run_jobs(jobs, os.cpu_count() or 1, done)
     return out

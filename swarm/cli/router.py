@@ -37,10 +37,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     from swarm.cli.common import UserError
-    from swarm.live.common import KEY_ENV, swarm_key
+    from swarm.live.common import KEY_ENV, swarm_key, tls_files
     from swarm.live.router import run_router
     from swarm.net.auth import SwarmKeyError
-    from swarm.net.tls import TlsError, TlsFiles
+    from swarm.net.tls import TlsError
     from swarm.net.zenohbus import SessionError
 
     key = None
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         if key is None:
             raise UserError(f"--zenoh-auth needs the swarm's key: --key-file or ${KEY_ENV}")
     try:
-        tls = TlsFiles.from_dir(args.tls) if args.tls is not None else None
+        tls = tls_files(args.tls)
         return run_router(args.listen, args.connect, args.multicast, transport_key=key, tls=tls)
     except (TlsError, SessionError) as e:
         raise UserError(str(e)) from None

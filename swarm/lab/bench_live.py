@@ -185,6 +185,7 @@ async def _bench(
     cpu_window_s: float,
     overrides: list[str],
     say: Callable[[str], None],
+    config: Any,
     raft_state: str = "fsync",
 ) -> dict[str, Any]:
     swarm = f"bench-{secrets.token_hex(3)}"
@@ -280,7 +281,7 @@ async def _bench(
         kill_fail = len(kills_got) - len(kill_ms)
         stop_fail = len(stops_got) - len(stop_ms)
 
-        cfg = _consensus_settings(path, overrides)
+        cfg = _consensus_settings(config)
         return {
             "failover_sigkill_ms": {**_summary(kill_ms), "failed": kill_fail},
             "failover_sigstop_ms": {**_summary(stop_ms), "failed": stop_fail},
@@ -318,11 +319,16 @@ async def _bench(
                 launcher.wait()
 
 
-def _consensus_settings(path: Any, overrides: list[str]) -> dict[str, Any]:
+def _scenario_config(path: Any, overrides: list[str]) -> Any:
+    """The benchmarked scenario's config with the overrides, loaded once per bench."""
     from swarm.live.common import parse_overrides
     from swarm.mission.scenario import load_scenario
 
-    c = load_scenario(path, parse_overrides(overrides) or None).config.consensus
+    return load_scenario(path, parse_overrides(overrides) or None).config
+
+
+def _consensus_settings(config: Any) -> dict[str, Any]:
+    c = config.consensus
     return {
         "heartbeat_s": c.heartbeat_s,
         "election_timeout_s": [c.election_timeout_min_s, c.election_timeout_max_s],
@@ -332,15 +338,6 @@ def _consensus_settings(path: Any, overrides: list[str]) -> dict[str, Any]:
         "prevote": c.prevote,
         "check_quorum": c.check_quorum,
     }
-
-
-def _mesh_shape(path: Any, overrides: list[str]) -> tuple[int, float]:
-    """(AUV processes, state period s) of the benchmarked swarm, for the bare-Zenoh baseline."""
-    from swarm.live.common import parse_overrides
-    from swarm.mission.scenario import load_scenario
-
-    s = load_scenario(path, parse_overrides(overrides) or None).config
-    return len(s.auvs), s.agent.state_period_s
 
 
 def run_live_bench(
@@ -360,10 +357,13 @@ def run_live_bench(
             print(text, file=sys.stderr, flush=True)
 
     over = list(overrides or [])
-    result = asyncio.run(_bench(scenario, kills, stops, cpu_window_s, over, say, raft_state))
+    config = _scenario_config(resolve_scenario(scenario), over)
+    result = asyncio.run(
+        _bench(scenario, kills, stops, cpu_window_s, over, say, config, raft_state)
+    )
     result["transport_baseline"] = None
     if baseline:
-        n, period = _mesh_shape(resolve_scenario(scenario), over)
+        n, period = len(config.auvs), config.agent.state_period_s
         say(f"bare Zenoh mesh of {n} processes, a {MESH_PAYLOAD_B} B put every {period:g} s ...")
         result["transport_baseline"] = mesh_latency(n, cpu_window_s, period, MESH_PAYLOAD_B)
     return result

@@ -50,7 +50,8 @@ class Entry:
     param: tuple[tuple[str, Any], ...] = ()
 
 
-def _canon(d: dict[str, Any]) -> str:
+def canonical_overrides(d: dict[str, Any]) -> str:
+    """Overrides as canonical JSON (sorted keys, no spaces): equal overrides, equal jobs."""
     return json.dumps(d, sort_keys=True, separators=(",", ":"))
 
 
@@ -84,7 +85,7 @@ def plan_entries(
                 scenario,
                 method,
                 s,
-                _canon(merge_overrides(PERTURB, over)),
+                canonical_overrides(merge_overrides(PERTURB, over)),
                 until_s=until_s,
                 trace=kw.get("trace", False) and i == 0,
                 auvs=kw.get("auvs"),
@@ -224,7 +225,7 @@ def record_key(rec: dict[str, Any]) -> EntryKey:
         rec["scenario_file"],
         rec["method"],
         int(rec["seed"]),
-        _canon(rec["overrides"]),
+        canonical_overrides(rec["overrides"]),
         rec["auvs"],
         rec["until_s"],
         probe=bool(rec.get("probe", False)),

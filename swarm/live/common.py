@@ -103,9 +103,9 @@ def transport_key(opts: NodeOptions, auth: SwarmAuth | None) -> bytes | None:
     return auth.key
 
 
-def tls_files(opts: NodeOptions) -> TlsFiles | None:
-    """The node's TLS files from --tls, checked (a TlsError, one line, if unusable)."""
-    return TlsFiles.from_dir(opts.tls) if opts.tls is not None else None
+def tls_files(folder: str | None) -> TlsFiles | None:
+    """The TLS files of a --tls directory, checked (a TlsError, one line, if unusable)."""
+    return TlsFiles.from_dir(folder) if folder is not None else None
 
 
 def node_seed(seed: int, node: int, salt: int) -> int:

@@ -126,7 +126,7 @@ class WorldNode:
             opts.connect,
             mode=opts.zenoh_mode,
             transport_key=zenoh_key,
-            tls=tls_files(opts),
+            tls=tls_files(opts.tls),
         )
         self.bus = ZenohBus(
             self.session,
