@@ -117,6 +117,41 @@ def test_amnesia_restarts_break_safety_and_the_harness_sees_it() -> None:
     assert persisted["restart_mode"] == "persisted" and persisted["violations"] == 0
 
 
+def test_slow_writes_stay_safe_and_crashes_during_them_restart_from_the_state_before(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The live host's order around a write of the hard state: requests and heartbeats
+    before it, answers (votes, grants, acknowledgements) after it.
+
+    With writes of 200 ms a crash often lands in one, and the node then restarts from
+    the state before it, with its requests already out: no invariant breaks. The
+    restarts are watched to show that such crashes happen (a node comes back with an
+    older state than it held when it died), and never with instant writes.
+    """
+    at_crash: dict[int, object] = {}
+    older: list[int] = []
+    crash, init = RaftNode.crash, RaftNode.__init__
+
+    def crashing(self: RaftNode) -> None:
+        at_crash[self.node_id] = self.hard_state
+        crash(self)
+
+    def restoring(self: RaftNode, node_id: int, *args: object, **kw: object) -> None:
+        saved = kw.get("hard_state")
+        if saved is not None and node_id in at_crash and saved != at_crash[node_id]:
+            older.append(node_id)
+        init(self, node_id, *args, **kw)
+
+    monkeypatch.setattr(RaftNode, "crash", crashing)
+    monkeypatch.setattr(RaftNode, "__init__", restoring)
+    r = run_chaos(150, seed=2, chaos=ChaosConfig(write_s=0.2))
+    assert r["write_ms"] == 200.0 and r["violations"] == 0
+    assert "writes of 200 ms" in format_chaos_report(r)
+    assert len(older) >= 5
+    older.clear()
+    assert run_chaos(40, seed=2)["violations"] == 0 and older == []
+
+
 def test_detects_leases_that_overlap(monkeypatch: pytest.MonkeyPatch) -> None:
     """Teeth: a leader cut off from the majority that keeps leading (no CheckQuorum) and
     believes its lease never ends overlaps the next leader's."""

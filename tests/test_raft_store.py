@@ -11,7 +11,7 @@ import msgpack
 import pytest
 
 from agents.auv import AuvAgent, Outbound
-from agents.consensus import HardState, Heartbeat, VoteRequest
+from agents.consensus import HardState, Heartbeat, PreVoteResponse, VoteRequest, VoteResponse
 from agents.messages import Command
 from agents.task import TaskState
 from swarm.live.raft_store import RaftStore, StateFileError, clear_state_files, state_file_path
@@ -180,3 +180,54 @@ def test_message_that_cannot_be_encoded_is_counted_and_the_rest_still_go():
     h.send([Outbound("raft", huge), Outbound("cmd", Command(1, 1.0, 0.0))])
     assert log == [("publish", "auv/s1/auv/2/cmd")]
     assert h.dropped["encode_error"] == 1
+
+
+def candidate_outs(h: AuvHost) -> list:
+    """Drive the host's node through a won poll; the call that makes it a candidate."""
+    h.agent.on_timer(0.0)
+    t = 10.0  # past any election timeout
+    h.send(h.agent.on_timer(t))
+    assert h.agent.raft.pre_candidate
+    term = h.agent.raft.term
+    h.send(h.agent.on_message(3, PreVoteResponse(term, 3, True, term + 1), t))
+    return h.agent.on_message(4, PreVoteResponse(term, 4, True, term + 1), t)
+
+
+def test_host_sends_vote_requests_before_the_write_and_answers_after_it():
+    log: list = []
+    h = host(log, lambda hs: log.append(("persist", hs.term, hs.voted_for)))
+    outs = candidate_outs(h)
+    assert h.agent.raft.role == "candidate"
+    del log[:]
+    h.send(outs)
+    assert log == [("publish", "auv/s1/raft/all/2"), ("persist", 1, 2)]
+    # An answer of a changed state waits for the write, whatever the order it came in.
+    del log[:]
+    ack = h.agent.on_message(3, Heartbeat(5, 3, 3, 5, 1, None), 11.0)
+    h.send([*ack, Outbound("cmd", Command(1, 1.0, 0.0))])
+    assert log == [
+        ("publish", "auv/s1/auv/2/cmd"),
+        ("persist", 5, None),
+        ("publish", "auv/s1/raft/3/2"),
+    ]
+
+
+def test_candidate_whose_vote_is_not_on_disk_stands_down_and_cannot_win():
+    log: list = []
+    fail = {"on": False}
+
+    def flaky(hs: HardState) -> None:
+        if fail["on"]:
+            raise OSError(5, "Input/output error")
+        log.append(("persist", hs.term))
+
+    h = host(log, flaky)
+    outs = candidate_outs(h)
+    fail["on"] = True
+    h.send(outs)
+    raft = h.agent.raft
+    assert raft.role == "follower" and not raft.pre_candidate
+    assert h.dropped["persist_error"] == 1
+    for voter in (3, 4, 5):  # every vote for the unsaved candidacy comes back granted
+        h.send(h.agent.on_message(voter, VoteResponse(raft.term, voter, True), 10.01))
+    assert raft.role == "follower" and raft.leader_id is None

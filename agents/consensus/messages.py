@@ -120,9 +120,10 @@ class HardState:
 
     `RaftNode.hard_state` gives it and `RaftNode(..., hard_state=...)` restores it.
     A host writes it to stable storage whenever it changes, before it sends the
-    messages of the same call: a vote, a pre-vote grant or an acknowledgement
+    answers of the same call: a vote, a pre-vote grant or an acknowledgement
     promises something about this state, and a restarted node must keep the
-    promise. Not a wire message (not in `Message`); its KIND names it in a state file.
+    promise. (Requests and heartbeats promise nothing and may leave first.)
+    Not a wire message (not in `Message`); its KIND names it in a state file.
     """
 
     KIND: ClassVar[str] = "raft.hard_state"

@@ -63,8 +63,11 @@ is back.
 
 Crash and restart. What Raft persists is `hard_state`: term, vote and the
 task register (the single-register stand-in for the log). A host writes it to
-stable storage whenever it changes, before it sends what the same call
-returned, and a restarted process builds its node with
+stable storage whenever it changes, before it sends the answers (votes,
+pre-vote grants, acknowledgements) the same call returned, and before it
+hands the node any later message (requests and heartbeats may leave while the
+write runs: what the node counts for itself counts only on a later call).
+A restarted process builds its node with
 `RaftNode(..., hard_state=saved)`. `crash()` and `restart(now)` do the same
 within one object (the in-process runner and the chaos harness): the volatile
 state (role, leader, votes, acks, timers, lease) is lost, the hard state kept.

@@ -27,6 +27,14 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         " is unsafe: the invariants should catch it",
     )
     c.add_argument(
+        "--write-ms",
+        type=float,
+        default=0.0,
+        help="how long a node's write of its Raft state takes, as on a live AUV (default 0:"
+        " instant): requests and heartbeats leave before it, answers after it, and a node that"
+        " crashes during it restarts from the state before",
+    )
+    c.add_argument(
         "--jobs",
         type=int,
         default=None,
@@ -44,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.schedules < 1 or (args.jobs is not None and args.jobs < 1):
         raise UserError("--schedules and --jobs must be at least 1")
+    if not 0.0 <= args.write_ms < 10_000.0:
+        raise UserError("--write-ms must be in [0, 10000)")
     workers = args.jobs or os.cpu_count() or 1
 
     show = not args.json and sys.stderr.isatty()
@@ -52,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         if show:
             print(f"\r  {done}/{total} schedules", end="", file=sys.stderr, flush=True)
 
-    chaos = ChaosConfig(restart_mode=args.restart_mode)
+    chaos = ChaosConfig(restart_mode=args.restart_mode, write_s=args.write_ms / 1e3)
     try:
         with stop_on_signals():
             result = run_chaos(

@@ -4,9 +4,10 @@ Raft is safe across restarts only if a node remembers its term, its vote and
 its log (here, the task register) from before it died: a node that forgot
 its vote of term T can vote again in T and elect a second leader of T. The
 live AUV node therefore writes `RaftNode.hard_state` to its state file
-whenever it changes, before it sends anything the same call returned, as
-etcd's raft requires of its host (HardState is persisted before the messages
-of a `Ready` go out).
+whenever it changes, before it sends any answer the same call returned (a
+vote, a pre-vote, an acknowledgement), as etcd's raft requires of its host
+with asynchronous storage writes: the responses of a storage write go out
+after it. Requests and heartbeats may leave first (`swarm.mission.hosts.AuvHost`).
 
 Each state is one msgpack envelope of the swarm's codec (kind
 "raft.hard_state", sender = the AUV id), so it is validated field by field
@@ -19,7 +20,7 @@ sync of one preallocated page, no rename and no directory sync, which is
 what makes a vote cheap enough to sit on the failover path (about 4 ms here
 against 12 ms for write-rename-fsync-fsync). A crash mid-write tears at most
 that slot; its CRC fails and `load` takes the other, which holds the state
-before the unfinished save, whose messages were never sent. Creating the
+before the unfinished save, whose answers were never sent. Creating the
 file, and growing it when a state outgrows a slot, is the atomic path: a
 temporary file, fsync, rename, fsync of the directory.
 """

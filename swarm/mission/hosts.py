@@ -16,7 +16,7 @@ from collections import Counter
 from collections.abc import Callable
 
 from agents.auv import AuvAgent, Outbound
-from agents.consensus import HardState, Heartbeat
+from agents.consensus import HardState, Heartbeat, HeartbeatAck, PreVoteResponse, VoteResponse
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.task import TaskState
 from swarm.net.bus import WORLD_ID, Bus, Keys
@@ -149,14 +149,30 @@ class WorldHost:
         return dict(self.codec.dropped + self.drops)
 
 
+_ANSWERS = (PreVoteResponse, VoteResponse, HeartbeatAck)
+
+
+def _is_answer(o: Outbound) -> bool:
+    """A consensus answer: a promise the receiver counts (see `AuvHost`)."""
+    return o.channel == "raft" and isinstance(o.msg, _ANSWERS)
+
+
 class AuvHost:
     """Runs one agent on a bus: decode, dispatch with `now`, persist, encode and publish.
 
     With `persist` (the live node's state file) the consensus node's hard state
-    is handed to it whenever it changed, before any message of the same call is
-    published; if persisting fails, that call's consensus messages are not sent
-    (a vote that is not on disk must not be cast). A message that cannot be
-    encoded is counted and logged, and the others still go out.
+    is handed to it whenever it changed, before any answer of the same call is
+    published: a vote, a pre-vote or an acknowledgement is a promise that other
+    nodes count, so it leaves only once the state it promises is on disk (a
+    vote that is not on disk must not be cast). Requests and heartbeats go out
+    first and the write overlaps their flight, as etcd's raft allows with
+    asynchronous storage writes: they promise nothing, and what this node
+    counts for itself (its own vote, its own copy of the task) is only counted
+    when the answers come back, on a later call, after the write. If persisting
+    fails, the answers are not sent, and if requests or heartbeats already went
+    out, the consensus node steps down as after a restart, so that a state
+    that is not on disk is never counted. A message that cannot be encoded is
+    counted and logged, and the others still go out.
     """
 
     def __init__(
@@ -236,8 +252,23 @@ class AuvHost:
         if not outs and self.persist is None:
             return  # most deliveries (a neighbour's state) answer nothing
         changed = self.persist is not None and self.agent.raft.hard_stamp != self._persisted
-        if changed and not self._persist():
-            outs = [o for o in outs if o.channel != "raft"]
+        if not changed:
+            self._publish(outs)
+            return
+        answers = [o for o in outs if _is_answer(o)]
+        first = [o for o in outs if not _is_answer(o)]
+        self._publish(first)
+        if self._persist():
+            self._publish(answers)
+        elif any(o.channel == "raft" for o in first):
+            # A request or heartbeat of a state that is not on disk is out: stand down
+            # (a follower again, refusing votes for a while) so that no answer to it
+            # can ever make this node count that state.
+            raft = self.agent.raft
+            raft.crash()
+            raft.restart(self.clock())
+
+    def _publish(self, outs: list[Outbound]) -> None:
         keys = self._keys
         for o in outs:
             self.seq += 1

@@ -11,12 +11,19 @@ jitter stay). Leaders propose a new random TaskState every
 the touched node is shown to `Invariants` (see `invariants`).
 
 Restarts. A crashed node comes back as a restarted process would
-(`restart_mode`): `persisted` builds a new `RaftNode` from the hard state the
-old one last exposed, which is what a live node has on disk, since it writes
-the hard state after every call that changed it and before sending anything;
-`amnesia` builds a fresh node, with no persisted state and no wait, as live
-nodes did before they persisted it. Amnesia breaks Raft's safety, and the
-invariants catch it; it is kept to show that they do.
+(`restart_mode`): `persisted` builds a new `RaftNode` from the hard state on
+its disk; `amnesia` builds a fresh node, with no persisted state and no wait,
+as live nodes did before they persisted it. Amnesia breaks Raft's safety, and
+the invariants catch it; it is kept to show that they do.
+
+Writes (`write_s`). A live node writes its hard state after every call that
+changed it; its requests and heartbeats leave before the write, its answers
+(votes, pre-votes, acknowledgements) after it, and the write blocks its
+process (`swarm.mission.hosts.AuvHost`). With write_s > 0 the cluster does the
+same: what reaches a writing node waits until the write ends, and a node that
+crashes during its write restarts from the state before it, with its
+requests already out. With write_s = 0 (the default) the write is instant and
+every message leaves at once, as before the host sent requests first.
 
 A crash is reported to the other nodes as a lost liveliness token
 (`RaftNode.peer_lost`) after the link's delay, as Zenoh does when a process
@@ -35,13 +42,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.consensus import LEADER, ConsensusConfig, RaftNode
+from agents.consensus import (
+    LEADER,
+    ConsensusConfig,
+    HeartbeatAck,
+    PreVoteResponse,
+    RaftNode,
+    VoteResponse,
+)
 from agents.task import TaskState
 from swarm.lab.chaos.invariants import Invariants
 from swarm.lab.chaos.schedules import ChaosConfig, ChaosSchedule, heal_bound
 from swarm.net.faults import FaultEvent, FaultModel, FaultSchedule
 
-_DELIVER, _TICK, _FAULT, _PROPOSE, _HINT, _RESTART, _HEAL, _HEAL_CHECK, _END, _JOIN = range(10)
+(_DELIVER, _TICK, _FAULT, _PROPOSE, _HINT, _RESTART, _HEAL, _HEAL_CHECK, _END, _JOIN, _WRITTEN) = (
+    range(11)
+)
+ANSWERS = (PreVoteResponse, VoteResponse, HeartbeatAck)  # what a host holds until its write ends
 
 
 @dataclass
@@ -89,6 +106,10 @@ def simulate(
 
     inv = Invariants(nodes, ids, bound, settle)
     check = inv.observe
+    write_s = cfg.write_s
+    disk = [None] + [n.hard_state for n in nodes[1:]]  # each node's state file
+    busy_until = [-math.inf] * (cfg.members + 1)  # the end of a node's write in progress
+    held: list[list[tuple[int, object]]] = [[] for _ in range(cfg.members + 1)]
 
     def send(src: int, envs: list) -> None:
         for env in envs:
@@ -97,8 +118,30 @@ def simulate(
                 for td in deliveries(src, dst, now):
                     push(heap, (td, next(seq), _DELIVER, dst, msg))
 
+    def send_around_write(src: int, envs: list) -> None:
+        """Node src's messages of one call, as its host sends them around its write."""
+        state = nodes[src].hard_state
+        if state == disk[src]:
+            send(src, envs)
+            return
+        send(src, [e for e in envs if not isinstance(e.msg, ANSWERS)])
+        busy_until[src] = now + write_s
+        answers = [e for e in envs if isinstance(e.msg, ANSWERS)]
+        push(heap, (now + write_s, next(seq), _WRITTEN, src, (boots[src], state, answers)))
+
+    emit = send_around_write if write_s > 0.0 else send
+
+    def hold(i: int, kind: int, what: object) -> bool:
+        """Keep an event for node i while it writes; True if held."""
+        if now < busy_until[i]:
+            held[i].append((kind, what))
+            return True
+        return False
+
     def observe(i: int) -> None:
         check(i, now)
+        if now < busy_until[i]:
+            return  # writing: its timer is armed again when the write ends
         d = nodes[i].next_deadline
         if d < armed[i]:
             armed[i] = d
@@ -121,6 +164,8 @@ def simulate(
         inv.crashed(i, now)
         tell_peers(i, _HINT)
         n.crash()
+        busy_until[i] = -math.inf  # a write in progress never ends: the disk keeps the old state
+        held[i].clear()
         model.crash(i)
         armed[i] = math.inf
         if now + downtime < schedule.fault_phase_s:
@@ -136,12 +181,14 @@ def simulate(
         if cfg.restart_mode == "amnesia":
             nodes[i] = RaftNode(i, ids, cc, seed=seed_i)
         else:
-            nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=old.hard_state)
+            saved = disk[i] if write_s > 0.0 else old.hard_state
+            nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=saved)
+        disk[i] = nodes[i].hard_state
         inv.restarted(i)
         tell_peers(i, _JOIN)
         # The new process starts its clock now: its first call arms its timers from now
         # (a node never called reports a deadline of 0.0, which would run time backwards).
-        send(i, nodes[i].tick(now))
+        emit(i, nodes[i].tick(now))
         observe(i)
 
     for ev in schedule.events:
@@ -164,8 +211,8 @@ def simulate(
         n_events += 1
         if kind == _DELIVER:  # the hot path: `observe` inlined here and for ticks
             n = nodes[a]
-            if n.up:
-                send(a, n.receive(b, now))
+            if n.up and not (write_s and hold(a, kind, b)):
+                emit(a, n.receive(b, now))
                 check(a, now)
                 d = n.next_deadline
                 if d < armed[a]:
@@ -176,7 +223,9 @@ def simulate(
                 continue
             armed[a] = math.inf
             n = nodes[a]
-            send(a, n.tick(now))
+            if write_s and now < busy_until[a]:
+                continue  # re-armed when the write ends
+            emit(a, n.tick(now))
             check(a, now)
             d = n.next_deadline
             if d < math.inf:
@@ -187,18 +236,20 @@ def simulate(
                 n = nodes[i]
                 if n.up and n.role == LEADER:
                     x, y = rng.random(2).tolist()
+                    if write_s and now < busy_until[i]:
+                        continue  # busy writing: it proposes next period
                     task = TaskState(t=now, target_xy=(500.0 * x, 500.0 * y), reason="chaos")
-                    send(i, n.propose(task, now))
+                    emit(i, n.propose(task, now))
                     observe(i)
             push(heap, (now + cfg.propose_period_s, next(seq), _PROPOSE, 0, None))
         elif kind == _HINT:
             n = nodes[a]
-            if n.up:
-                send(a, n.peer_lost(b, now))
+            if n.up and not (write_s and hold(a, kind, b)):
+                emit(a, n.peer_lost(b, now))
                 observe(a)
         elif kind == _JOIN:
             n = nodes[a]
-            if n.up:
+            if n.up and not (write_s and hold(a, kind, b)):
                 n.peer_joined(b, now)
         elif kind == _FAULT:
             ev: FaultEvent = b
@@ -229,6 +280,23 @@ def simulate(
             for i in ids:
                 if nodes[i].up:
                     observe(i)
+        elif kind == _WRITTEN:
+            boot, state, answers = b
+            if not nodes[a].up or boots[a] != boot:
+                continue  # it crashed while writing: the write never ended
+            disk[a] = state
+            busy_until[a] = -math.inf
+            send(a, answers)
+            # A timer that fell due during the write fires first, then what came meanwhile,
+            # in arrival order (so every call sees its deadlines already served).
+            armed[a] = math.inf
+            d = max(nodes[a].next_deadline, now)
+            if d < math.inf:
+                armed[a] = d
+                push(heap, (d, next(seq), _TICK, a, None))
+            for held_kind, what in held[a]:
+                push(heap, (now, next(seq), held_kind, a, what))
+            held[a].clear()
         elif kind == _HEAL_CHECK:
             if inv.overdue(now):
                 break

@@ -143,6 +143,7 @@ def run_chaos(
         "consensus": dataclasses.asdict(cc),
         "liveliness_hints": cfg.liveliness_hints,
         "restart_mode": cfg.restart_mode,
+        "write_ms": round(cfg.write_s * 1e3, 3),
     }
 
 
@@ -157,7 +158,9 @@ def format_chaos_report(result: dict) -> str:
     ok = "OK" if result["violations"] == 0 else "FAILED"
     lines = [
         f"chaos: {result['schedules']} schedules, seed {result['seed']}, "
-        f"{result['restart_mode']} restarts: {ok}, {result['violations']} invariant violations",
+        f"{result['restart_mode']} restarts"
+        + (f" (writes of {result['write_ms']:g} ms)" if result.get("write_ms") else "")
+        + f": {ok}, {result['violations']} invariant violations",
         f"  failover (leader crash -> new leader acked by a majority, {f['count']} crashes): "
         f"p50 {ms(f['p50'])}, p95 {ms(f['p95'])}, max {ms(f['max'])}",
         f"  elections: {result['elections']}, "

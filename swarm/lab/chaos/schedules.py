@@ -64,6 +64,14 @@ class ChaosConfig:
     heal_attempts: int = param(
         3, min=1, help="election attempts the post-heal bound allows (split votes, disruptions)"
     )
+    write_s: float = param(
+        0.0,
+        min=0.0,
+        unit="s",
+        help="how long a node's write of its hard state takes (persisted restarts): requests and"
+        " heartbeats fly during it, the node answers nothing until it ends, and a crash during it"
+        " restarts the node from the state before; 0 writes at once, between two events",
+    )
     restart_mode: str = param(
         "persisted",
         choices=("persisted", "amnesia"),
