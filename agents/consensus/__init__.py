@@ -6,6 +6,7 @@ and what happens when the majority is lost.
 
 from agents.consensus.config import ConsensusConfig
 from agents.consensus.messages import (
+    ANSWERS,
     HardState,
     Heartbeat,
     HeartbeatAck,
@@ -18,6 +19,7 @@ from agents.consensus.messages import (
 from agents.consensus.node import CANDIDATE, FOLLOWER, LEADER, MAX_TERM, Envelope, RaftNode
 
 __all__ = [
+    "ANSWERS",
     "CANDIDATE",
     "FOLLOWER",
     "LEADER",

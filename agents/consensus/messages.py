@@ -136,6 +136,11 @@ class HardState:
 
 Message = PreVoteRequest | PreVoteResponse | VoteRequest | VoteResponse | Heartbeat | HeartbeatAck
 
+# The answers: promises their receiver counts (a pre-vote grant, a vote, an acknowledgement
+# of the task). A host sends them only once the hard state they promise is on disk;
+# requests and heartbeats promise nothing and may leave before it.
+ANSWERS: tuple[type, ...] = (PreVoteResponse, VoteResponse, HeartbeatAck)
+
 __all__ = [
     "HardState",
     "Heartbeat",

@@ -16,7 +16,7 @@ from collections import Counter
 from collections.abc import Callable
 
 from agents.auv import AuvAgent, Outbound
-from agents.consensus import HardState, Heartbeat, HeartbeatAck, PreVoteResponse, VoteResponse
+from agents.consensus import ANSWERS, HardState, Heartbeat
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.task import TaskState
 from swarm.net.bus import WORLD_ID, Bus, Keys
@@ -149,12 +149,9 @@ class WorldHost:
         return dict(self.codec.dropped + self.drops)
 
 
-_ANSWERS = (PreVoteResponse, VoteResponse, HeartbeatAck)
-
-
 def _is_answer(o: Outbound) -> bool:
     """A consensus answer: a promise the receiver counts (see `AuvHost`)."""
-    return o.channel == "raft" and isinstance(o.msg, _ANSWERS)
+    return o.channel == "raft" and isinstance(o.msg, ANSWERS)
 
 
 class AuvHost:

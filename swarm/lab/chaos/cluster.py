@@ -42,14 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.consensus import (
-    LEADER,
-    ConsensusConfig,
-    HeartbeatAck,
-    PreVoteResponse,
-    RaftNode,
-    VoteResponse,
-)
+from agents.consensus import ANSWERS, LEADER, ConsensusConfig, RaftNode
 from agents.task import TaskState
 from swarm.lab.chaos.invariants import Invariants
 from swarm.lab.chaos.schedules import ChaosConfig, ChaosSchedule, heal_bound
@@ -58,7 +51,6 @@ from swarm.net.faults import FaultEvent, FaultModel, FaultSchedule
 (_DELIVER, _TICK, _FAULT, _PROPOSE, _HINT, _RESTART, _HEAL, _HEAL_CHECK, _END, _JOIN, _WRITTEN) = (
     range(11)
 )
-ANSWERS = (PreVoteResponse, VoteResponse, HeartbeatAck)  # what a host holds until its write ends
 
 
 @dataclass
