@@ -175,7 +175,7 @@ def simulate(
         else:
             saved = disk[i] if write_s > 0.0 else old.hard_state
             nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=saved)
-        disk[i] = nodes[i].hard_state
+        disk[i] = nodes[i].hard_state  # read back only with write_s > 0
         inv.restarted(i)
         tell_peers(i, _JOIN)
         # The new process starts its clock now: its first call arms its timers from now
@@ -227,7 +227,7 @@ def simulate(
             for i in ids:
                 n = nodes[i]
                 if n.up and n.role == LEADER:
-                    x, y = rng.random(2).tolist()
+                    x, y = rng.random(2).tolist()  # drawn even if skipped: one stream
                     if write_s and now < busy_until[i]:
                         continue  # busy writing: it proposes next period
                     task = TaskState(t=now, target_xy=(500.0 * x, 500.0 * y), reason="chaos")
