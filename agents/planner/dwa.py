@@ -122,8 +122,7 @@ class Evaluation:
     w_cmd: Array  # (S,)
     rel_x: NDArray[np.float32]  # (H, S)
     rel_y: NDArray[np.float32]
-    end_x: Array  # (S,)
-    end_y: Array
+    end_xy: Array  # (2, S) end positions, x then y (end_x, end_y: its rows)
     end_phi: Array
     end_v: Array
     admissible: NDArray[np.bool_]  # (S,)
@@ -132,6 +131,14 @@ class Evaluation:
     v_profiles: Array  # (n_v, H) speed after each step, per speed set-point
     w_profiles: Array  # (n_w, H) turn rate after each step, per turn-rate set-point
     evade: int = -1  # when none is admissible only because of movers: the one keeping most gap
+
+    @property
+    def end_x(self) -> Array:
+        return self.end_xy[0]
+
+    @property
+    def end_y(self) -> Array:
+        return self.end_xy[1]
 
 
 class _Rollout(NamedTuple):
@@ -480,8 +487,7 @@ class DwaCore:
             roll.w_cmd,
             self._rx,
             self._ry,
-            roll.end_x,
-            roll.end_y,
+            roll.end_xy,
             roll.end_phi,
             roll.end_v,
             ok,
@@ -495,5 +501,7 @@ class DwaCore:
     def chosen(self, ev: Evaluation, b: int, x: float, y: float) -> tuple[Array, Array, Array]:
         """Sample b's positions (H, 2), speeds (H,) and turn rates (H,) (copies)."""
         i, j = divmod(b, self.nw)
-        xy = np.stack([ev.rel_x[:, b] + np.float64(x), ev.rel_y[:, b] + np.float64(y)], axis=1)
+        xy = np.empty((self.steps, 2))
+        np.add(ev.rel_x[:, b], np.float64(x), out=xy[:, 0])  # float64 loop, as rel_x + x
+        np.add(ev.rel_y[:, b], np.float64(y), out=xy[:, 1])
         return xy, ev.v_profiles[i].copy(), ev.w_profiles[j].copy()

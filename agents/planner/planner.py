@@ -307,7 +307,10 @@ class Planner:
         rays = np.zeros((0, 2))
         if cfg.sampling_window:
             trap, angles, ranges = self._window(x, y, phi)
-            rays = np.stack([x + ranges * np.cos(angles), y + ranges * np.sin(angles)], axis=1)
+            rays = np.empty((len(angles), 2))
+            np.multiply(ranges, np.cos(angles), out=rays[:, 0])
+            np.multiply(ranges, np.sin(angles), out=rays[:, 1])
+            rays += (x, y)  # x + r cos(a), as written out (addition commutes exactly)
         if self._paper_trigger:
             # Paper 3.4: F_a = 1 alone asks for guidance; the goal's visibility is no gate.
             want_search, goal_visible = trap, False
@@ -394,7 +397,7 @@ class Planner:
         if not guidance:  # a tree is shown while its guidance is followed (or once, if failed)
             self._edges = np.zeros((0, 4))
         fields.update(
-            candidates_xy=np.stack([ev.end_x, ev.end_y], axis=1),
+            candidates_xy=ev.end_xy.T,  # (S, 2), a view: read by viewers, seldom
             admissible_mask=ev.admissible,
             guidance=guidance,
             rrt_edges=edges,

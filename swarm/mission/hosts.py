@@ -234,7 +234,9 @@ class AuvHost:
         ):
             self.drops["mismatched"] += 1
             return
-        self.send(self.agent.on_message(sender, msg, self.clock()))
+        outs = self.agent.on_message(sender, msg, self.clock())
+        if outs or self.persist is not None:  # a neighbour's state answers nothing
+            self.send(outs)
 
     def on_timer(self) -> None:
         self.send(self.agent.on_timer(self.clock()))

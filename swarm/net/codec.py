@@ -3,7 +3,8 @@
 An envelope is the msgpack array ``[schema_version, kind, swarm, sender, seq, body]``
 where body lists the message's fields in declaration order (nested messages
 as nested lists). Decoding is driven by each dataclass's type annotations,
-compiled once per class into a converter that checks every value: ints are
+compiled once per class into converters (`swarm.net.wiretypes`, run as
+`swarm.net.wirecode`'s generated equivalents) that check every value: ints are
 ints (not bools) of at most MAX_INT in size (terms, versions and sequence
 numbers stay exact as floats and a term + 1 still encodes), floats are
 finite, tuples have the declared arity and a bounded length, strings are
@@ -14,174 +15,46 @@ versions, unknown kinds and oversized payloads, is dropped and counted:
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import operator
-import types
 import typing
 from collections import Counter, OrderedDict
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Iterable
+from typing import Any, NamedTuple
 
 import msgpack
 
+from swarm.net.wirecode import fast_converters
+from swarm.net.wiretypes import (
+    MAX_INT,
+    MAX_PAYLOAD_BYTES,
+    MAX_SEQUENCE,
+    MAX_STRING,
+    WireError,
+)
+
 SCHEMA_VERSION = 2  # 2: heartbeats and their acks carry the send time (leases)
-MAX_PAYLOAD_BYTES = 256 * 1024
-MAX_SEQUENCE = 4096
-MAX_STRING = 256
-MAX_INT = 2**53  # bound on every int, both ways
+
+__all__ = [
+    "MAX_INT",
+    "MAX_PAYLOAD_BYTES",
+    "MAX_SEQUENCE",
+    "MAX_STRING",
+    "SCHEMA_VERSION",
+    "Codec",
+    "DecodeCache",
+    "Received",
+    "WireError",
+    "default_message_types",
+]
 
 
-class WireError(ValueError):
-    """A value does not match its declared type (internal to decoding)."""
-
-
-@dataclass(frozen=True)
-class Received:
-    """A decoded envelope."""
+class Received(NamedTuple):
+    """A decoded envelope (a named tuple: built for every message, at a fraction of a
+    frozen dataclass's cost)."""
 
     kind: str
     sender: int
     seq: int
     msg: Any
-
-
-Converter = Callable[[Any], Any]
-_call = operator.call  # _call(f, x) is f(x): maps converters over their values
-
-
-def _int(v: Any) -> int:
-    if type(v) is not int:
-        raise WireError(f"expected int, got {type(v).__name__}")
-    if not -MAX_INT <= v <= MAX_INT:
-        raise WireError("int out of range")
-    return v
-
-
-def _int_out(v: Any) -> int:
-    """Encode side of `_int`: a message this codec would refuse is not sent."""
-    out = int(v)
-    if not -MAX_INT <= out <= MAX_INT:
-        raise ValueError(f"int {out} out of the wire's range (|x| <= 2**53)")
-    return out
-
-
-def _float(v: Any) -> float:
-    if type(v) is float:
-        if not math.isfinite(v):
-            raise WireError("non-finite float")
-        return v
-    if type(v) is int:
-        return float(v)
-    raise WireError(f"expected float, got {type(v).__name__}")
-
-
-def _bool(v: Any) -> bool:
-    if type(v) is not bool:
-        raise WireError(f"expected bool, got {type(v).__name__}")
-    return v
-
-
-def _str(v: Any) -> str:
-    if type(v) is not str or len(v) > MAX_STRING:
-        raise WireError("expected a short string")
-    return v
-
-
-def _compile(tp: Any) -> tuple[Converter, Converter]:
-    """Return (to_wire, from_wire) converters for a type annotation."""
-    if tp is int:
-        return _int_out, _int
-    if tp is float:
-        return float, _float
-    if tp is bool:
-        return bool, _bool
-    if tp is str:
-        return (lambda v: v), _str
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
-    if origin in (types.UnionType, typing.Union):
-        inner = [a for a in args if a is not type(None)]
-        if len(inner) != 1 or len(args) != 2:
-            raise TypeError(f"only 'X | None' unions are supported, got {tp}")
-        enc, dec = _compile(inner[0])
-        return (lambda v: None if v is None else enc(v)), (lambda v: None if v is None else dec(v))
-    if origin is tuple:
-        if len(args) == 2 and args[1] is Ellipsis:
-            enc, dec = _compile(args[0])
-
-            def dec_var(v: Any) -> tuple:
-                if type(v) is not list or len(v) > MAX_SEQUENCE:
-                    raise WireError("expected a bounded list")
-                return tuple(map(dec, v))
-
-            return (lambda v: list(map(enc, v))), dec_var
-        pairs = [_compile(a) for a in args]
-        encs = tuple(e for e, _ in pairs)
-        decs = tuple(d for _, d in pairs)
-        arity = len(decs)
-
-        def enc_fixed(v: Any) -> list:
-            out = list(map(_call, encs, v))
-            if len(out) != arity or len(v) != arity:
-                raise ValueError(f"expected {arity} values, got {len(v)}")
-            return out
-
-        def dec_fixed(v: Any) -> tuple:
-            if type(v) is not list or len(v) != arity:
-                raise WireError(f"expected a list of {arity}")
-            return tuple(map(_call, decs, v))
-
-        return enc_fixed, dec_fixed
-    if dataclasses.is_dataclass(tp):
-        return _compile_dataclass(tp)
-    raise TypeError(f"unsupported wire type {tp!r}")
-
-
-_COMPILED: dict[type, tuple[Converter, Converter]] = {}
-
-
-def _field_values(names: list[str]) -> Callable[[Any], tuple]:
-    """obj -> the values of its attributes `names`, as a tuple (attrgetter gives the bare
-    value for a single name and is not defined for none)."""
-    if len(names) > 1:
-        return operator.attrgetter(*names)
-    if names:
-        get = operator.attrgetter(names[0])
-        return lambda obj: (get(obj),)
-    return lambda obj: ()
-
-
-def _compile_dataclass(cls: type) -> tuple[Converter, Converter]:
-    """(to_wire, from_wire) of a message dataclass: its fields as a list in declaration
-    order, each through its own converter; trailing fields that have defaults may be
-    missing on the wire."""
-    if cls in _COMPILED:
-        return _COMPILED[cls]
-    hints = typing.get_type_hints(cls)
-    fields = dataclasses.fields(cls)
-    names = [f.name for f in fields]
-    convs = [_compile(hints[n]) for n in names]
-    encs = tuple(e for e, _ in convs)
-    decs = tuple(d for _, d in convs)
-    required = sum(
-        1
-        for f in fields
-        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-    )
-    values = _field_values(names)
-
-    def enc(obj: Any) -> list:
-        return list(map(_call, encs, values(obj)))
-
-    def dec(v: Any) -> Any:
-        if type(v) is not list or not required <= len(v) <= len(decs):
-            raise WireError(f"{cls.__name__}: wrong field count")
-        return cls(*map(_call, decs, v))
-
-    _COMPILED[cls] = (enc, dec)
-    return enc, dec
 
 
 class DecodeCache:
@@ -237,12 +110,13 @@ class Codec:
     ) -> None:
         self.swarm = swarm
         self.kinds: dict[str, type] = {}
+        self._converters: dict[type, tuple[Any, Any]] = {}  # class -> (to_wire, from_wire)
         for cls in message_types if message_types is not None else default_message_types():
             kind = cls.KIND
             if kind in self.kinds and self.kinds[kind] is not cls:
                 raise ValueError(f"duplicate message kind {kind!r}")
             self.kinds[kind] = cls
-            _compile_dataclass(cls)
+            self._converters[cls] = fast_converters(cls)
         self.dropped: Counter[str] = Counter()
         self.cache = cache
         if cache is not None:
@@ -255,7 +129,7 @@ class Codec:
             raise ValueError(f"sequence number {seq} out of the wire's range")
         cls = type(msg)
         return self._pack(
-            [SCHEMA_VERSION, cls.KIND, self.swarm, sender, seq, _COMPILED[cls][0](msg)]
+            [SCHEMA_VERSION, cls.KIND, self.swarm, sender, seq, self._converters[cls][0](msg)]
         )
 
     def decode(self, data: bytes) -> Received | None:
@@ -293,7 +167,7 @@ class Codec:
         if type(sender) is not int or type(seq) is not int or not 0 <= seq <= MAX_INT:
             return "malformed", None
         try:
-            msg = _COMPILED[cls][1](body)
+            msg = self._converters[cls][1](body)
         except (WireError, TypeError, ValueError):
             return "invalid", None
         return None, Received(kind, sender, seq, msg)

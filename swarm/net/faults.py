@@ -91,7 +91,9 @@ class FaultModel:
         self._default = default if default is not None else LinkFaults()
         self._links: dict[tuple[int, int], LinkFaults] = {}
         self._group: dict[int, int] = {}
-        self._down: set[int] = set()
+        # The crashed nodes. Read-only outside this class: a bus's per-delivery check
+        # tests membership here rather than calling is_up once per receiver.
+        self.crashed: set[int] = set()
 
     # --- configuration ---------------------------------------------------------------
     @property
@@ -142,17 +144,17 @@ class FaultModel:
         return gs is None or gd is None or gs == gd
 
     def crash(self, node: int) -> None:
-        self._down.add(node)
+        self.crashed.add(node)
 
     def restart(self, node: int) -> None:
-        self._down.discard(node)
+        self.crashed.discard(node)
 
     def is_up(self, node: int) -> bool:
-        return node not in self._down
+        return node not in self.crashed
 
     @property
     def down(self) -> frozenset[int]:
-        return frozenset(self._down)
+        return frozenset(self.crashed)
 
     # --- the question a bus asks ----------------------------------------------------
     def common_delay(self) -> float | None:
@@ -162,7 +164,7 @@ class FaultModel:
         that neither loses, duplicates, jitters nor reorders: then `deliveries` is
         [now + delay] for any pair and draws no random number, so a bus may skip it.
         """
-        if self._down or self._group or self._links:
+        if self.crashed or self._group or self._links:
             return None
         f = self._default
         if f.loss > 0.0 or f.duplicate > 0.0 or f.jitter_s > 0.0 or f.reorder > 0.0:
@@ -171,7 +173,7 @@ class FaultModel:
 
     def deliveries(self, src: int, dst: int, now: float) -> list[float]:
         """Delivery times of one message src -> dst sent at `now`: [] dropped, 2 = duplicated."""
-        down = self._down
+        down = self.crashed
         if down and (src in down or dst in down):
             return []
         group = self._group
@@ -205,7 +207,7 @@ class FaultModel:
         retransmits (a live bus hands liveliness over outside the fault model).
         None across a partition or when either end is down.
         """
-        if src in self._down or dst in self._down or not self.can_talk(src, dst):
+        if src in self.crashed or dst in self.crashed or not self.can_talk(src, dst):
             return None
         f = self.link(src, dst)
         d = f.latency_s

@@ -146,7 +146,7 @@ class MemoryHub:
     def run_until(self, t: float) -> int:
         """Deliver everything due at or before t, in order; returns how many."""
         n = 0
-        faults = self.faults
+        crashed = self.faults.crashed if self.faults is not None else frozenset()
         queue = self._queue
         pop = heapq.heappop
         subscribers = self._subscribers
@@ -155,7 +155,7 @@ class MemoryHub:
             self.now = dt
             handlers = subscribers(key)
             for dst in dsts:
-                if faults is not None and not faults.is_up(dst):
+                if dst in crashed:
                     self.stats["dropped_dst_down"] += 1
                     continue
                 for handler in handlers[dst]:

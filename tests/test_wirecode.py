@@ -1,0 +1,100 @@
+"""The generated wire converters equal the plain ones: same bytes out, same messages in, and
+a refusal wherever the plain converter refuses."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import msgpack
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.messages import AuvState, Contact, Observation
+from swarm.net.codec import Codec
+from swarm.net.wirecode import fast_converters
+from swarm.net.wiretypes import WireError, plain_converters
+from tests.test_codec import MESSAGE_TYPES, _corrupt, messages_of
+
+REFUSALS = (WireError, TypeError, ValueError)  # what Codec.decode counts as invalid
+
+
+def outcome(convert: Any, value: Any) -> tuple[str, Any]:
+    try:
+        return "ok", convert(value)
+    except REFUSALS:
+        return "refused", None
+
+
+def same_object(a: Any, b: Any) -> bool:
+    """Equal, of the same types all the way down, with attributes stored in the same order."""
+    if type(a) is not type(b):
+        return False
+    if dataclasses.is_dataclass(a):
+        fields = [f.name for f in dataclasses.fields(a)]
+        if hasattr(a, "__dict__") and list(vars(a)) != list(vars(b)):
+            return False
+        return all(same_object(getattr(a, f), getattr(b, f)) for f in fields)
+    if isinstance(a, tuple):
+        return len(a) == len(b) and all(map(same_object, a, b))
+    return a == b or (a != a and b != b)
+
+
+def body_of(msg: Any) -> Any:
+    return msgpack.unpackb(Codec("s").encode(msg, sender=1, seq=1))[5]
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(MESSAGE_TYPES).flatmap(messages_of))
+def test_generated_converters_encode_and_decode_every_message_as_the_plain_ones(msg):
+    fast_enc, fast_dec = fast_converters(type(msg))
+    plain_enc, plain_dec = plain_converters(type(msg))
+    assert fast_enc(msg) == plain_enc(msg)
+    body = msgpack.unpackb(msgpack.packb(plain_enc(msg)))
+    assert same_object(fast_dec(body), plain_dec(body))
+
+
+@settings(max_examples=800, deadline=None)
+@given(st.sampled_from(MESSAGE_TYPES).flatmap(messages_of), st.data())
+def test_generated_decoders_refuse_what_the_plain_ones_refuse(msg, data):
+    bad = _corrupt(data, type(msg), body_of(msg))
+    fast = outcome(fast_converters(type(msg))[1], bad)
+    plain = outcome(plain_converters(type(msg))[1], bad)
+    assert fast[0] == plain[0] == "refused"
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(MESSAGE_TYPES).flatmap(messages_of), st.data())
+def test_generated_decoders_take_the_plain_path_for_what_they_do_not_inline(msg, data):
+    """Ints where floats are declared (converted), trailing fields left out (defaults)."""
+    body = body_of(msg)
+    cut = data.draw(st.integers(0, len(body)))
+    mangled = [int(v) if type(v) is float and v.is_integer() else v for v in body[:cut]]
+    fast = outcome(fast_converters(type(msg))[1], mangled)
+    plain = outcome(plain_converters(type(msg))[1], mangled)
+    assert fast[0] == plain[0]
+    assert same_object(fast[1], plain[1])
+
+
+def test_an_int_in_a_float_field_decodes_to_a_float_in_both():
+    body = body_of(AuvState(t=1.0, x=2.0, y=3.0, phi=0.0, v=1.0))
+    body[1] = 2
+    fast = fast_converters(AuvState)[1](body)
+    assert type(fast.x) is float and same_object(fast, plain_converters(AuvState)[1](body))
+
+
+def test_a_decoded_message_is_frozen_and_hashes_like_one_built_by_its_class():
+    c = Contact("obstacle", 3, 1.0, 2.0, 0.5, 0.5, 3.0)
+    msg = Observation(1, 0.5, 1.0, 2.0, 0.1, 1.0, 0.0, contacts=(c,), static_hits=((1.0, 2.0),))
+    got = fast_converters(Observation)[1](body_of(msg))
+    assert got == msg and hash(got) == hash(msg) and repr(got) == repr(msg)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        got.x = 3.0  # type: ignore[misc]
+
+
+def test_encoders_refuse_a_fixed_tuple_of_the_wrong_length_as_the_plain_one_does():
+    msg = AuvState(t=1.0, x=2.0, y=3.0, phi=0.0, v=1.0, goal=(1.0, 2.0, 3.0))  # type: ignore[arg-type]
+    for enc in (fast_converters(AuvState)[0], plain_converters(AuvState)[0]):
+        with pytest.raises(ValueError):
+            enc(msg)
