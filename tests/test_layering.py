@@ -55,6 +55,9 @@ IMPURE = {
 PURE_EXCEPTIONS = {
     # Maps are text files: GridMap.load/save read and write them for the scenario loader.
     ("world/gridmap.py", "pathlib"),
+    # Work buffers are shared per thread (threading.local), so planners in threads never
+    # share them: no thread is started, no lock taken.
+    ("agents/planner/scratch.py", "threading"),
 }
 
 

@@ -14,7 +14,8 @@ of evaluating cos/sin on every (sample, step).
 Arrays are time-major (H, S) so reductions over steps are row-wise, x and y are
 stacked on a leading axis of 2 (offsets (2, H, S), movers (5, N)) so that each step
 of the cycle is one numpy call for both, and work buffers are reused across cycles
-(fresh ~100 kB arrays cost page faults). At these sizes a numpy call's overhead is
+(fresh ~100 kB arrays cost page faults), one set per thread for all its planners
+(`agents.planner.scratch`). At these sizes a numpy call's overhead is
 comparable to its work, so the hot paths also prefer ndarray methods (`a.clip`) to
 the module functions that wrap them (`np.clip` costs several microseconds more).
 
@@ -42,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.planner import scoring
+from agents.planner import scoring, scratch
 from agents.planner.config import PlannerConfig
 from agents.planner.critics import CycleInputs, Trajectories, make_critics
 from agents.planner.field import ClearanceLookup
@@ -141,6 +142,16 @@ class Evaluation:
         return self.end_xy[1]
 
 
+class _Buffers(NamedTuple):
+    """A cycle's work arrays (`DwaCore._make_buffers`), shared by a thread's planners."""
+
+    pts: Array  # (2, H + J, S) points looked up: the steps, then the stop probe
+    trig64: Array  # (2, H, n_w) cos, sin of each heading profile
+    trig: NDArray[np.float32]  # the same in float32
+    prod: NDArray[np.float32]  # (2, H, n_v, n_w) speed x cos/sin per step
+    rxy: NDArray[np.float32]  # (2, H, S) offsets from the start after each step
+
+
 class _Rollout(NamedTuple):
     """Each sample's set-point and end state, and the profiles (offsets: in DwaCore's buffers)."""
 
@@ -190,7 +201,7 @@ class DwaCore:
         self.lookup = lookup
         self.steps = h = max(1, int(round(config.horizon_s / config.dt)))
         self.nv, self.nw = config.v_samples, config.w_samples
-        self.samples = s = self.nv * self.nw
+        self.samples = self.nv * self.nw
         self.t = config.dt * np.arange(1, h + 1, dtype=float)  # (H,)
         # Sample k = i * n_w + j: its speed and turn-rate indices (one gather each per cycle).
         self._vi = np.repeat(np.arange(self.nv), self.nw)
@@ -211,17 +222,28 @@ class DwaCore:
         self._open_water = (
             self.static_min + self._cell_diag + max(config.clearance_cap_m, d_max + self.probe_step)
         )
-        # x and y are stacked on a leading axis of 2. Offsets from the start are metres,
-        # so float32 keeps them to ~1e-6 m and halves the memory traffic of the largest
-        # arrays of the cycle; the points looked up (the steps, then the stop probe) are
-        # absolute, float64.
-        self._pts = np.empty((2, h + n_probe, s))
-        self._trig64 = np.empty((2, h, self.nw))  # cos, sin of each heading profile
-        self._trig = np.empty((2, h, self.nw), np.float32)
-        self._prod = np.empty((2, h, self.nv, self.nw), np.float32)
-        self._rxy = np.empty((2, h, s), np.float32)
-        self._rx, self._ry = self._rxy
-        self._mover_bufs: dict[int, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
+        self._work_key = ("dwa", h, n_probe, self.nv, self.nw)
+        self._take_buffers()
+
+    def _make_buffers(self) -> _Buffers:
+        """The cycle's work arrays. x and y are stacked on a leading axis of 2. Offsets
+        from the start are metres, so float32 keeps them to ~1e-6 m and halves the memory
+        traffic of the largest arrays of the cycle; the points looked up (the steps, then
+        the stop probe) are absolute, float64."""
+        h, s = self.steps, self.samples
+        return _Buffers(
+            np.empty((2, h + self.probe.size, s)),
+            np.empty((2, h, self.nw)),
+            np.empty((2, h, self.nw), np.float32),
+            np.empty((2, h, self.nv, self.nw), np.float32),
+            np.empty((2, h, s), np.float32),
+        )
+
+    def _take_buffers(self) -> None:
+        """Use the thread's shared work arrays for this geometry (`agents.planner.scratch`)."""
+        self._pts, self._trig64, self._trig, self._prod, self._rxy = scratch.shared(
+            self._work_key, self._make_buffers
+        )
 
     # --- rollout of the whole grid ----------------------------------------------------------
     def profiles(
@@ -257,13 +279,9 @@ class DwaCore:
 
         In float32 like the offsets: relative positions of tens of metres, ~1e-5 m.
         """
-        n = movers.size
-        bufs = self._mover_bufs.get(n)
-        if bufs is None:
-            h, s = self.steps, self.samples
-            bufs = (np.empty((2, n, h), np.float32), np.empty((2, n, h, s), np.float32))
-            self._mover_bufs[n] = bufs
-        p, d = bufs
+        n, h, s = movers.size, self.steps, self.samples
+        p = scratch.leading("mover offsets", (2, n, h), 1, np.float32)
+        d = scratch.leading("mover gaps", (2, n, h, s), 1, np.float32)
         st = movers.state
         # Each mover's offset from the start after each step, (2, N, H): float64, then float32.
         np.add((st[:2] - origin[:, None])[:, :, None], st[2:4, :, None] * self.t, out=p)
@@ -350,6 +368,7 @@ class DwaCore:
         self, x: float, y: float, phi: float, v: float, w: float, v_axis: Array, w_axis: Array
     ) -> _Rollout:
         """Every sample's profiles, offsets (into self._rxy) and end state."""
+        self._take_buffers()  # another planner's cycle may have run since ours
         vs, phis, ws = self.profiles(x, y, phi, v, w, v_axis, w_axis)
         self._positions(vs, phis)
         vi, wi = self._vi, self._wi
@@ -485,8 +504,8 @@ class DwaCore:
         return Evaluation(
             roll.v_cmd,
             roll.w_cmd,
-            self._rx,
-            self._ry,
+            self._rxy[0],
+            self._rxy[1],
             roll.end_xy,
             roll.end_phi,
             roll.end_v,

@@ -6,7 +6,8 @@ Here the field is padded once with a ring of zeros (outside the map is
 obstacle) and indices are clipped into that ring instead of masked. Same cells
 (floor of x / resolution), same values as `clearance_at`. Work buffers are kept
 per query shape, because allocating fresh ~100 kB arrays every cycle costs more
-than the arithmetic on this machine (page faults of fresh mappings).
+than the arithmetic on this machine (page faults of fresh mappings), and shared
+by all the lookups of a thread (`agents.planner.scratch`).
 """
 
 from __future__ import annotations
@@ -17,13 +18,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from agents.planner import scratch
 from world.gridmap import GridMap
 
 Array = NDArray[np.float64]
 
 
 class ClearanceLookup:
-    """Clearance (m) at arbitrary points; 0 outside the map. Not thread-safe (own buffers)."""
+    """Clearance (m) at arbitrary points; 0 outside the map.
+
+    A result held in a work buffer (`at_offset`) is valid until the next lookup of
+    that shape by any lookup of the thread.
+    """
 
     def __init__(self, chart: GridMap) -> None:
         ny, nx = chart.shape
@@ -33,15 +39,14 @@ class ClearanceLookup:
         self._ny = float(ny)
         self._stride = float(nx + 2)
         self._hi = np.array([nx + 1.0, ny + 1.0])  # upper clip bounds of x then y
-        self._points: dict[tuple[int, ...], Array] = {}  # keyed by the buffer's own shape
-        self._indices: dict[tuple[int, ...], NDArray[np.intp]] = {}
 
     def _buffers(self, shape: tuple[int, ...]) -> tuple[Array, NDArray[np.intp]]:
         """(2, *shape) float64 for x then y, and (*shape) cell indices."""
-        return _reused(self._points, (2, *shape), np.float64), self._index_buffer(shape)
+        points = scratch.shared("lookup points", dict)  # keyed by the buffer's own shape
+        return _reused(points, (2, *shape), np.float64), self._index_buffer(shape)
 
     def _index_buffer(self, shape: tuple[int, ...]) -> NDArray[np.intp]:
-        return _reused(self._indices, shape, np.intp)
+        return _reused(scratch.shared("lookup indices", dict), shape, np.intp)
 
     def at_offset(self, x0: float, y0: float, dx: Array, dy: Array) -> Array:
         """Clearance at (x0 + dx, y0 + dy). The result is a reused buffer: copy to keep it."""
