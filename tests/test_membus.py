@@ -122,3 +122,50 @@ def test_common_delay_is_offered_only_when_every_link_delivers_once_after_it():
     assert f.common_delay() is None
     f.clear_links()
     assert f.common_delay() == 0.0
+
+
+class _Receiver:
+    """A node whose handler is a bound method, so that a fan-out can cover it."""
+
+    def __init__(self, node: int, log: list) -> None:
+        self.node, self.log = node, log
+
+    def on(self, key: str, payload: bytes) -> None:
+        self.log.append((self.node, key, payload))
+
+
+def _hub_with_receivers(fan: bool, log: list, fanned: list) -> MemoryHub:
+    hub = MemoryHub(FaultModel(3))
+    hub.bus(0).subscribe("s/*", lambda k, p: log.append((0, k, p)))  # not covered
+    for node in (1, 2, 3, 5):
+        hub.bus(node).subscribe("s/*", _Receiver(node, log).on)
+    hub.bus(4).subscribe("s/*", lambda k, p: log.append((4, k, p)))  # not covered
+    hub.bus(6).subscribe("s/*", _Receiver(6, log).on)
+    hub.bus(6).subscribe("s/**", _Receiver(6, log).on)  # two handlers: not covered
+
+    def fan_out(key: str, payload: bytes, handlers: list) -> None:
+        fanned.append([h.__self__.node for h in handlers])
+        for h in handlers:
+            h(key, payload)
+
+    if fan:
+        hub.add_fan_out(_Receiver.on, fan_out)
+    return hub
+
+
+def test_a_fan_out_delivers_what_the_handlers_would_in_the_same_order():
+    logs, fans = [], []
+    for fan in (False, True):
+        log: list = []
+        fanned: list = []
+        hub = _hub_with_receivers(fan, log, fanned)
+        hub.faults.crash(3)
+        hub.bus(2).publish("s/a", b"1")  # to 0, 1, 4, 5, 6, 6 (3 is down: never queued)
+        hub.bus(0).publish("s/b", b"2")  # to 1, 2, (3: dropped at delivery), 4, 5, 6, 6
+        hub.run_until(1.0)
+        logs.append(log)
+        fans.append(fanned)
+        stats = dict(hub.stats)
+        assert stats["dropped_dst_down"] == 1 and stats["delivered"] == 10
+    assert logs[0] == logs[1] and len(logs[0]) == 12
+    assert fans == [[], [[1], [5], [1, 2], [5]]]  # runs of covered receivers, in order

@@ -127,3 +127,23 @@ def test_a_failed_auv_is_a_hull_the_others_sense_and_plan_round():
     assert len(hulls) == 1 and hulls[0][1] == 1
     assert hulls[0][2] == pytest.approx(162.0, abs=2.0)
     assert not any(c[0] == "hull" for c in sensed[1].contacts)
+
+
+def test_states_fanned_out_to_every_auv_give_the_run_one_by_one_deliveries_give():
+    """The hub's fan-out of peer messages (`AuvHost.peer_msg_to_many`) changes nothing,
+    with loss, duplicates, jitter and scheduled failures on the way."""
+    network = {"loss": 0.1, "duplicate": 0.1, "jitter_s": 0.02, "latency_s": 0.01}
+    loaded = load_scenario(CONFIGS / "table5.toml", overrides={"network": network})
+    results = []
+    for fan_out in (True, False):
+        run = InProcessRun(loaded, method="proposed", until_s=45)
+        if not fan_out:
+            run.hub._fan_outs.clear()  # noqa: SLF001 - the plain path, to compare with
+        out = strip_wall(run.run().to_json())
+        out["drops"] = [sorted(h.drops.items()) for h in run.hosts.values()]
+        out["fanned_keys"] = sum(v is not None for v in run.hub._fan_out_cache.values())  # noqa: SLF001
+        results.append(out)
+    assert results[0]["fanned_keys"] > 0 and results[1]["fanned_keys"] == 0
+    del results[0]["fanned_keys"], results[1]["fanned_keys"]
+    assert results[0] == results[1]
+    assert results[0]["messages"]["hub_dropped_fault"] > 0 and len(results[0]["failed_auvs"]) == 2

@@ -19,7 +19,7 @@ from agents.auv import AuvAgent, Outbound
 from agents.consensus import ANSWERS, HardState, Heartbeat
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.task import TaskState
-from swarm.net.bus import WORLD_ID, Bus, Keys
+from swarm.net.bus import WORLD_ID, Bus, Handler, Keys
 from swarm.net.codec import Codec
 from world.simulation import Sensed, World
 
@@ -237,6 +237,54 @@ class AuvHost:
         outs = self.agent.on_message(sender, msg, self.clock())
         if outs or self.persist is not None:  # a neighbour's state answers nothing
             self.send(outs)
+
+    @staticmethod
+    def peer_msg_to_many(key: str, payload: bytes, handlers: list[Handler]) -> None:
+        """What each handler, an `AuvHost._on_peer_msg`, would do with this delivery, in
+        order: a fan-out for the memory hub (`MemoryHub.add_fan_out`).
+
+        The decode and the checks of key, sender and kind do not depend on the
+        receiver when the hosts' codecs are plain ones sharing a decode cache (the
+        in-process runner's): they are made once, and each host only counts what it
+        drops or hands the message to its agent. Anything else (authenticating
+        codecs, which keep per-sender state) goes through the handlers one by one.
+        """
+        hosts: list[AuvHost] = [h.__self__ for h in handlers]  # type: ignore[attr-defined]
+        codec = hosts[0].codec
+        cache = codec.cache if type(codec) is Codec else None
+        if (
+            cache is None
+            or type(payload) is not bytes
+            or any(type(h.codec) is not Codec or h.codec.cache is not cache for h in hosts)
+        ):
+            for handler in handlers:
+                handler(key, payload)
+            return
+        reason, r = cache.get(payload) or cache.put(payload, codec.decode_uncounted(payload))
+        if r is None:
+            for host in hosts:
+                host.codec.dropped[reason] += 1  # type: ignore[index]
+            return
+        sender, msg = r.sender, r.msg
+        first = hosts[0]
+        claimed = first._claimed.get(key, _UNPARSED)
+        if claimed is _UNPARSED:
+            claimed = first._claimed[key] = claimed_sender(key)
+        kind = first._peer_kinds.get(type(msg), NOT_PEER)
+        mismatched = (
+            claimed != sender
+            or kind == NOT_PEER
+            or (kind == PEER_NAMING_SENDER and msg.sender != sender)
+        )
+        for host in hosts:
+            if sender == host.id:
+                continue  # our own, back from the transport
+            if mismatched:
+                host.drops["mismatched"] += 1
+                continue
+            outs = host.agent.on_message(sender, msg, host.clock())
+            if outs or host.persist is not None:
+                host.send(outs)
 
     def on_timer(self) -> None:
         self.send(self.agent.on_timer(self.clock()))

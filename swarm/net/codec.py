@@ -136,18 +136,19 @@ class Codec:
         """Decode one envelope, or count why not and return None."""
         cache = self.cache
         if cache is None or type(data) is not bytes:
-            reason, received = self._decode(data)
+            reason, received = self.decode_uncounted(data)
         else:
             hit = cache.get(data)
             if hit is None:
-                hit = cache.put(data, self._decode(data))
+                hit = cache.put(data, self.decode_uncounted(data))
             reason, received = hit
         if reason is not None:
             self.dropped[reason] += 1
         return received
 
-    def _decode(self, data: bytes) -> tuple[str | None, Received | None]:
-        """(why it was dropped, None) or (None, the decoded envelope)."""
+    def decode_uncounted(self, data: bytes) -> tuple[str | None, Received | None]:
+        """(why it was dropped, None) or (None, the decoded envelope); counts nothing
+        (`decode` counts, and shares the outcome through the cache)."""
         if len(data) > MAX_PAYLOAD_BYTES:
             return "oversized", None
         try:

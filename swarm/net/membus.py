@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import heapq
 from collections import Counter
+from collections.abc import Callable
 
 from swarm.net.bus import WORLD_ID, Handler, key_matches
 from swarm.net.faults import FaultModel
+
+FanOut = Callable[[str, bytes, list[Handler]], None]  # (key, payload, the receivers' handlers)
 
 
 def literal_prefix(expr: str) -> str:
@@ -53,6 +56,13 @@ class MemoryHub:
     not N, and the order is the same as one entry per receiver. An entry's handlers
     are looked up when its delivery starts (a subscription made by one of them
     applies from the next entry on).
+
+    A fan-out (`add_fan_out`) delivers one entry to many nodes in one call: where
+    a key's subscribers have one handler each, bound methods of one function, the
+    hub hands those receivers' handlers, in order, to the fan-out instead of
+    calling each. The fan-out must do what the calls would do
+    (`AuvHost.peer_msg_to_many` decodes and checks once what does not depend on
+    the receiver); a swarm's state reaches every other AUV this way.
     """
 
     def __init__(self, faults: FaultModel | None = None) -> None:
@@ -64,7 +74,62 @@ class MemoryHub:
         self._seq = 0
         self._dst_cache: dict[tuple[int, str], list[int]] = {}
         self._subscriber_cache: dict[str, dict[int, list[Handler]]] = {}
+        self._fan_outs: dict[Callable[..., None], FanOut] = {}  # handler function -> fan-out
+        self._fan_out_cache: dict[str, tuple[FanOut, dict[int, Handler]] | None] = {}
         self.stats: Counter[str] = Counter()
+
+    def add_fan_out(self, method: Callable[..., None], fan_out: FanOut) -> None:
+        """Let `fan_out(key, payload, handlers)` deliver at once to handlers that are
+        bound methods of `method` (see the class docstring)."""
+        self._fan_outs[method] = fan_out
+        self._fan_out_cache.clear()
+
+    def _fan_out(self, key: str) -> tuple[FanOut, dict[int, Handler]] | None:
+        """The fan-out that may deliver key, with the subscribers it covers (node -> its
+        one handler), or None when it would cover fewer than two."""
+        if key in self._fan_out_cache:
+            return self._fan_out_cache[key]
+        by_fan: dict[FanOut, dict[int, Handler]] = {}
+        for node, handlers in self._subscribers(key).items():
+            fan = self._fan_outs.get(getattr(handlers[0], "__func__", None))
+            if fan is not None and len(handlers) == 1:
+                by_fan.setdefault(fan, {})[node] = handlers[0]
+        best = max(by_fan.items(), key=lambda item: len(item[1]), default=None)
+        found = best if best is not None and len(best[1]) > 1 else None
+        self._fan_out_cache[key] = found
+        return found
+
+    def _deliver_fanned(
+        self,
+        key: str,
+        payload: bytes,
+        dsts: tuple[int, ...],
+        fan: FanOut,
+        covered: dict[int, Handler],
+        crashed: set[int] | frozenset[int],
+    ) -> int:
+        """One entry, in dsts order: runs of covered receivers through the fan-out, the
+        others through their handlers; returns how many received it."""
+        handlers = self._subscribers(key)
+        n = 0
+        run: list[Handler] = []
+        for dst in dsts:
+            if dst in crashed:
+                self.stats["dropped_dst_down"] += 1
+                continue
+            n += 1
+            one = covered.get(dst)
+            if one is not None:
+                run.append(one)
+                continue
+            if run:
+                fan(key, payload, run)
+                run = []
+            for handler in handlers[dst]:
+                handler(key, payload)
+        if run:
+            fan(key, payload, run)
+        return n
 
     def bus(self, node_id: int) -> MemoryBus:
         return MemoryBus(self, node_id)
@@ -75,6 +140,7 @@ class MemoryHub:
         self._by_prefix.setdefault(literal_prefix(expr), []).append(entry)
         self._dst_cache.clear()
         self._subscriber_cache.clear()
+        self._fan_out_cache.clear()
 
     def _subscribers(self, key: str) -> dict[int, list[Handler]]:
         """Each node subscribed to key -> its handlers for key, in subscription order."""
@@ -150,9 +216,14 @@ class MemoryHub:
         queue = self._queue
         pop = heapq.heappop
         subscribers = self._subscribers
+        fan_outs = self._fan_out_cache
         while queue and queue[0][0] <= t:
             dt, _, dsts, key, payload = pop(queue)
             self.now = dt
+            fan = fan_outs[key] if key in fan_outs else self._fan_out(key)
+            if fan is not None and len(dsts) > 2:
+                n += self._deliver_fanned(key, payload, dsts, *fan, crashed)
+                continue
             handlers = subscribers(key)
             for dst in dsts:
                 if dst in crashed:

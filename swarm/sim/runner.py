@@ -113,6 +113,8 @@ class InProcessRun:
         )
         self.fault_schedule = loaded.faults
         self.hub = MemoryHub(self.faults)
+        # A state reaches every other AUV: decoded and checked once, not once per receiver.
+        self.hub.add_fan_out(AuvHost._on_peer_msg, AuvHost.peer_msg_to_many)
         self.world = World(world_setup(loaded, self.seed))
         # One decode per publication, shared by its receivers (each still counts its drops).
         self.decode_cache = DecodeCache()
