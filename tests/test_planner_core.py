@@ -154,3 +154,27 @@ def test_same_seed_same_run():
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     assert runs[0][1] == runs[1][1] and runs[0][2] == runs[1][2]
     assert runs[0][2]["sagrrt_runs"] >= 1  # the search (seeded) was part of it
+
+
+def test_grid_profiles_are_the_shared_model_to_the_bit():
+    """DwaCore.profiles ramps speeds and turn rates as one array: the same bits as
+    world.kinematics.command_profiles with the heading wrapped, over random states."""
+    from world.geometry import wrap_angle
+    from world.kinematics import command_profiles
+
+    cfg = PlannerConfig()
+    chart = open_chart()
+    core = DwaCore(cfg, LIMITS, ClearanceLookup(chart), chart.resolution)
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        v = float(rng.uniform(-0.1, LIMITS.v_max + 0.1))  # a little outside, as rounding gives
+        w = float(rng.uniform(-LIMITS.w_max - 0.1, LIMITS.w_max + 0.1))
+        phi = float(rng.uniform(-10.0, 10.0))
+        window = velocity_window(v, w, LIMITS, cfg.horizon_s)
+        v_axis, w_axis = window_axes(window, cfg.v_samples, cfg.w_samples)
+        v_axis = v_axis + rng.choice([0.0, 0.3, -0.3]) * rng.random(v_axis.size)  # some clipped
+        vs, phis, ws = core.profiles(0.0, 0.0, phi, v, w, v_axis, w_axis)
+        want = command_profiles(phi, v, w, v_axis, w_axis, LIMITS, cfg.dt, core.steps)
+        want_v, want_w, raw = want
+        assert vs.tobytes() == want_v.tobytes() and ws.tobytes() == want_w.tobytes()
+        assert phis.tobytes() == np.asarray(wrap_angle(raw)).tobytes()

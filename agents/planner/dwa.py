@@ -48,10 +48,18 @@ from agents.planner.config import PlannerConfig
 from agents.planner.critics import CycleInputs, Trajectories, make_critics
 from agents.planner.field import ClearanceLookup
 from agents.planner.free_distance import free_distance
-from world.geometry import wrap_angle
-from world.kinematics import VehicleLimits, command_profiles
+from world.geometry import TWO_PI
+from world.kinematics import VehicleLimits
 
 Array = NDArray[np.float64]
+
+
+def _wrapped(a: Array) -> Array:
+    """`world.geometry.wrap_angle` of an array, in place (the same operations)."""
+    np.subtract(np.pi, a, out=a)
+    np.mod(a, TWO_PI, out=a)
+    np.subtract(np.pi, a, out=a)
+    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,15 +97,20 @@ class MovingSet:
 
     def near(self, x: float, y: float, reach: float, horizon: float, cap: float) -> MovingSet:
         """Only the movers that can come within keep_out + cap of a sample in the horizon."""
+        keep = self.near_mask(x, y, reach, horizon, cap)
+        return self if keep is None else MovingSet(self.state[:, keep])
+
+    def near_mask(
+        self, x: float, y: float, reach: float, horizon: float, cap: float | Array
+    ) -> NDArray[np.bool_] | None:
+        """Which movers `near` keeps (cap: one for all, or one each), None for all of them."""
         if not self.size:
-            return self
+            return None
         mx, my, vx, vy, keep_out = self.state
         dist = np.hypot(mx - x, my - y)
         speed = np.hypot(vx, vy)
         keep = dist - keep_out <= cap + reach + speed * horizon
-        if keep.all():
-            return self
-        return MovingSet(self.state[:, keep])
+        return None if keep.all() else keep
 
     def concat(self, other: MovingSet) -> MovingSet:
         if not other.size:
@@ -222,6 +235,16 @@ class DwaCore:
         self._open_water = (
             self.static_min + self._cell_diag + max(config.clearance_cap_m, d_max + self.probe_step)
         )
+        # The rows of `profiles`: speed set-points, then turn rates, with their bounds, the
+        # largest change after each step and a column for each row's start.
+        nv, nw = self.nv, self.nw
+        self._lo = np.repeat([0.0, -limits.w_max], [nv, nw])
+        self._hi = np.repeat([limits.v_max, limits.w_max], [nv, nw])
+        k = np.arange(1, h + 1, dtype=float)  # as world.kinematics' _step_changes computes it
+        dv, dw = limits.a_max * config.dt * k, limits.alpha_max * config.dt * k
+        self._up = np.concatenate((np.repeat([dv], nv, 0), np.repeat([dw], nw, 0)))
+        self._down = -self._up
+        self._starts = np.empty((nv + nw, 1))
         self._work_key = ("dwa", h, n_probe, self.nv, self.nw)
         self._take_buffers()
 
@@ -251,13 +274,22 @@ class DwaCore:
     ) -> tuple[Array, Array, Array]:
         """Speed (n_v, H), heading and turn-rate (n_w, H) profiles from the shared model.
 
-        `world.kinematics.rollout`'s own profiles (so the same bits), without its
-        positions, which `_positions` gets more cheaply.
+        `world.kinematics.command_profiles`, heading wrapped, to the bit
+        (tests/test_planner_core.py), in half its numpy calls: the speed and the
+        turn-rate set-points ramp as the rows of one (n_v + n_w, H) array, each row
+        from its own start within its own bounds and rate limit.
         """
-        vs, ws, phis_raw = command_profiles(
-            phi, v, w, v_axis, w_axis, self.limits, self.cfg.dt, self.steps
-        )
-        return vs, wrap_angle(phis_raw), ws
+        nv = self.nv
+        set_points = np.concatenate((v_axis, w_axis)).clip(self._lo, self._hi)
+        starts = self._starts
+        starts[:nv], starts[nv:] = v, w
+        ramps = (set_points[:, None] - starts).clip(self._down, self._up)  # (n_v + n_w, H)
+        ramps += starts  # start + change: addition commutes exactly
+        ws = ramps[nv:]
+        heading = ws * self.cfg.dt
+        heading.cumsum(axis=1, out=heading)
+        heading += phi
+        return ramps[:nv], _wrapped(heading), ws
 
     def _positions(self, vs: Array, phis: Array) -> None:
         """Fill self._rxy (2, H, S) with the offsets of every sample after every step.
@@ -420,28 +452,40 @@ class DwaCore:
             ok = static_clear >= floor
             ok &= can_brake
         free_dist = self._free_distance(roll, clr) if self._wants_free else None
-        # Movers that cannot come within their score cap during the horizon add a
-        # constant (saturated) term and can never collide: leave them out.
-        obstacles = obstacles.near(
-            x, y, reach, cfg.horizon_s, cfg.dynamic_margin_m + cfg.dynamic_cap_m
-        )
-        neighbours = neighbours.near(
-            x, y, reach, cfg.horizon_s, cfg.neighbour_margin_m + cfg.neighbour_cap_m
-        )
+        movers, n_obs = self._near_movers(x, y, reach, obstacles, neighbours)
+        n_nbrs = movers.size - n_obs
         static_ok = ok.copy()
         dyn_gap = nbr_gap = None
-        n_obs = obstacles.size
-        if n_obs or neighbours.size:
-            gaps = self._min_gaps(roll.origin, obstacles.concat(neighbours))
+        if movers.size:
+            gaps = self._min_gaps(roll.origin, movers)
             if n_obs:
                 dyn_gap = gaps[:n_obs].min(axis=0)
                 ok &= dyn_gap >= cfg.dynamic_margin_m
-            if neighbours.size:
+            if n_nbrs:
                 nbr_gap = gaps[n_obs:].min(axis=0) - cfg.neighbour_margin_m
                 ok &= nbr_gap >= 0.0
         return _Admissibility(
-            ok, static_ok, static_clear, free_dist, dyn_gap, nbr_gap, n_obs, neighbours.size
+            ok, static_ok, static_clear, free_dist, dyn_gap, nbr_gap, n_obs, n_nbrs
         )
+
+    def _near_movers(
+        self, x: float, y: float, reach: float, obstacles: MovingSet, neighbours: MovingSet
+    ) -> tuple[MovingSet, int]:
+        """The obstacles, then the neighbours, that can come within their score cap of a
+        sample in the horizon, and how many of them are obstacles: `MovingSet.near` of
+        each, in one pass. Movers farther off add a constant (saturated) term and can
+        never collide: they are left out."""
+        cfg = self.cfg
+        n_obs = obstacles.size
+        movers = obstacles.concat(neighbours)
+        if not movers.size:
+            return movers, 0
+        caps = np.full(movers.size, cfg.neighbour_margin_m + cfg.neighbour_cap_m)
+        caps[:n_obs] = cfg.dynamic_margin_m + cfg.dynamic_cap_m
+        keep = movers.near_mask(x, y, reach, cfg.horizon_s, caps)
+        if keep is None:
+            return movers, n_obs
+        return MovingSet(movers.state[:, keep]), int(np.count_nonzero(keep[:n_obs]))
 
     def _free_distance(self, roll: _Rollout, clr: NDArray[np.float64] | None) -> Array:
         """The paper's find_dist for every sample (`agents.planner.free_distance`).
