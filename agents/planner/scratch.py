@@ -40,15 +40,13 @@ def leading(name: str, shape: tuple[int, ...], axis: int, dtype: DTypeLike) -> N
     """An empty array of `shape`, a view of the first shape[axis] entries along `axis`
     of this thread's buffer `name`, which grows (to the largest size asked for so far,
     doubled) but is never kept in more than one size."""
-    key = ("leading", name, shape[:axis], shape[axis + 1 :], np.dtype(dtype))
-    buf: NDArray | None = shared(key, lambda: _Holder()).array
+    holder = shared(("leading", name, shape[:axis], shape[axis + 1 :], dtype), _Holder)
+    buf = holder.array
     if buf is None or buf.shape[axis] < shape[axis]:
         size = list(shape)
         size[axis] = max(shape[axis], 2 * (0 if buf is None else buf.shape[axis]))
-        buf = np.empty(size, dtype)
-        shared(key, lambda: _Holder()).array = buf
-    index = (slice(None),) * axis + (slice(0, shape[axis]),)
-    return buf[index]
+        buf = holder.array = np.empty(size, dtype)
+    return buf[(slice(None),) * axis + (slice(0, shape[axis]),)]
 
 
 class _Holder:
