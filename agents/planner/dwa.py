@@ -136,7 +136,7 @@ class Evaluation:
     w_cmd: Array  # (S,)
     rel_x: NDArray[np.float32]  # (H, S)
     rel_y: NDArray[np.float32]
-    end_xy: Array  # (2, S) end positions, x then y (end_x, end_y: its rows)
+    end_xy: Array  # (2, S) end positions, x then y
     end_phi: Array
     end_v: Array
     admissible: NDArray[np.bool_]  # (S,)
@@ -145,14 +145,6 @@ class Evaluation:
     v_profiles: Array  # (n_v, H) speed after each step, per speed set-point
     w_profiles: Array  # (n_w, H) turn rate after each step, per turn-rate set-point
     evade: int = -1  # when none is admissible only because of movers: the one keeping most gap
-
-    @property
-    def end_x(self) -> Array:
-        return self.end_xy[0]
-
-    @property
-    def end_y(self) -> Array:
-        return self.end_xy[1]
 
 
 class _Buffers(NamedTuple):
