@@ -57,9 +57,7 @@ def _hosts(count: int, codec_of) -> list[AuvHost]:
     out = []
     for aid in range(2, 2 + count):
         agent = AuvAgent(agent_params(loaded.config, aid, "proposed", 1, False), loaded.chart)
-        h = AuvHost(agent, SilentBus(), codec_of(), Keys("s1"), lambda: 50.0)
-        h.id = aid
-        out.append(h)
+        out.append(AuvHost(agent, SilentBus(), codec_of(), Keys("s1"), lambda: 50.0))
     return out
 
 

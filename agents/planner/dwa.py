@@ -48,18 +48,10 @@ from agents.planner.config import PlannerConfig
 from agents.planner.critics import CycleInputs, Trajectories, make_critics
 from agents.planner.field import ClearanceLookup
 from agents.planner.free_distance import free_distance
-from world.geometry import TWO_PI
+from world.geometry import wrap_angle
 from world.kinematics import VehicleLimits
 
 Array = NDArray[np.float64]
-
-
-def _wrapped(a: Array) -> Array:
-    """`world.geometry.wrap_angle` of an array, in place (the same operations)."""
-    np.subtract(np.pi, a, out=a)
-    np.mod(a, TWO_PI, out=a)
-    np.subtract(np.pi, a, out=a)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -267,7 +259,7 @@ class DwaCore:
         """Speed (n_v, H), heading and turn-rate (n_w, H) profiles from the shared model.
 
         `world.kinematics.command_profiles`, heading wrapped, to the bit
-        (tests/test_planner_core.py), in half its numpy calls: the speed and the
+        (tests/test_planner_core.py), in fewer numpy calls: the speed and the
         turn-rate set-points ramp as the rows of one (n_v + n_w, H) array, each row
         from its own start within its own bounds and rate limit.
         """
@@ -281,7 +273,7 @@ class DwaCore:
         heading = ws * self.cfg.dt
         heading.cumsum(axis=1, out=heading)
         heading += phi
-        return ramps[:nv], _wrapped(heading), ws
+        return ramps[:nv], np.asarray(wrap_angle(heading)), ws
 
     def _positions(self, vs: Array, phis: Array) -> None:
         """Fill self._rxy (2, H, S) with the offsets of every sample after every step.

@@ -5,7 +5,8 @@ cost page faults every cycle, so they are reused; and one set per planner costs
 cache misses where many AUVs plan in one process: 50 planners' sets are tens of
 megabytes, more than the caches hold, so every cycle started by reading its own
 cold buffers back from memory. One set per thread, shared by all its planners,
-stays in cache: `swarm bench sim` with 50 AUVs ran about 5 % faster.
+stays in cache: 50 AUVs in one process used about 3 % less CPU (8 interleaved
+pairs of 30 s runs).
 
 What a buffer holds is valid until the next cycle of any planner of the thread:
 the planner reads what it needs (the chosen path) before it returns.

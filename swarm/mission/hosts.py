@@ -20,7 +20,7 @@ from agents.consensus import ANSWERS, HardState, Heartbeat
 from agents.messages import AuvState, Command, Contact, Observation, PlanView
 from agents.task import TaskState
 from swarm.net.bus import WORLD_ID, Bus, Handler, Keys
-from swarm.net.codec import Codec
+from swarm.net.codec import Codec, Received
 from world.simulation import Sensed, World
 
 Clock = Callable[[], float]
@@ -222,21 +222,26 @@ class AuvHost:
         sender = r.sender
         if sender == self.id:
             return  # our own, back from the transport
+        if self._mismatched(key, r):
+            self.drops["mismatched"] += 1
+            return
+        outs = self.agent.on_message(sender, r.msg, self.clock())
+        if outs or self.persist is not None:  # a neighbour's state answers nothing
+            self.send(outs)
+
+    def _mismatched(self, key: str, r: Received) -> bool:
+        """Whether a peer message is not what its key claims: another sender than the
+        key names, a kind AUVs do not send each other, or a body naming another sender."""
         claimed = self._claimed.get(key, _UNPARSED)
         if claimed is _UNPARSED:
             claimed = self._claimed[key] = claimed_sender(key)
         msg = r.msg
         kind = self._peer_kinds.get(type(msg), NOT_PEER)
-        if (
-            claimed != sender
+        return (
+            claimed != r.sender
             or kind == NOT_PEER
-            or (kind == PEER_NAMING_SENDER and msg.sender != sender)
-        ):
-            self.drops["mismatched"] += 1
-            return
-        outs = self.agent.on_message(sender, msg, self.clock())
-        if outs or self.persist is not None:  # a neighbour's state answers nothing
-            self.send(outs)
+            or (kind == PEER_NAMING_SENDER and msg.sender != r.sender)
+        )
 
     @staticmethod
     def peer_msg_to_many(key: str, payload: bytes, handlers: list[Handler]) -> None:
@@ -266,16 +271,7 @@ class AuvHost:
                 host.codec.dropped[reason] += 1  # type: ignore[index]
             return
         sender, msg = r.sender, r.msg
-        first = hosts[0]
-        claimed = first._claimed.get(key, _UNPARSED)
-        if claimed is _UNPARSED:
-            claimed = first._claimed[key] = claimed_sender(key)
-        kind = first._peer_kinds.get(type(msg), NOT_PEER)
-        mismatched = (
-            claimed != sender
-            or kind == NOT_PEER
-            or (kind == PEER_NAMING_SENDER and msg.sender != sender)
-        )
+        mismatched = hosts[0]._mismatched(key, r)
         for host in hosts:
             if sender == host.id:
                 continue  # our own, back from the transport
