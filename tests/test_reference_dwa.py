@@ -67,7 +67,8 @@ def test_compare_reports_both_ratios_from_one_loop_median(cycles) -> None:
     r = compare(core, chart.resolution, got[:2])
     assert r["cycles"] == 2 and r["same_pick"] == 2
     # Both ratios divide the one loop median (the figures are rounded: compare loosely).
-    alternating = r["loop_cpu_ms"] / r["vectorised_cpu_ms"]
-    steady = r["loop_cpu_ms"] / r["vectorised_steady_cpu_ms"]
-    assert r["speedup_vs_loop"] == pytest.approx(alternating, rel=0.01)
-    assert r["speedup_vs_loop_steady"] == pytest.approx(steady, rel=0.01)
+    warm = r["loop_cpu_ms"] / r["vectorised_cpu_ms"]
+    cold = r["loop_cpu_ms"] / r["vectorised_cold_cpu_ms"]
+    assert r["speedup_vs_loop"] == pytest.approx(warm, rel=0.01)
+    assert r["speedup_vs_loop_cold"] == pytest.approx(cold, rel=0.01)
+    assert r["vectorised_after_pause_cpu_ms"] > 0

@@ -13,10 +13,11 @@ search is bounded by iterations, so the p95 is also a bound in practice.
 
 `speedup_vs_loop` is the vectorised `DwaCore.evaluate` against a plain
 per-sample loop of the same window, admissibility and critics
-(`swarm.lab.reference_dwa`), timed alternately on the same captured cycles in
-this run, in thread CPU time; the cycles are near rocks with every mover close,
-the full path. `speedup_vs_loop_steady` times the vectorised calls back to back
-instead (warm caches), against the same loop median; see `loop_compare.compare`.
+(`swarm.lab.reference_dwa`), both timed warm, in turn on the same captured
+cycles in this run, in thread CPU time; the cycles are near rocks with every
+mover close, the full path. `speedup_vs_loop_cold` times the vectorised call
+just after the loop instead, with cold caches, as a call after any pause runs
+(`vectorised_after_pause_cpu_ms`); see `loop_compare.compare`.
 
 Single-threaded by construction (numpy element-wise work; the one small
 matrix product stays below BLAS's threading threshold).
@@ -33,7 +34,7 @@ import numpy as np
 from agents.planner import NeighbourTrack, ObstacleTrack, Planner, PlannerConfig
 from agents.planner import dagrrt as dag
 from agents.planner.sagrrt import sagrrt
-from swarm.lab.loop_compare import captured_cycles, compare
+from swarm.lab.loop_compare import PAUSE_S, captured_cycles, compare
 from swarm.lab.planner_states import cluttered_state, rock_band
 from swarm.mission.paths import CONFIGS
 from world.gridmap import GridMap
@@ -257,7 +258,7 @@ def run_planner_bench(repeats: int = 200, seed: int = 0) -> dict[str, Any]:
         "dynamic_obstacles": 1,
         "loop": loop,
         "speedup_vs_loop": loop["speedup_vs_loop"],
-        "speedup_vs_loop_steady": loop["speedup_vs_loop_steady"],
+        "speedup_vs_loop_cold": loop["speedup_vs_loop_cold"],
     }
 
 
@@ -286,10 +287,11 @@ def format_planner_bench(result: dict[str, Any]) -> str:
             f"   (found {result['dagrrt_found_rate']:.0%} of {result['searches']})",
             f"  vs a plain loop {lp['speedup_vs_loop']}x faster: evaluate median"
             f" {lp['vectorised_cpu_ms']} ms against {lp['loop_cpu_ms']} ms CPU per cycle,"
-            f" same pick in {lp['same_pick']} of {lp['cycles']} cycles (near rocks, all movers"
-            " close; swarm/lab/reference_dwa.py)",
-            f"  vs a plain loop {lp['speedup_vs_loop_steady']}x faster with the vectorised calls"
-            f" back to back (warm caches): evaluate median {lp['vectorised_steady_cpu_ms']} ms",
+            f" both warm, same pick in {lp['same_pick']} of {lp['cycles']} cycles"
+            " (near rocks, all movers close; swarm/lab/reference_dwa.py)",
+            f"  vs a plain loop {lp['speedup_vs_loop_cold']}x faster with the vectorised call"
+            f" just after the loop (cold caches): {lp['vectorised_cold_cpu_ms']} ms;"
+            f" after a {PAUSE_S * 1e3:.0f} ms pause: {lp['vectorised_after_pause_cpu_ms']} ms",
         ]
     )
 
