@@ -76,7 +76,8 @@ class Critic:
         return True
 
     def score(self, batch: Trajectories) -> Array:
-        """Per-sample score in [0, 1] (1 = best), before normalisation and weight."""
+        """Per-sample score in [0, 1] (1 = best), before normalisation and weight: a fresh
+        array, which the sum normalises and weighs in place (`scoring.normalise`)."""
         raise NotImplementedError
 
     def __repr__(self) -> str:

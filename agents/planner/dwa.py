@@ -116,9 +116,11 @@ class MovingSet:
         return cls(np.zeros((5, 0)))
 
 
-@dataclass(frozen=True, eq=False)
-class Evaluation:
+class Evaluation(NamedTuple):
     """One cycle's samples: set-points, end states, admissibility, scores; best = -1 if none.
+
+    A named tuple: immutable, and built every cycle at a fraction of a frozen
+    dataclass's cost (about 0.5 against 1.6 us).
 
     rel_x/rel_y (H, S) are offsets from the start position held in reused
     buffers: valid until the next `evaluate` call.
@@ -229,6 +231,7 @@ class DwaCore:
         self._up = np.concatenate((np.repeat([dv], nv, 0), np.repeat([dw], nw, 0)))
         self._down = -self._up
         self._starts = np.empty((nv + nw, 1))
+        self._caps_by_mix: dict[tuple[int, int], Array] = {}
         self._work_key = ("dwa", h, n_probe, self.nv, self.nw)
         self._take_buffers()
 
@@ -267,7 +270,11 @@ class DwaCore:
         set_points = np.concatenate((v_axis, w_axis)).clip(self._lo, self._hi)
         starts = self._starts
         starts[:nv], starts[nv:] = v, w
-        ramps = (set_points[:, None] - starts).clip(self._down, self._up)  # (n_v + n_w, H)
+        # The change towards each set-point, clipped to [down, up] per step, (n_v + n_w, H):
+        # maximum then minimum, the same values as ndarray.clip, whose loop for array
+        # bounds is numpy's slow generic one.
+        ramps = np.maximum(set_points[:, None] - starts, self._down)
+        np.minimum(ramps, self._up, out=ramps)
         ramps += starts  # start + change: addition commutes exactly
         ws = ramps[nv:]
         heading = ws * self.cfg.dt
@@ -321,7 +328,9 @@ class DwaCore:
         # Every point is within this of the start: the rollout's path plus the probe.
         # (Speeds ramp from v towards set-points within [0, v_max].)
         r = max(abs(v), self.limits.v_max) * self.t[-1] + self.probe[-1]
-        np.add(self._rxy, roll.origin[:, None, None], out=pts[:, :h])  # float64 loop
+        steps = pts[:, :h]
+        np.copyto(steps, self._rxy)  # float32 to float64, exact; then the float64 sum:
+        steps += roll.origin[:, None, None]  # the mixed-type add's values, unbuffered
         end_trig = self._trig64[:, -1][:, self._wi]  # (2, S)
         np.multiply(end_trig[:, None, :], self.probe[:, None], out=pts[:, h:])
         pts[:, h:] += roll.end_xy[:, None, :]
@@ -464,12 +473,23 @@ class DwaCore:
         movers = obstacles.concat(neighbours)
         if not movers.size:
             return movers, 0
-        caps = np.full(movers.size, cfg.neighbour_margin_m + cfg.neighbour_cap_m)
-        caps[:n_obs] = cfg.dynamic_margin_m + cfg.dynamic_cap_m
-        keep = movers.near_mask(x, y, reach, cfg.horizon_s, caps)
+        keep = movers.near_mask(x, y, reach, cfg.horizon_s, self._caps(n_obs, movers.size))
         if keep is None:
             return movers, n_obs
         return MovingSet(movers.state[:, keep]), int(np.count_nonzero(keep[:n_obs]))
+
+    def _caps(self, n_obs: int, n: int) -> Array:
+        """The score caps of n movers, the first n_obs of them obstacles (kept per mix)."""
+        caps = self._caps_by_mix.get((n_obs, n))
+        if caps is None:
+            cfg = self.cfg
+            caps = np.full(n, cfg.neighbour_margin_m + cfg.neighbour_cap_m)
+            caps[:n_obs] = cfg.dynamic_margin_m + cfg.dynamic_cap_m
+            caps.flags.writeable = False
+            if len(self._caps_by_mix) > 64:  # a handful of mixes recur; never grow unbounded
+                self._caps_by_mix.clear()
+            self._caps_by_mix[(n_obs, n)] = caps
+        return caps
 
     def _free_distance(self, roll: _Rollout, clr: NDArray[np.float64] | None) -> Array:
         """The paper's find_dist for every sample (`agents.planner.free_distance`).
@@ -519,7 +539,7 @@ class DwaCore:
         for critic in self.critics:
             if not critic.prepare(cycle):
                 continue
-            term = critic.weight * scoring.normalise(critic.score(batch), mask)
+            term = scoring.normalise(critic.score(batch), mask, critic.weight)
             if score is None:
                 score = term
             else:

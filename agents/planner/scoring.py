@@ -58,13 +58,19 @@ def rule_score(end_phi: Array, direction: float) -> Array:
     return 1.0 - _abs_wrapped(end_phi - direction) / _PI
 
 
-def normalise(score: Array, admissible: NDArray[np.bool_] | Array) -> Array:
-    """Divide by the sum over the admissible set (a bool mask, or the same as 0/1 floats).
+def normalise(score: Array, admissible: NDArray[np.bool_] | Array, weight: float = 1.0) -> Array:
+    """weight x score divided by its sum over the admissible set (a bool mask, or the
+    same as 0/1 floats), in place: `score` must be the caller's own fresh array.
 
-    Values at inadmissible samples are left scaled, not zeroed: the caller
-    discards them, and skipping the masking keeps this cheap.
+    The values are weight * (score * (1 / sum)), as written out. Values at
+    inadmissible samples are left scaled, not zeroed: the caller discards them,
+    and skipping the masking keeps this cheap.
     """
     total = float(np.dot(score, admissible))
     if total <= 0.0:
-        return np.zeros_like(score)
-    return score * (1.0 / total)
+        score.fill(0.0)
+        return score
+    score *= 1.0 / total
+    if weight != 1.0:
+        score *= weight
+    return score
