@@ -331,7 +331,7 @@ class DwaCore:
         steps = pts[:, :h]
         np.copyto(steps, self._rxy)  # float32 to float64, exact; then the float64 sum:
         steps += roll.origin[:, None, None]  # the mixed-type add's values, unbuffered
-        end_trig = self._trig64[:, -1][:, self._wi]  # (2, S)
+        end_trig = self._trig64[:, -1].take(self._wi, axis=1)  # (2, S)
         np.multiply(end_trig[:, None, :], self.probe[:, None], out=pts[:, h:])
         pts[:, h:] += roll.end_xy[:, None, :]
         clr = self.lookup.at_points(pts, self.lookup.holds(x, y, r))  # (H + J, S)
@@ -400,10 +400,10 @@ class DwaCore:
         origin = np.array([x, y])
         end_xy = self._rxy[:, -1] + origin[:, None]  # float32 offsets + float64 origin: float64
         return _Rollout(
-            v_axis[vi],
-            w_axis[wi],
-            phis[:, -1][wi],
-            vs[:, -1][vi],
+            v_axis.take(vi),  # take: the same gather as v_axis[vi], for less overhead
+            w_axis.take(wi),
+            phis[:, -1].take(wi),
+            vs[:, -1].take(vi),
             vs,
             ws,
             origin,
@@ -506,7 +506,7 @@ class DwaCore:
             roll.end_y,
             roll.end_phi,
             roll.end_v,
-            roll.w_profiles[:, -1][self._wi],
+            roll.w_profiles[:, -1].take(self._wi),
             self.static_min,
             self.cfg.clearance_cap_m,
             self.probe_step,
