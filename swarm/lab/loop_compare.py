@@ -82,7 +82,8 @@ def loop_pick(core: DwaCore, resolution: float, cycle: Cycle) -> int:
     return loop_evaluate(core, resolution, cycle).best
 
 
-WARM_CALLS = 5  # vectorised calls back to back after the first, per cycle, for the warm figure
+WARM_UP = 4  # vectorised calls after the first that are not timed: the caches fill over several
+WARM_CALLS = 6  # then the calls timed for the warm figure, per cycle
 PAUSE_S = 0.05  # the pause before the after-a-pause figure: a live node's planner wakes like this
 
 
@@ -92,8 +93,10 @@ def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, 
     Timed in this thread's CPU time: on a shared machine a 50 ms loop is
     preempted far more often than a 1 ms call, which would inflate the ratio.
     Per cycle, in this order: the loop; the vectorised call just after it
-    (cold); `WARM_CALLS` more vectorised calls back to back (warm); then, after a
-    `PAUSE_S` sleep, one more (after a pause). Everything of one cycle runs
+    (cold); `WARM_UP` more vectorised calls, not timed, then `WARM_CALLS` timed
+    (warm), all back to back; then, after a `PAUSE_S` sleep, one more (after a
+    pause). The calls get faster over the first few after the loop, as the
+    caches refill, hence the warm-up. Everything of one cycle runs
     within ~0.1 s, so a machine whose speed drifts during the bench slows both
     evaluators alike.
 
@@ -118,6 +121,8 @@ def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, 
         best = core.evaluate(*cycle).best
         cold_ms.append((time.thread_time() - t0) * 1e3)
         same += ref == best
+        for _ in range(WARM_UP):
+            core.evaluate(*cycle)
         for _ in range(WARM_CALLS):
             t0 = time.thread_time()
             core.evaluate(*cycle)
