@@ -353,3 +353,21 @@ def test_sum_of_critics_is_the_written_out_sum_bit_for_bit() -> None:
     )
     want += CFG.w_speed * sc.normalise(sc.speed_score(b.end_v, v_des, LIMITS.v_max), ok)
     assert np.array_equal(got, want)
+
+
+def test_angle_scores_equal_their_written_out_formulas_bit_for_bit() -> None:
+    # heading and rule scores work in place; these are the formulas they stand for
+    rng = np.random.default_rng(4)
+    end_x, end_y = rng.uniform(0, 100, (2, 500))
+    end_phi = rng.uniform(-4 * math.pi, 4 * math.pi, 500)
+    end_phi[:4] = [0.0, math.pi, -math.pi, 2 * math.pi]
+
+    def closeness(a: np.ndarray) -> np.ndarray:
+        return 1.0 - np.abs(np.pi - np.mod(np.pi - a, 2.0 * np.pi)) / np.pi
+
+    want = closeness(np.arctan2(40.0 - end_y, 60.0 - end_x) - end_phi)
+    np.testing.assert_array_equal(sc.heading_score(end_x, end_y, end_phi, 60.0, 40.0), want)
+    np.testing.assert_array_equal(sc.rule_score(end_phi, 1.3), closeness(end_phi - 1.3))
+    kept = end_phi.copy()
+    sc.rule_score(end_phi, 0.2)
+    np.testing.assert_array_equal(end_phi, kept)  # the caller's array is left alone

@@ -17,15 +17,25 @@ _PI = np.pi
 _TWO_PI = 2.0 * np.pi
 
 
-def _abs_wrapped(a: Array) -> Array:
-    """|a| wrapped to [0, pi] (cheaper than wrap_angle then abs on hot paths)."""
-    return np.abs(_PI - np.mod(_PI - a, _TWO_PI))
+def _closeness(a: Array) -> Array:
+    """1 - |a| / pi with a wrapped to (-pi, pi]: 1 for a = 0, 0 for a = pi.
+
+    In place on `a`, a fresh array of the caller's: the values of
+    1.0 - abs(pi - mod(pi - a, 2 pi)) / pi, without a temporary per step.
+    """
+    np.subtract(_PI, a, out=a)
+    np.mod(a, _TWO_PI, out=a)
+    np.subtract(_PI, a, out=a)
+    np.abs(a, out=a)
+    a /= _PI
+    return np.subtract(1.0, a, out=a)
 
 
 def heading_score(end_x: Array, end_y: Array, end_phi: Array, gx: float, gy: float) -> Array:
     """1 when the trajectory ends pointing at the goal, 0 when pointing away."""
-    to_goal = np.arctan2(gy - end_y, gx - end_x)
-    return 1.0 - _abs_wrapped(to_goal - end_phi) / _PI
+    off = np.arctan2(gy - end_y, gx - end_x)
+    off -= end_phi
+    return _closeness(off)
 
 
 def clearance_score(min_clearance: Array, cap: float) -> Array:
@@ -55,7 +65,7 @@ def rule_score(end_phi: Array, direction: float) -> Array:
     The paper scores 2*pi - |delta| (delta wrapped); this is the same order,
     mapped to [0, 1].
     """
-    return 1.0 - _abs_wrapped(end_phi - direction) / _PI
+    return _closeness(end_phi - direction)
 
 
 def normalise(score: Array, admissible: NDArray[np.bool_] | Array, weight: float = 1.0) -> Array:
