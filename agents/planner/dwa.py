@@ -312,7 +312,8 @@ class DwaCore:
         np.multiply(d, d, out=d)
         sq = d[0]
         sq += d[1]
-        closest = np.sqrt(sq.min(axis=1), dtype=np.float64)  # (N, S)
+        closest = sq.min(axis=1).astype(np.float64)  # (N, S); float64, then its root:
+        np.sqrt(closest, out=closest)  # the values of np.sqrt(..., dtype=np.float64)
         closest -= st[4][:, None]
         return closest
 
