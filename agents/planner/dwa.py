@@ -231,7 +231,6 @@ class DwaCore:
         self._up = np.concatenate((np.repeat([dv], nv, 0), np.repeat([dw], nw, 0)))
         self._down = -self._up
         self._starts = np.empty((nv + nw, 1))
-        self._caps_by_mix: dict[tuple[int, int], Array] = {}
         self._work_key = ("dwa", h, n_probe, self.nv, self.nw)
         self._take_buffers()
 
@@ -474,23 +473,12 @@ class DwaCore:
         movers = obstacles.concat(neighbours)
         if not movers.size:
             return movers, 0
-        keep = movers.near_mask(x, y, reach, cfg.horizon_s, self._caps(n_obs, movers.size))
+        caps = np.full(movers.size, cfg.neighbour_margin_m + cfg.neighbour_cap_m)
+        caps[:n_obs] = cfg.dynamic_margin_m + cfg.dynamic_cap_m
+        keep = movers.near_mask(x, y, reach, cfg.horizon_s, caps)
         if keep is None:
             return movers, n_obs
         return MovingSet(movers.state[:, keep]), int(np.count_nonzero(keep[:n_obs]))
-
-    def _caps(self, n_obs: int, n: int) -> Array:
-        """The score caps of n movers, the first n_obs of them obstacles (kept per mix)."""
-        caps = self._caps_by_mix.get((n_obs, n))
-        if caps is None:
-            cfg = self.cfg
-            caps = np.full(n, cfg.neighbour_margin_m + cfg.neighbour_cap_m)
-            caps[:n_obs] = cfg.dynamic_margin_m + cfg.dynamic_cap_m
-            caps.flags.writeable = False
-            if len(self._caps_by_mix) > 64:  # a handful of mixes recur; never grow unbounded
-                self._caps_by_mix.clear()
-            self._caps_by_mix[(n_obs, n)] = caps
-        return caps
 
     def _free_distance(self, roll: _Rollout, clr: NDArray[np.float64] | None) -> Array:
         """The paper's find_dist for every sample (`agents.planner.free_distance`).
