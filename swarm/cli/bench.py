@@ -21,7 +21,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     b.add_argument(
         "what",
         choices=["planner", "live", "sim", "prediction"],
-        help="planner: DWA cycle, SAGRRT and DAGRRT times; live: failover, latency and CPU of "
+        help="planner: DWA cycle, SAGRRT and DAGRRT times, and the DWA against a plain "
+        "per-sample loop in the same run (speed-up with warm and with cold caches, same "
+        "picks); live: failover, latency and CPU of "
         "a live swarm; sim: in-process real-time factor of each scenario and of 5-200 AUVs, "
         "and the cost per AUV-step against N (written with a plot to --out); "
         "prediction: offline RMSE of the target predictor (polynomial vs constant velocity) "
