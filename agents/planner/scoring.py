@@ -81,6 +81,5 @@ def normalise(score: Array, admissible: NDArray[np.bool_] | Array, weight: float
         score.fill(0.0)
         return score
     score *= 1.0 / total
-    if weight != 1.0:
-        score *= weight
+    score *= weight
     return score

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -87,6 +88,13 @@ WARM_CALLS = 6  # then the calls timed for the warm figure, per cycle
 PAUSE_S = 0.05  # the pause before the after-a-pause figure: a live node's planner wakes like this
 
 
+def _cpu_ms(call: Callable[..., Any], *args: Any) -> tuple[Any, float]:
+    """call(*args) and the thread CPU time it took, in ms."""
+    t0 = time.thread_time()
+    out = call(*args)
+    return out, (time.thread_time() - t0) * 1e3
+
+
 def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, Any]:
     """Time both evaluators on each cycle in turn: medians, ratios and agreement.
 
@@ -114,23 +122,16 @@ def compare(core: DwaCore, resolution: float, cycles: list[Cycle]) -> dict[str, 
     pause_ms: list[float] = []
     same = 0
     for cycle in cycles:
-        t0 = time.thread_time()
-        ref = loop_pick(core, resolution, cycle)
-        loop_ms.append((time.thread_time() - t0) * 1e3)
-        t0 = time.thread_time()
-        best = core.evaluate(*cycle).best
-        cold_ms.append((time.thread_time() - t0) * 1e3)
-        same += ref == best
+        ref, ms = _cpu_ms(loop_pick, core, resolution, cycle)
+        loop_ms.append(ms)
+        ev, ms = _cpu_ms(core.evaluate, *cycle)
+        cold_ms.append(ms)
+        same += ref == ev.best
         for _ in range(WARM_UP):
             core.evaluate(*cycle)
-        for _ in range(WARM_CALLS):
-            t0 = time.thread_time()
-            core.evaluate(*cycle)
-            warm_ms.append((time.thread_time() - t0) * 1e3)
+        warm_ms += [_cpu_ms(core.evaluate, *cycle)[1] for _ in range(WARM_CALLS)]
         time.sleep(PAUSE_S)
-        t0 = time.thread_time()
-        core.evaluate(*cycle)
-        pause_ms.append((time.thread_time() - t0) * 1e3)
+        pause_ms.append(_cpu_ms(core.evaluate, *cycle)[1])
     loop = statistics.median(loop_ms)
     warm, cold = statistics.median(warm_ms), statistics.median(cold_ms)
     return {
