@@ -53,7 +53,7 @@ of hundreds of seconds.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from world.params import param
 
@@ -160,3 +160,41 @@ class ConsensusConfig:
                 f"heartbeat_s ({self.heartbeat_s}) must be < election_timeout_min_s "
                 f"({self.election_timeout_min_s}), or followers time out between heartbeats"
             )
+
+
+def on_cycle(
+    base: ConsensusConfig,
+    cycle_s: float,
+    election_cycles_min: float = 2.0,
+    election_cycles_max: float = 3.0,
+) -> ConsensusConfig:
+    """`base` with its timings counted in cycles of a shared acoustic channel.
+
+    On a TDMA channel an AUV speaks once per cycle, in its own frame, so every
+    timing of Raft is a number of cycles (`agents.comms.link`):
+    - the leader's heartbeat is its own frame: one per cycle;
+    - an answer (a vote, a grant, an acknowledgement) rides in the voter's next
+      frame, so it reaches the asker within one cycle plus the sound's flight,
+      which the slot's guard already covers. A lease of `election_cycles_min`
+      (two cycles) holds through one lost acknowledgement: CheckQuorum still
+      sees each follower's newest answer inside the window;
+    - the election timeout is uniform in [min, max) cycles (two to three), and a
+      (pre-)candidate resends its request in its next frame, twice.
+    No liveliness tokens cross the water, so the hint timings are unused.
+    PreVote, CheckQuorum and the lease keep their meaning; only the clock changes.
+    """
+    if not cycle_s > 0:
+        raise ValueError(f"cycle_s: expected a value > 0, got {cycle_s!r}")
+    if not 1.0 < election_cycles_min < election_cycles_max:
+        raise ValueError(
+            "election cycles: expected 1 < min < max, got "
+            f"{election_cycles_min:g} and {election_cycles_max:g}"
+        )
+    return replace(
+        base,
+        heartbeat_s=cycle_s,
+        election_timeout_min_s=election_cycles_min * cycle_s,
+        election_timeout_max_s=election_cycles_max * cycle_s,
+        vote_retry_s=cycle_s,
+        vote_retries=2,
+    )

@@ -737,7 +737,9 @@ class RaftNode:
         self._held_polls.clear()
         self._path_rtt = min(m.round_trip_s, self._cfg.election_timeout_min_s)
         self._take_task(m)
-        ack = HeartbeatAck(self._term, self._id, True, self._task_version, m.sent_at)
+        # The version held of this term: 0 while none is (after a heartbeat without one).
+        held = self._task_version if self._task_term == self._term else 0
+        ack = HeartbeatAck(self._term, self._id, True, held, m.sent_at)
         return [Envelope(m.sender, ack)]
 
     def _on_heartbeat_in_flight(self, m: Heartbeat) -> list[Envelope]:
@@ -755,7 +757,16 @@ class RaftNode:
         return []
 
     def _take_task(self, m: Heartbeat) -> None:
-        """Replace the register with a current-term leader's newer stamp."""
+        """Replace the register with a current-term leader's newer stamp.
+
+        A heartbeat of version 0 carries no task: proof of life only. The acoustic
+        frame protocol sends one while a follower has not yet put the leader's plan
+        back together from its fragments (`agents.comms.plan_codec`); the follower
+        keeps its register, and its acknowledgement says it holds no version of
+        this term yet.
+        """
+        if m.task_version == 0:
+            return
         if (m.task_term, m.task_version) > (self._task_term, self._task_version):
             self._task = m.task
             self._task_term = m.task_term
@@ -789,7 +800,9 @@ def _invalid(m: Message) -> str | None:
         return "term_out_of_range"
     if isinstance(m, Heartbeat):
         honest = m.task_term == m.term and m.leader_id == m.sender and m.round_trip_s >= 0.0
-        return None if honest and 0 < m.task_version < MAX_TERM else "heartbeat_stamp"
+        # Version 0 names no task: a heartbeat that brings none (see `_take_task`).
+        stamp_ok = 0 < m.task_version < MAX_TERM or (m.task_version == 0 and m.task is None)
+        return None if honest and stamp_ok else "heartbeat_stamp"
     if isinstance(m, (VoteRequest, PreVoteRequest)):
         honest = 0 <= m.task_term < m.term and 0 <= m.task_version < MAX_TERM
         return None if honest else "request_stamp"
