@@ -18,6 +18,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from agents.comms.link import TargetFix
+from agents.comms.plan_codec import canonical as canonical_plan
 from agents.consensus import ConsensusConfig, HardState, Heartbeat, RaftNode
 from agents.hunting.formation import HuntingConfig
 from agents.hunting.leader import HuntPlanner
@@ -64,6 +66,10 @@ class AgentParams:
     neighbour_stale_s: float = 3.0  # ignore a neighbour's state older than this
     target_stale_s: float = 30.0  # beyond this the target estimate is too old to chase
     static_map: str = "chart"  # "chart": plan on the chart; "sonar": on the AUV's own returns
+    # The acoustic frame protocol (agents.comms.link): the plan is proposed in the compact
+    # form its frames carry, and a neighbour gone silent stays a hull to avoid.
+    frame_protocol: bool = False
+    silent_hull_s: float = 120.0  # how long a silent neighbour's last place is kept clear
 
 
 @dataclass(frozen=True)
@@ -163,6 +169,9 @@ class AuvAgent:
         """A message from another AUV (state or consensus)."""
         if sender == self.id:
             return []
+        if isinstance(msg, TargetFix):  # the surface node's fix, heard over the water
+            self._measure(msg.t, msg.x, msg.y, self.p.fix_sigma_m)
+            return []
         if isinstance(msg, AuvState):
             if sender in self._members:
                 self.neighbours[sender] = (msg, now)
@@ -258,6 +267,8 @@ class AuvAgent:
         task = self.hunt.plan(now, states, live, self.raft.task)
         if task is None:
             return []
+        if self.p.frame_protocol:  # what the followers will hold, bit for bit
+            task = canonical_plan(task)
         self.counters["tasks_proposed"] += 1
         return [Outbound("raft", e.msg, e.to) for e in self.raft.propose(task, now)]
 
@@ -296,6 +307,8 @@ class AuvAgent:
             if c.kind == "obstacle"
         ]
         obstacles += self._remembered_hulls(obs.t)
+        if self.p.frame_protocol:
+            obstacles += self._silent_neighbours(now)
         if self.target is not None and now - self.target.t <= self.p.target_stale_s:
             tx, ty = self.target.at(now)
             # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.
@@ -395,6 +408,25 @@ class AuvAgent:
             out.append(ObstacleTrack(x, y, c.vx, c.vy, r, guide_round=False))
         return out
 
+    def _silent_neighbours(self, now: float) -> list[ObstacleTrack]:
+        """Neighbours whose frames stopped: each is still a hull where it last could be.
+
+        Over water an AUV that falls silent may have failed or drifted out of range;
+        either way its hull is somewhere near its last report. It is dead-reckoned for
+        the neighbour_stale_s in which it counted as alive, then held there, kept clear
+        by R_d like a failed AUV's hull, for silent_hull_s or until it is heard again.
+        """
+        stale, out = self.p.neighbour_stale_s, []
+        for _nid, (s, heard) in sorted(self.neighbours.items(), key=itemgetter(0)):
+            silent = now - heard
+            if silent <= stale or silent > self.p.silent_hull_s:
+                continue
+            dt = max(0.0, heard + stale - s.t)
+            x = s.x + s.v * math.cos(s.phi) * dt
+            y = s.y + s.v * math.sin(s.phi) * dt
+            out.append(ObstacleTrack(x, y, 0.0, 0.0, self._hull_radius, guide_round=False))
+        return out
+
     def _choose_goal(self, obs: Observation, now: float) -> Goal | None:
         """Where this AUV wants to be, by its method's strategy (None: hold still)."""
         est = self.target
@@ -406,6 +438,10 @@ class AuvAgent:
         o = self.obs
         assert o is not None
         return (o.x, o.y, o.phi, o.v, o.w)
+
+    def state_msg(self, now: float) -> AuvState:
+        """What this AUV tells the others now: pose, role, its own contact of the target."""
+        return self._state_msg(now)
 
     def _state_msg(self, now: float) -> AuvState:
         o = self.obs

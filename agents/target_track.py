@@ -50,6 +50,11 @@ class TargetTrack:
         # newest sample is never the one dropped for being older than newest - window.
         self._newest: float | None = None
 
+    @property
+    def newest_t(self) -> float | None:
+        """When the newest measurement was made (None before the first)."""
+        return self._newest
+
     def add(self, t: float, x: float, y: float, sigma: float) -> None:
         """Add one position measurement with standard deviation `sigma` (m)."""
         key = (t, x, y)

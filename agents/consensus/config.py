@@ -91,6 +91,15 @@ class ConsensusConfig:
         help="upper end (exclusive) of the randomised election timeout; a spread of 2 s, over"
         " three times the worst one-way delay, keeps split votes rare (our choice)",
     )
+    first_election_max_s: float = param(
+        0.0,
+        min=0.0,
+        max=120.0,
+        unit="s",
+        help="a node that starts fresh (no persisted state) draws its first election timeout"
+        " from [0, this) instead of [min, max): nobody has led yet, so there is no lease to"
+        " wait out; 0 (the default) draws it like any other. Liveness only (our choice)",
+    )
     peer_lost_delay_max_s: float = param(
         0.0,
         min=0.0,
@@ -179,7 +188,9 @@ def on_cycle(
       (two cycles) holds through one lost acknowledgement: CheckQuorum still
       sees each follower's newest answer inside the window;
     - the election timeout is uniform in [min, max) cycles (two to three), and a
-      (pre-)candidate resends its request in its next frame, twice.
+      (pre-)candidate resends its request in its next frame, twice; a swarm that
+      has never had a leader polls within its first cycle (TDMA's slot order
+      settles who asks first).
     No liveliness tokens cross the water, so the hint timings are unused.
     PreVote, CheckQuorum and the lease keep their meaning; only the clock changes.
     """
@@ -197,4 +208,5 @@ def on_cycle(
         election_timeout_max_s=election_cycles_max * cycle_s,
         vote_retry_s=cycle_s,
         vote_retries=2,
+        first_election_max_s=cycle_s,
     )

@@ -174,6 +174,7 @@ class RaftNode:
         self.rejected: Counter[str] = Counter()  # invalid messages dropped, by reason
         self._joined_at: dict[int, float] = {}  # when each peer's token last appeared
         self._reset_volatile()
+        self._fresh = hard_state is None and not lost_state  # never ran before
         # Time after the first call during which (pre)votes are refused (see module doc).
         if lost_state:
             self._bar_span = self._cfg.election_timeout_max_s
@@ -300,6 +301,7 @@ class RaftNode:
         """
         self._up = True
         self._now = now
+        self._fresh = False
         self._reset_volatile()
         self._barred_until = now + self._cfg.election_timeout_min_s
         self._arm_election(now)
@@ -477,6 +479,11 @@ class RaftNode:
                 self._barred_until = now + self._bar_span
                 self._bar_span = 0.0
             self._arm_election(now)
+            if self._fresh and self._cfg.first_election_max_s > 0.0:
+                # A swarm that has never met: no lease to respect, no leader to wait for.
+                self._timeout = self._cfg.first_election_max_s * self._rand()
+                self._election_deadline = now + self._timeout
+            self._fresh = False
         return True
 
     def _arm_election(self, now: float) -> None:

@@ -148,9 +148,9 @@ def plan_entries(
     if "acoustic" in experiments:
         for scenario in acoustic_study.SCENARIOS:
             if want(scenario):
-                for modem, mac in acoustic_study.channels():
-                    over = acoustic_study.overrides(modem, mac)
-                    p = {"modem": modem, "mac": mac}
+                for modem, mac, proto in acoustic_study.channels(grid.acoustic_channels):
+                    over = acoustic_study.overrides(modem, mac, proto)
+                    p = {"modem": modem, "mac": mac, "protocol": proto}
                     add("acoustic", scenario, acoustic_study.METHOD, over, param=p)
     return out
 

@@ -98,9 +98,23 @@ class Grid:
     # table6-goal (swarm.lab.goal_study): the target's goal this far along its bow;
     # 235 m is configs/table5.toml's choice, the map edge is 284.5 m away.
     goal_distances_m: tuple[float, ...] = (200.0, 220.0, 235.0, 250.0, 265.0, 280.0)
+    # acoustic (swarm.lab.acoustic_study): the channels, as (modem, MAC, protocol);
+    # None = every modem profile under every MAC with today's messages (the baseline)
+    # and with the frame protocol under TDMA and ALOHA, beside the ideal links.
+    acoustic_channels: tuple[tuple[str, str, str], ...] | None = None
 
 
 FULL_GRID = Grid()
 QUICK_GRID = Grid(
-    loss=(0.0, 0.3), latency_s=(0.0, 1.0), auvs=(3, 8), goal_distances_m=(200.0, 280.0)
+    loss=(0.0, 0.3),
+    latency_s=(0.0, 1.0),
+    auvs=(3, 8),
+    goal_distances_m=(200.0, 280.0),
+    acoustic_channels=(
+        ("ideal", "none", "messages"),
+        ("unet-1024", "tdma", "messages"),
+        ("unet-1024", "tdma", "frames"),
+        ("nano-640", "tdma", "frames"),
+        ("fsk-80", "tdma", "frames"),
+    ),
 )

@@ -10,13 +10,16 @@ water's parameters sit in `[comms.water]`.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.comms import MAC_NAMES, ModemTx, make_mac, tdma_guard_s, tdma_slot_s
+from agents.comms import MAC_NAMES, ModemTx, make_mac, tdma_guard_s, tdma_slot_s, wire
+from agents.comms.link import SURFACE_ID, FrameLink
+from swarm.mission.frame_host import FrameSchedule
 from swarm.net.acoustic import AcousticLayer, Positions
 from world.acoustic_medium import AcousticMedium
 from world.modems import PROFILES, ModemProfile, Water
@@ -26,6 +29,7 @@ from world.random_stream import uniforms
 Airtime = Callable[[int], float]
 
 IDEAL = "ideal"
+PROTOCOLS = ("auto", "frames", "messages")
 _PROFILE_HELP = {f.name: f.metadata.get("help", "") for f in dataclasses.fields(ModemProfile)}
 
 
@@ -101,11 +105,59 @@ class CommsSection:
     max_range_m: float | None = param(None, min=1.0, max=1e6, unit="m", help=_keep("max_range_m"))
     tx_delay_s: float | None = param(None, min=0.0, max=60.0, unit="s", help=_keep("tx_delay_s"))
     queue_frames: int | None = param(None, min=1, max=100000, help=_keep("queue_frames"))
+    protocol: str = param(
+        "auto",
+        choices=PROTOCOLS,
+        help="what the AUVs say to each other: 'frames' (the acoustic protocol: one small"
+        " authenticated binary frame per AUV per cycle, consensus timed in cycles;"
+        " agents.comms.link), 'messages' (the LAN's msgpack messages, each through the"
+        " modem: the channel study's baseline) or 'auto': frames over an acoustic modem,"
+        " messages on the ideal links",
+    )
+    election_cycles_min: float = param(
+        2.0,
+        min=1.05,
+        max=50.0,
+        help="frames: the lower end of the election timeout, in cycles; also the lease and"
+        " the CheckQuorum window, so it must outlast one lost acknowledgement (our choice)",
+    )
+    election_cycles_max: float = param(
+        3.0,
+        min=1.1,
+        max=60.0,
+        help="frames: the upper end (exclusive) of the election timeout, in cycles",
+    )
+    surface_fix: bool = param(
+        True,
+        help="frames: the external target fix (sensing.target_fix_period_s) comes from a"
+        " surface node in its own slot of the same channel, heard only when its frame"
+        " arrives; false: no fix crosses the water, and the hunt relies on the sonar"
+        " contacts the AUVs share in their frames",
+    )
+    surface_x: float | None = param(
+        None,
+        min=0.0,
+        max=6553.0,
+        unit="m",
+        help="frames: the surface node's x (unset: the map's centre)",
+    )
+    surface_y: float | None = param(
+        None,
+        min=0.0,
+        max=6553.0,
+        unit="m",
+        help="frames: the surface node's y (unset: the map's centre)",
+    )
     water: Water = field(default_factory=Water)
 
     @property
     def acoustic(self) -> bool:
         return self.modem != IDEAL
+
+    @property
+    def frames(self) -> bool:
+        """Whether the AUVs speak the acoustic frame protocol."""
+        return self.protocol == "frames" or (self.protocol == "auto" and self.acoustic)
 
     def profile(self) -> ModemProfile:
         """The modem profile with this table's overrides (acoustic modems only)."""
@@ -128,6 +180,16 @@ class CommsSection:
 
     def check(self) -> tuple[str, str] | None:
         """The first problem as (key, what is wrong), or None; for the scenario loader."""
+        if self.protocol == "frames" and not self.acoustic:
+            return (
+                "comms.protocol",
+                "frames are paced by an acoustic modem's cycle; choose comms.modem too",
+            )
+        if not self.election_cycles_min < self.election_cycles_max:
+            return (
+                "comms.election_cycles_max",
+                f"expected more than election_cycles_min ({self.election_cycles_min:g})",
+            )
         if not self.acoustic:
             return None
         try:
@@ -138,6 +200,13 @@ class CommsSection:
             if name in OVERRIDABLE and what:  # "field: what is wrong" names the key
                 return f"comms.{name}", what
             return "comms", str(e)
+        floor = wire.HEADER_BYTES + wire.STATE_BYTES + wire.TAG_BYTES
+        if self.frames and profile.max_payload_bytes < floor:
+            return (
+                "comms.max_frame_bytes",
+                f"a frame of the protocol needs {floor} B of payload (header, state, tag);"
+                f" this modem carries {profile.max_payload_bytes} B",
+            )
         if self.mac == "tdma" and self.tdma_slot_s > 0:
             need = (
                 profile.tx_delay_s
@@ -209,3 +278,46 @@ def make_acoustic_layer(
     medium = make_medium(comms, seed)
     modems = {a: make_modem(comms, a, auv_ids, seed, medium.airtime_s) for a in auv_ids}
     return AcousticLayer(medium, modems, positions, is_up)
+
+
+def frame_nodes(comms: CommsSection, auv_ids: Sequence[int], fix_period_s: float) -> list[int]:
+    """Who owns a slot of the frame protocol's cycle: the AUVs, and the surface node
+    when it relays a target fix."""
+    ids = sorted(auv_ids)
+    if comms.surface_fix and fix_period_s > 0:
+        ids.append(SURFACE_ID)
+    return ids
+
+
+def frame_cycle_s(comms: CommsSection, n_nodes: int) -> float:
+    """One cycle of the frame protocol: every node's slot once (with any MAC: the frames
+    are paced by it, and TDMA also places them in it)."""
+    return comms.slot_s(comms.profile()) * n_nodes
+
+
+def frame_schedule(comms: CommsSection, node_id: int, nodes: Sequence[int]) -> FrameSchedule:
+    """Node `node_id`'s place in the cycle (its slot, in id order)."""
+    ids = sorted(nodes)
+    return FrameSchedule(ids.index(node_id), len(ids), comms.slot_s(comms.profile()))
+
+
+def frame_key(swarm_id: str, swarm_key: bytes | None) -> bytes:
+    """The key the frames' tags are made with: the swarm's own, or (no key configured)
+    one derived from the swarm id, which then guards against corruption, not forgery."""
+    if swarm_key is not None:
+        return hashlib.sha256(b"auv-frame-key\0" + swarm_key).digest()
+    return hashlib.sha256(b"auv-frame-open\0" + swarm_id.encode()).digest()
+
+
+def make_frame_link(
+    comms: CommsSection, auv_id: int, auv_ids: Sequence[int], key: bytes, n_nodes: int
+) -> FrameLink:
+    """AUV `auv_id`'s side of the frame protocol: frames of the modem's payload, and a
+    replay window of one cycle (a frame older than that has been superseded)."""
+    return FrameLink(
+        auv_id,
+        tuple(auv_ids),
+        key,
+        comms.profile().max_payload_bytes,
+        max_age_s=frame_cycle_s(comms, n_nodes),
+    )

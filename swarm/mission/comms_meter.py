@@ -16,6 +16,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from agents.auv import AuvAgent
+from agents.comms.link import FrameLink
 from swarm.net.acoustic import AcousticLayer
 
 AUV_CHANNELS = ("state", "raft")  # what AUVs send each other (cmd and plan go to the world)
@@ -32,6 +33,9 @@ class AgeMeter:
         self.plan_sum = 0.0
         self.plan_n = 0
         self.plan_max = 0.0
+        self.target_sum = 0.0
+        self.target_n = 0
+        self.target_max = 0.0
 
     def sample(self, agents: Iterable[AuvAgent], now: float) -> None:
         for agent in agents:
@@ -42,6 +46,12 @@ class AgeMeter:
                     self.neighbour_sum += age
                     self.neighbour_n += 1
                     self.neighbour_max = max(self.neighbour_max, age)
+            newest = agent.track.newest_t
+            if newest is not None:  # the newest measurement of the target it acts on
+                age = now - newest
+                self.target_sum += age
+                self.target_n += 1
+                self.target_max = max(self.target_max, age)
             task = agent.raft.task
             if task is not None:
                 age = now - task.t
@@ -58,6 +68,8 @@ class AgeMeter:
             "neighbour_max_s": round(self.neighbour_max, 3),
             "plan_mean_s": mean(self.plan_sum, self.plan_n),
             "plan_max_s": round(self.plan_max, 3),
+            "target_mean_s": mean(self.target_sum, self.target_n),
+            "target_max_s": round(self.target_max, 3),
         }
 
 
@@ -69,6 +81,8 @@ def comms_summary(
     ages: AgeMeter,
     layer: AcousticLayer | None = None,
     extra: Mapping[str, Any] | None = None,
+    protocol: str = "messages",
+    links: Mapping[int, FrameLink] | None = None,
 ) -> dict[str, Any]:
     """The documented `comms` object (docs/guide.md, "The acoustic channel")."""
     span = max(duration_s, 1e-9)
@@ -97,6 +111,7 @@ def comms_summary(
     out: dict[str, Any] = {
         "modem": modem,
         "mac": mac if layer is not None else None,
+        "protocol": protocol,
         "duration_s": round(duration_s, 3),
         "total": _rates(total, span),
         "per_auv": per_auv,
@@ -105,9 +120,40 @@ def comms_summary(
     if layer is not None:
         out["utilisation"] = round(layer.busy_s / span, 4)
         out["medium"] = dict(sorted(layer.medium.stats.items()))
+    if links:
+        out["frames"] = frames_summary(links.values())
     if extra:
         out.update(extra)
     return out
+
+
+def frames_summary(links: Iterable[FrameLink]) -> dict[str, Any]:
+    """The frame protocol's own counts, and the sizes of the frames sent, per kind."""
+    stats: Counter[str] = Counter()
+    plan: Counter[str] = Counter()
+    sizes: dict[str, Counter[int]] = {}
+    for link in links:
+        stats.update(link.stats)
+        plan.update(link.plan_in.stats)
+        for (kind, size), n in link.sizes.items():
+            sizes.setdefault(kind, Counter())[size] += n
+    return {
+        "counts": dict(sorted(stats.items())),
+        "plan": dict(sorted(plan.items())),
+        "bytes_by_kind": {k: _distribution(c) for k, c in sorted(sizes.items())},
+    }
+
+
+def _distribution(sizes: Counter[int]) -> dict[str, Any]:
+    """n, min, median, max and the histogram of frame sizes (bytes -> frames)."""
+    values = sorted(sizes.elements())
+    return {
+        "n": len(values),
+        "min": values[0],
+        "median": values[len(values) // 2],
+        "max": values[-1],
+        "histogram": {str(b): n for b, n in sorted(sizes.items())},
+    }
 
 
 def _rates(row: Counter[str], span: float) -> dict[str, Any]:

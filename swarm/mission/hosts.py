@@ -92,6 +92,9 @@ class WorldHost:
         self.task_stamp: tuple[int, int] = (-1, -1)  # its (term, version)
         self.commands_received: Counter[int] = Counter()
         self.drops: Counter[str] = Counter()
+        # Over water the tracker's fix is a transmission (swarm.mission.surface): the fix
+        # goes here instead of into the observations.
+        self.fix_sink: Callable[[tuple[float, float, float] | None], None] | None = None
         bus.subscribe(keys.cmd("*"), self._on_cmd)
         bus.subscribe(keys.state("*"), self._on_state)
         bus.subscribe(keys.plan("*"), self._on_plan)
@@ -104,6 +107,9 @@ class WorldHost:
                 continue  # a failed vehicle's computer no longer listens
             self.seq += 1
             msg = observation_of(s, w.tick, w.t)
+            if self.fix_sink is not None:
+                self.fix_sink(msg.target_fix)
+                msg = dataclasses.replace(msg, target_fix=None)
             self.bus.publish(self.keys.obs(s.auv_id), self.codec.encode(msg, WORLD_ID, self.seq))
 
     def _decode(self, key: str, payload: bytes, cls: type) -> tuple[int, object] | None:
@@ -203,9 +209,19 @@ class AuvHost:
         self._persisted = agent.raft.hard_stamp  # what the store holds (restored or fresh)
         self.errors: Counter[str] = Counter()
         bus.subscribe(keys.obs(self.id), self._on_obs)
+        self._subscribe_peers()
+
+    def _subscribe_peers(self) -> None:
+        """What this AUV hears from the others: their states and consensus messages."""
+        bus, keys = self.bus, self.keys
         bus.subscribe(keys.state("*"), self._on_peer_msg)
         bus.subscribe(keys.raft(self.id, "*"), self._on_peer_msg)
         bus.subscribe(keys.raft("all", "*"), self._on_peer_msg)
+
+    @property
+    def next_due(self) -> float:
+        """When `on_timer` next has something to do (the agent's timers)."""
+        return self.agent.next_timer_at
 
     def _on_obs(self, key: str, payload: bytes) -> None:
         r = self.codec.decode(payload)

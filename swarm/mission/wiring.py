@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 
 from agents.auv import AgentParams
+from agents.consensus.config import on_cycle
 from agents.methods import get_method
+from swarm.mission.comms import frame_cycle_s, frame_nodes
 from swarm.mission.scenario import LoadedScenario, Scenario
 from world.kinematics import VehicleLimits
 from world.metrics import MetricsConfig
@@ -85,6 +87,20 @@ def agent_params(
 ) -> AgentParams:
     """What agent `auv_id` is built from; its seed is derived from the run's seed and its id."""
     members = tuple(a.id for a in s.auvs)
+    consensus = s.consensus
+    agent = s.agent
+    hunt_period_s = agent.hunt_period_s
+    neighbour_stale_s, target_stale_s = agent.neighbour_stale_s, agent.target_stale_s
+    if s.comms.frames:
+        # Over the acoustic protocol every timing is a number of cycles (agents.comms.link).
+        nodes = frame_nodes(s.comms, members, s.sensing.target_fix_period_s)
+        cycle = frame_cycle_s(s.comms, len(nodes))
+        consensus = on_cycle(
+            consensus, cycle, s.comms.election_cycles_min, s.comms.election_cycles_max
+        )
+        hunt_period_s = max(hunt_period_s, cycle)  # the plan cannot travel faster
+        neighbour_stale_s = max(neighbour_stale_s, 2.5 * cycle)  # two frames lost
+        target_stale_s = max(target_stale_s, 3.0 * cycle)
     return AgentParams(
         auv_id=auv_id,
         members=members,
@@ -94,20 +110,21 @@ def agent_params(
         target_radius=s.target.behaviour.auv_radius_m,
         # The hull radius is a vehicle property; the planner plans with the same one.
         planner=dataclasses.replace(s.planner, body_radius_m=s.vehicle.body_radius_m),
-        consensus=s.consensus,
+        consensus=consensus,
         hunting=s.hunting,
         plan_period_s=s.agent.plan_period_s,
         state_period_s=s.agent.state_period_s,
-        hunt_period_s=s.agent.hunt_period_s,
+        hunt_period_s=hunt_period_s,
         standoff_m=s.agent.standoff_m,
         standoff_band_m=s.agent.standoff_band_m,
         await_plan_s=s.agent.await_plan_s,
         hull_memory_s=s.agent.hull_memory_s,
-        neighbour_stale_s=s.agent.neighbour_stale_s,
-        target_stale_s=s.agent.target_stale_s,
+        neighbour_stale_s=neighbour_stale_s,
+        target_stale_s=target_stale_s,
         seed=int(np.random.SeedSequence([seed, auv_id]).generate_state(1)[0]),
         publish_plan=publish_plan,
         fix_sigma_m=max(s.sensing.target_fix_noise_m, 0.1),
         contact_sigma_m=max(s.sensing.sonar.position_noise_m, 0.1),
         static_map=s.sensing.static_map,
+        frame_protocol=s.comms.frames,
     )

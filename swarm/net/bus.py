@@ -51,6 +51,10 @@ class Keys:
     def raft(self, to: int | str, sender: int | str) -> str:
         return f"{self.root}/raft/{to}/{sender}"
 
+    def frame(self, sender: int | str) -> str:
+        """An AUV's (or the surface node's) frame of the acoustic protocol, heard by the AUVs."""
+        return f"{self.root}/frame/{sender}"
+
     def ocean_tx(self, auv: int | str) -> str:
         """An AUV's acoustic frames, each handed to the world (the ocean) as it starts."""
         return f"{self.root}/ocean/tx/{auv}"

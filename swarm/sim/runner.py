@@ -27,12 +27,22 @@ from typing import Any
 import numpy as np
 
 from agents.auv import AuvAgent
+from agents.comms.link import SURFACE_ID
 from agents.methods import get_method
-from swarm.mission.comms import make_acoustic_layer
+from swarm.mission.comms import (
+    frame_cycle_s,
+    frame_key,
+    frame_nodes,
+    frame_schedule,
+    make_acoustic_layer,
+    make_frame_link,
+)
 from swarm.mission.comms_meter import AUV_CHANNELS, AgeMeter, comms_summary
+from swarm.mission.frame_host import FramedAuvHost
 from swarm.mission.hosts import AuvHost, WorldHost
 from swarm.mission.scenario import LoadedScenario
 from swarm.mission.supervisor import MissionSupervisor, collision_ids
+from swarm.mission.surface import SurfaceNode
 from swarm.mission.trace import Trace
 from swarm.mission.wiring import agent_params, world_setup
 from swarm.net.auth import SwarmAuth
@@ -122,9 +132,18 @@ class InProcessRun:
         # A state reaches every other AUV: decoded and checked once, not once per receiver.
         self.hub.add_fan_out(AuvHost._on_peer_msg, AuvHost.peer_msg_to_many)
         self.world = World(world_setup(loaded, self.seed))
+        auv_ids = [a.id for a in s.auvs]
+        # The frame protocol's cycle: one slot per AUV, and the surface node's.
+        self.frame_nodes = (
+            frame_nodes(s.comms, auv_ids, s.sensing.target_fix_period_s)
+            if s.comms.frames
+            else auv_ids
+        )
+        self.surface: SurfaceNode | None = None
+        self._surface_xy: tuple[float, float] | None = None
         if s.comms.acoustic:
             self.hub.acoustic = make_acoustic_layer(
-                s.comms, [a.id for a in s.auvs], self.seed, self._positions, self.faults.is_up
+                s.comms, self.frame_nodes, self.seed, self._positions, self.faults.is_up
             )
         self.ages = AgeMeter()
         self._age_every = max(1, round(AGE_SAMPLE_S / self.world.dt))
@@ -137,6 +156,22 @@ class InProcessRun:
             return make_codec(swarm_id, auth, cache=self.decode_cache)
 
         self.world_host = WorldHost(self.world, self.hub.bus(WORLD_ID), codec(), self.keys)
+        fkey = frame_key(swarm_id, key)
+        if SURFACE_ID in self.frame_nodes:
+            sx = s.comms.surface_x if s.comms.surface_x is not None else loaded.chart.width / 2
+            sy = s.comms.surface_y if s.comms.surface_y is not None else loaded.chart.height / 2
+            self._surface_xy = (float(sx), float(sy))
+            self.surface = SurfaceNode(
+                sx,
+                sy,
+                fkey,
+                frame_schedule(s.comms, SURFACE_ID, self.frame_nodes),
+                self.world.dt,
+            )
+            self.surface_bus = self.hub.bus(SURFACE_ID)
+            self.world_host.fix_sink = self.surface.note_fix
+        elif s.comms.frames:
+            self.world_host.fix_sink = _no_fix  # no fix crosses the water (comms.surface_fix)
         self.hosts: dict[int, AuvHost] = {}
         # The virtual clock: the hub's time, read without a Python call (hosts ask for it
         # on every delivery).
@@ -145,13 +180,19 @@ class InProcessRun:
             agent = AuvAgent(
                 agent_params(s, a.id, self.method, self.seed, publish_plans), loaded.chart
             )
-            self.hosts[a.id] = AuvHost(
-                agent,
-                self.hub.bus(a.id),
-                codec(),
-                self.keys,
-                clock,
-            )
+            if s.comms.frames:
+                self.hosts[a.id] = FramedAuvHost(
+                    agent,
+                    self.hub.bus(a.id),
+                    codec(),
+                    self.keys,
+                    clock,
+                    make_frame_link(s.comms, a.id, auv_ids, fkey, len(self.frame_nodes)),
+                    frame_schedule(s.comms, a.id, self.frame_nodes),
+                    lead_s=self.world.dt,
+                )
+            else:
+                self.hosts[a.id] = AuvHost(agent, self.hub.bus(a.id), codec(), self.keys, clock)
         self.supervisor = MissionSupervisor(loaded, self.world, self.seed, self.leader)
         self.failed = self.supervisor.failed  # the same list: AUVs failed so far
         self.events: list[RunEvent] = []
@@ -166,7 +207,10 @@ class InProcessRun:
     def _positions(self) -> dict[int, tuple[float, float]]:
         """Where each AUV whose modem is on is now (the world's truth): the medium's input."""
         w, up = self.world, self.faults.is_up
-        return {aid: (float(w.x[i]), float(w.y[i])) for aid, i in w.index.items() if up(aid)}
+        where = {aid: (float(w.x[i]), float(w.y[i])) for aid, i in w.index.items() if up(aid)}
+        if self._surface_xy is not None:
+            where[SURFACE_ID] = self._surface_xy
+        return where
 
     # --- introspection for the harness (never used by agents) -----------------
     def leader(self) -> tuple[int, int] | None:
@@ -195,9 +239,13 @@ class InProcessRun:
         self.hub.run_until(t)
         for aid, host in self.hosts.items():
             # Before its next deadline an agent's timer has nothing to do (tests/test_agent_timer)
-            if aid not in self.failed and host.agent.next_timer_at <= t + 1e-9:
+            if aid not in self.failed and host.next_due <= t + 1e-9:
                 host.on_timer()
         self.world_host.publish_observations()
+        if self.surface is not None:
+            frame = self.surface.frame_if_due(t)
+            if frame is not None:
+                self.surface_bus.publish(self.keys.frame(SURFACE_ID), frame)
         self.hub.run_until(t)
         w.step()
         if self.trace is not None:
@@ -297,10 +345,32 @@ class InProcessRun:
     def comms_summary(self) -> dict[str, Any]:
         """The run's `comms` object: traffic, losses by cause, utilisation, ages."""
         c = self.loaded.config.comms
-        offered = {
-            aid: sum(h.sent_bytes[ch] for ch in AUV_CHANNELS) for aid, h in self.hosts.items()
-        }
-        return comms_summary(c.modem, c.mac, self.world.t, offered, self.ages, self.hub.acoustic)
+        channels = ("frame",) if c.frames else AUV_CHANNELS  # what crosses the water
+        offered = {aid: sum(h.sent_bytes[ch] for ch in channels) for aid, h in self.hosts.items()}
+        links = {aid: h.link for aid, h in self.hosts.items() if isinstance(h, FramedAuvHost)}
+        return comms_summary(
+            c.modem,
+            c.mac,
+            self.world.t,
+            offered,
+            self.ages,
+            self.hub.acoustic,
+            protocol="frames" if c.frames else "messages",
+            links=links,
+            extra=(
+                {
+                    "cycle_nodes": len(self.frame_nodes),
+                    "cycle_s": round(frame_cycle_s(c, len(self.frame_nodes)), 4),
+                    "surface_frames": self.surface.frames_sent if self.surface else 0,
+                }
+                if c.frames
+                else None
+            ),
+        )
+
+
+def _no_fix(fix: tuple[float, float, float] | None) -> None:
+    """Where the tracker's fixes go when none crosses the water."""
 
 
 def run_scenario(
