@@ -6,6 +6,18 @@ import argparse
 import json
 import os
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from swarm.lab.chaos import ChaosConfig
+
+
+class _Paragraphs(argparse.HelpFormatter):
+    """Wraps the description paragraph by paragraph (argparse joins them into one)."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        fill = super()._fill_text
+        return "\n\n".join(fill(p, width, indent) for p in text.split("\n\n"))
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -14,10 +26,44 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="random fault schedules against the consensus layer, checking invariants",
         description="Run N random fault schedules (crashes, restarts, loss, latency, partitions) "
         "on 5 consensus nodes on a virtual clock and check the safety invariants on every step. "
-        "Exit status 1 if any invariant was violated. Ctrl-C or SIGTERM stops the workers.",
+        "Exit status 1 if any invariant was violated. Ctrl-C or SIGTERM stops the workers.\n\n"
+        "--timings acoustic puts the nodes on an underwater TDMA channel instead of LAN-like "
+        "links: each node owns one slot of the cycle (id order) and sends one frame per cycle "
+        "at its slot's start, carrying every consensus message it made since its last frame "
+        "(the newest heartbeat only, dated by the frame's departure); a frame reaches each "
+        "other node after its airtime plus distance / 1500 m/s (positions drawn per schedule, "
+        "up to 2 km apart) or is lost, one draw per frame and receiver (--frame-loss). There "
+        "are no liveliness hints. Raft's timings are counted in cycles (heartbeat 1 cycle, "
+        "election timeout 2-3, lease 2), and so are the schedules (a fault phase of 10-20 "
+        "cycles: crashes, restarts, partitions, extra loss on one link); the report gives "
+        "failover and heal times in seconds and in cycles.",
+        formatter_class=_Paragraphs,
     )
     c.add_argument("--schedules", type=int, default=1000, help="number of schedules (default 1000)")
     c.add_argument("--seed", type=int, default=0, help="seed of the schedule generator")
+    c.add_argument(
+        "--timings",
+        choices=["lan", "acoustic"],
+        default="lan",
+        help="'lan' (default): LAN-like links with latency, jitter, loss and liveliness hints;"
+        " 'acoustic': TDMA frames over water, see above",
+    )
+    c.add_argument(
+        "--cycle-s",
+        type=float,
+        default=None,
+        help="acoustic: the TDMA cycle in seconds (default: the unet-1024 modem's cycle for 5"
+        " AUVs, its slot (transmit delay + longest airtime + 2 km guard) times 5, about 10.4 s)",
+    )
+    c.add_argument(
+        "--frame-loss",
+        type=float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        default=None,
+        help="acoustic: each schedule's frame loss per receiver is drawn in [MIN, MAX)"
+        " (default 0 0.3), at the start and at each change; it stays after the heal",
+    )
     c.add_argument(
         "--restart-mode",
         choices=["persisted", "amnesia"],
@@ -55,6 +101,9 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 <= args.write_ms < 10_000.0:
         raise UserError("--write-ms must be in [0, 10000)")
     workers = args.jobs or os.cpu_count() or 1
+    acoustic = args.timings == "acoustic"
+    if not acoustic and (args.cycle_s is not None or args.frame_loss is not None):
+        raise UserError("--cycle-s and --frame-loss need --timings acoustic")
 
     show = not args.json and sys.stderr.isatty()
 
@@ -62,7 +111,10 @@ def run(args: argparse.Namespace) -> int:
         if show:
             print(f"\r  {done}/{total} schedules", end="", file=sys.stderr, flush=True)
 
-    chaos = ChaosConfig(restart_mode=args.restart_mode, write_s=args.write_ms / 1e3)
+    if acoustic:
+        chaos = _acoustic_config(args)
+    else:
+        chaos = ChaosConfig(restart_mode=args.restart_mode, write_s=args.write_ms / 1e3)
     try:
         with stop_on_signals():
             result = run_chaos(
@@ -78,3 +130,22 @@ def run(args: argparse.Namespace) -> int:
         print("\r" + " " * 30 + "\r", end="", file=sys.stderr)
     print(json.dumps(result) if args.json else format_chaos_report(result))
     return 0 if result["violations"] == 0 else 1
+
+
+def _acoustic_config(args: argparse.Namespace) -> ChaosConfig:
+    from swarm.cli.common import UserError
+    from swarm.lab.chaos import acoustic_config, unet_channel
+
+    changes: dict[str, float] = {}
+    if args.cycle_s is not None:
+        changes["cycle_s"] = args.cycle_s
+    if args.frame_loss is not None:
+        lo, hi = args.frame_loss
+        if not 0.0 <= lo <= hi < 1.0:
+            raise UserError("--frame-loss MIN MAX: expected 0 <= MIN <= MAX < 1")
+        changes["min_loss"], changes["max_loss"] = lo, hi
+    try:
+        channel = unet_channel(**changes)
+    except ValueError as e:
+        raise UserError(f"--cycle-s: {e}") from None
+    return acoustic_config(channel, restart_mode=args.restart_mode, write_s=args.write_ms / 1e3)

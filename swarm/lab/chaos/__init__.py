@@ -8,22 +8,35 @@ event. One job per module:
   `FaultModel`, crashes and restarts, liveliness hints, proposals);
 - `invariants`: the checks the cluster runs after every event, and the
   failover and split-vote bookkeeping;
-- `report`: `run_chaos` over many schedules, and its human summary.
+- `report`: `run_chaos` over many schedules, and its human summary;
+- `acoustic`: the TDMA channel of `--timings acoustic` (frames, flight, loss).
 """
 
 from __future__ import annotations
 
+from swarm.lab.chaos.acoustic import AcousticChannel, FrameRecord, Outbox, unet_channel
 from swarm.lab.chaos.cluster import ScheduleOutcome, simulate
 from swarm.lab.chaos.report import format_chaos_report, run_chaos
-from swarm.lab.chaos.schedules import ChaosConfig, ChaosSchedule, heal_bound, random_schedule
+from swarm.lab.chaos.schedules import (
+    ChaosConfig,
+    ChaosSchedule,
+    acoustic_config,
+    heal_bound,
+    random_schedule,
+)
 
 __all__ = [
+    "AcousticChannel",
     "ChaosConfig",
     "ChaosSchedule",
+    "FrameRecord",
+    "Outbox",
     "ScheduleOutcome",
+    "acoustic_config",
     "format_chaos_report",
     "heal_bound",
     "random_schedule",
     "run_chaos",
     "simulate",
+    "unet_channel",
 ]

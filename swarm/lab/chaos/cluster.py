@@ -30,6 +30,16 @@ A crash is reported to the other nodes as a lost liveliness token
 dies: never lost to the injected message loss (`FaultModel.transport_delivery`),
 but not across a partition; partitions are left to the election timers. A
 restart is reported the same way as a token appearing (`RaftNode.peer_joined`).
+
+Acoustic timings (`ChaosConfig.acoustic`, see `swarm.lab.chaos.acoustic`).
+What a node sends waits in its `Outbox` for its next TDMA frame, which leaves
+at its slot's start (one frame per cycle); each receiver hears the frame or
+loses it with one draw of the fault model (`FaultModel.deliveries` at the
+departure: its loss and partitions, no latency), and hears it at departure +
+airtime + flight, every message for it in the frame's order. A crash drops
+the outbox (a frame already in the water still arrives). No liveliness hints.
+Writes keep their meaning: answers join the outbox only when the write ends.
+`log`, if given, receives a `FrameRecord` per frame sent.
 """
 
 from __future__ import annotations
@@ -44,13 +54,26 @@ import numpy as np
 
 from agents.consensus import ANSWERS, LEADER, ConsensusConfig, RaftNode
 from agents.task import TaskState
+from swarm.lab.chaos.acoustic import FrameRecord, Outbox
 from swarm.lab.chaos.invariants import Invariants
-from swarm.lab.chaos.schedules import ChaosConfig, ChaosSchedule, heal_bound
+from swarm.lab.chaos.schedules import ChaosConfig, ChaosSchedule, default_consensus, heal_bound
 from swarm.net.faults import FaultEvent, FaultModel, FaultSchedule
 
-(_DELIVER, _TICK, _FAULT, _PROPOSE, _HINT, _RESTART, _HEAL, _HEAL_CHECK, _END, _JOIN, _WRITTEN) = (
-    range(11)
-)
+(
+    _DELIVER,
+    _TICK,
+    _FAULT,
+    _PROPOSE,
+    _HINT,
+    _RESTART,
+    _HEAL,
+    _HEAL_CHECK,
+    _END,
+    _JOIN,
+    _WRITTEN,
+    _FRAME,
+    _HEAR,
+) = range(13)
 
 
 @dataclass
@@ -72,10 +95,14 @@ def simulate(
     seed: int,
     consensus: ConsensusConfig | None = None,
     chaos: ChaosConfig | None = None,
+    log: list[FrameRecord] | None = None,
 ) -> ScheduleOutcome:
-    """Run one schedule to the end of its healed phase, checking invariants on every event."""
-    cc = consensus if consensus is not None else ConsensusConfig()
+    """Run one schedule to the end of its healed phase, checking invariants on every event.
+
+    `log` (acoustic timings only) receives every frame sent, as a `FrameRecord`.
+    """
     cfg = chaos if chaos is not None else ChaosConfig()
+    cc = consensus if consensus is not None else default_consensus(cfg)
     rng = np.random.default_rng(seed)
     ids = tuple(range(1, cfg.members + 1))
     node_seed, model_seed = (int(x) for x in rng.integers(0, 2**31, 2))
@@ -121,6 +148,49 @@ def simulate(
         answers = [e for e in envs if isinstance(e.msg, ANSWERS)]
         push(heap, (now + write_s, next(seq), _WRITTEN, src, (boots[src], state, answers)))
 
+    channel = cfg.acoustic
+    outboxes = [Outbox() for _ in range(cfg.members + 1)]
+    frame_at = [math.inf] * (cfg.members + 1)  # departure of each node's pending frame
+    last_frame = [-math.inf] * (cfg.members + 1)  # departure of each node's last frame
+    if channel is not None:
+        pos = schedule.positions
+        if len(pos) != cfg.members:
+            raise ValueError(f"an acoustic schedule places {cfg.members} nodes, got {len(pos)}")
+        arrival = [[0.0] * (cfg.members + 1) for _ in range(cfg.members + 1)]
+        for i in ids:
+            for j in ids:
+                arrival[i][j] = channel.frame_s + channel.flight_s(pos[i - 1], pos[j - 1])
+
+    def enqueue(src: int, envs: list) -> None:
+        """Acoustic: node src's messages wait for its next frame."""
+        if not envs:
+            return
+        box = outboxes[src]
+        for env in envs:
+            box.add(now, env)
+        if frame_at[src] == math.inf:
+            t = channel.departure(src - 1, now, after=last_frame[src])
+            frame_at[src] = t
+            push(heap, (t, next(seq), _FRAME, src, boots[src]))
+
+    def send_frame(src: int) -> None:
+        """Node src's frame leaves now: each peer hears it (or not) after its flight."""
+        frame_at[src] = math.inf
+        last_frame[src] = now
+        carried = outboxes[src].take(now, channel.redate_heartbeats)
+        heard = []
+        for dst in peers[src]:
+            msgs = [e.msg for _, e in carried if e.to is None or e.to == dst]
+            if msgs and deliveries(src, dst, now):
+                t = now + arrival[src][dst]
+                heard.append((dst, t))
+                push(heap, (t, next(seq), _HEAR, dst, msgs))
+        if log is not None:
+            log.append(FrameRecord(src, now, tuple(carried), tuple(heard)))
+
+    if channel is not None:
+        send = enqueue
+
     emit = send_around_write if write_s > 0.0 else send
 
     def hold(i: int, kind: int, what: object) -> bool:
@@ -158,6 +228,8 @@ def simulate(
         n.crash()
         busy_until[i] = -math.inf  # a write in progress never ends: the disk keeps the old state
         held[i].clear()
+        outboxes[i].clear()  # what had not left yet never will
+        frame_at[i] = math.inf
         model.crash(i)
         armed[i] = math.inf
         if now + downtime < schedule.fault_phase_s:
@@ -210,6 +282,17 @@ def simulate(
                 if d < armed[a]:
                     armed[a] = d
                     push(heap, (d, next(seq), _TICK, a, None))
+        elif kind == _HEAR:  # acoustic: a frame reaches node a; b: the messages for it
+            n = nodes[a]
+            if n.up:
+                for msg in b:
+                    if write_s and hold(a, _DELIVER, msg):
+                        continue
+                    emit(a, n.receive(msg, now))
+                    observe(a)
+        elif kind == _FRAME:
+            if nodes[a].up and boots[a] == b and frame_at[a] == now:
+                send_frame(a)
         elif kind == _TICK:
             if armed[a] != t:
                 continue
@@ -263,7 +346,9 @@ def simulate(
             model.heal()
             model.clear_links()
             model.set_default(
-                dataclasses.replace(model.default, loss=0.0, duplicate=0.0, reorder=0.0)
+                dataclasses.replace(
+                    model.default, loss=schedule.healed_loss, duplicate=0.0, reorder=0.0
+                )
             )
             inv.healed(now)
             for i in ids:

@@ -1,4 +1,9 @@
-"""`swarm chaos` over many schedules: run them, aggregate what they showed, summarise it."""
+"""`swarm chaos` over many schedules: run them, aggregate what they showed, summarise it.
+
+With acoustic timings the consensus timings default to `on_cycle` of the
+channel's cycle, and the report gives failover and heal times in seconds and
+in cycles as well.
+"""
 
 from __future__ import annotations
 
@@ -12,20 +17,25 @@ import numpy as np
 
 from agents.consensus import ConsensusConfig
 from swarm.lab.chaos.cluster import ScheduleOutcome, simulate
-from swarm.lab.chaos.schedules import ChaosConfig, heal_bound, random_schedule
+from swarm.lab.chaos.schedules import ChaosConfig, default_consensus, heal_bound, random_schedule
 from swarm.lab.pool import WorkerDied, worker_pool
 
 EXAMPLES_KEPT = 5
 
 
 def _percentiles_ms(samples_s: list[float]) -> dict[str, float | int | None]:
+    return _percentiles(samples_s, 1000.0, 1)
+
+
+def _percentiles(samples_s: list[float], scale: float, digits: int) -> dict:
+    """p50, p95, max and count of `samples_s` times `scale`, rounded to `digits`."""
     if not samples_s:
         return {"p50": None, "p95": None, "max": None, "count": 0}
-    a = np.asarray(samples_s) * 1000.0
+    a = np.asarray(samples_s) * scale
     return {
-        "p50": round(float(np.percentile(a, 50)), 1),
-        "p95": round(float(np.percentile(a, 95)), 1),
-        "max": round(float(a.max()), 1),
+        "p50": round(float(np.percentile(a, 50)), digits),
+        "p95": round(float(np.percentile(a, 95)), digits),
+        "max": round(float(a.max()), digits),
         "count": int(a.size),
     }
 
@@ -100,8 +110,8 @@ def run_chaos(
     `workers` > 1 runs them on that many processes; the result is the same but
     for `workers`, `wall_time_s` and `schedules_per_s`.
     """
-    cc = consensus if consensus is not None else ConsensusConfig()
     cfg = chaos if chaos is not None else ChaosConfig()
+    cc = consensus if consensus is not None else default_consensus(cfg)
     start = time.perf_counter()
     violations = 0
     examples: list[str] = []
@@ -124,7 +134,7 @@ def run_chaos(
         sim_time += res.sim_time_s
         events += res.events
     wall = time.perf_counter() - start
-    return {
+    result = {
         "schedules": schedules,
         "seed": seed,
         "workers": max(1, workers),
@@ -145,6 +155,17 @@ def run_chaos(
         "restart_mode": cfg.restart_mode,
         "write_ms": round(cfg.write_s * 1e3, 3),
     }
+    ch = cfg.acoustic
+    if ch is not None:
+        result["timings"] = "acoustic"
+        result["acoustic"] = dataclasses.asdict(ch)
+        result["cycle_s"] = round(ch.cycle_s, 4)
+        result["failover_s"] = _percentiles(failovers, 1.0, 2)
+        result["failover_cycles"] = _percentiles(failovers, 1.0 / ch.cycle_s, 2)
+        result["heal_to_leader_s"] = _percentiles(heal_times, 1.0, 2)
+        result["heal_to_leader_cycles"] = _percentiles(heal_times, 1.0 / ch.cycle_s, 2)
+        result["heal_bound_cycles"] = round(heal_bound(cc, cfg) / ch.cycle_s, 2)
+    return result
 
 
 def format_chaos_report(result: dict) -> str:
@@ -156,6 +177,8 @@ def format_chaos_report(result: dict) -> str:
         return "-" if v is None else f"{v:.0f} ms"
 
     ok = "OK" if result["violations"] == 0 else "FAILED"
+    if result.get("timings") == "acoustic":
+        return _format_acoustic(result, ok)
     lines = [
         f"chaos: {result['schedules']} schedules, seed {result['seed']}, "
         f"{result['restart_mode']} restarts"
@@ -176,6 +199,40 @@ def format_chaos_report(result: dict) -> str:
         f" ({result['schedules_per_s']:.0f} schedules/s on {result['workers']} process"
         f"{'es' if result['workers'] > 1 else ''})"
     )
+    for ex in result["violation_examples"]:
+        lines.append(f"  violation: {ex}")
+    return "\n".join(lines)
+
+
+def _format_acoustic(result: dict, ok: str) -> str:
+    """The summary of an acoustic run: times in seconds and in TDMA cycles."""
+    ch = result["acoustic"]
+
+    def both(key: str, q: str) -> str:
+        s, c = result[f"{key}_s"][q], result[f"{key}_cycles"][q]
+        return "-" if s is None else f"{s:.1f} s = {c:.2f} cycles"
+
+    f = result["failover_s"]
+    lines = [
+        f"chaos (acoustic TDMA, cycle {result['cycle_s']:.2f} s, frame loss"
+        f" {ch['min_loss']:g}-{ch['max_loss']:g}, spread up to {ch['max_spread_m']:g} m):"
+        f" {result['schedules']} schedules, seed {result['seed']},"
+        f" {result['restart_mode']} restarts"
+        + (f" (writes of {result['write_ms']:g} ms)" if result.get("write_ms") else "")
+        + f": {ok}, {result['violations']} invariant violations",
+        f"  failover (leader crash -> new leader acked by a majority, {f['count']} crashes):",
+        f"    p50 {both('failover', 'p50')}, p95 {both('failover', 'p95')},"
+        f" max {both('failover', 'max')}",
+        f"  elections: {result['elections']}, "
+        f"split-vote rate {100 * result['split_vote_rate']:.1f} %",
+        "  after heal, leader acked within:",
+        f"    p50 {both('heal_to_leader', 'p50')}, p95 {both('heal_to_leader', 'p95')},"
+        f" max {both('heal_to_leader', 'max')}"
+        f" (bound {result['heal_bound_s']:.0f} s = {result['heal_bound_cycles']:.1f} cycles)",
+        f"  simulated {result['sim_time_s']:.0f} s in {result['wall_time_s']:.1f} s wall time"
+        f" ({result['schedules_per_s']:.0f} schedules/s on {result['workers']} process"
+        f"{'es' if result['workers'] > 1 else ''})",
+    ]
     for ex in result["violation_examples"]:
         lines.append(f"  violation: {ex}")
     return "\n".join(lines)
