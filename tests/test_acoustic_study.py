@@ -12,16 +12,17 @@ from world.modems import PROFILES
 
 
 def test_plan_is_ideal_plus_every_modem_under_every_mac_per_scenario_and_seed() -> None:
+    """Today's messages under every MAC (the channel's baseline), then the frames."""
     entries = plan_entries(2, experiments=["acoustic"])
-    per_scenario = 1 + len(PROFILES) * 3
+    per_scenario = 1 + len(PROFILES) * 3 + len(PROFILES) * len(acoustic_study.FRAME_MACS)
     assert len(entries) == len(acoustic_study.SCENARIOS) * per_scenario * 2
     assert {e.job.scenario for e in entries} == set(acoustic_study.SCENARIOS)
     assert {e.job.method for e in entries} == {"proposed"}
-    unet_tdma = [e for e in entries if dict(e.param) == {"modem": "unet-1024", "mac": "tdma"}]
-    assert all(
-        json.loads(e.job.overrides)["comms"] == {"modem": "unet-1024", "mac": "tdma"}
-        for e in unet_tdma
-    )
+    for protocol in ("messages", "frames"):
+        chosen = {"modem": "unet-1024", "mac": "tdma", "protocol": protocol}
+        unet_tdma = [e for e in entries if dict(e.param) == chosen]
+        assert len(unet_tdma) == len(acoustic_study.SCENARIOS) * 2
+        assert all(json.loads(e.job.overrides)["comms"] == chosen for e in unet_tdma)
     ideal = [e for e in entries if dict(e.param)["modem"] == "ideal"]
     assert all("comms" not in json.loads(e.job.overrides) for e in ideal)
 
@@ -36,12 +37,13 @@ def test_a_tiny_campaign_reports_each_channel(tmp_path: Path) -> None:
     argv += ["--until", "15", "--jobs", "1", "--out", str(out), "--no-progress"]
     assert main(argv) == 0
     lines = [json.loads(x) for x in (out / "runs.jsonl").read_text().splitlines()]
-    assert len(lines) == 1 + len(PROFILES) * 3
+    assert len(lines) == 1 + len(PROFILES) * (3 + len(acoustic_study.FRAME_MACS))
     acoustic = [r for r in lines if r["param"]["modem"] != "ideal"]
     assert all(r["comms"]["modem"] == r["param"]["modem"] for r in acoustic)
     assert all(r["comms"]["total"]["offered_bps"] > 0 for r in lines)
     report = (out / "report.md").read_text()
-    assert "## Today's protocol through the water" in report
+    assert "## The swarm through the water (acoustic channel)" in report
+    assert "Against the ideal links, seed by seed" in report
     rows = [x for x in report.splitlines() if x.startswith("| table1 |")]
     assert len(rows) == len(lines)
     assert (out / "acoustic_success.png").stat().st_size > 0
