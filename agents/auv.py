@@ -70,6 +70,10 @@ class AgentParams:
     # form its frames carry, and a neighbour gone silent stays a hull to avoid.
     frame_protocol: bool = False
     silent_hull_s: float = 120.0  # how long a silent neighbour's last place is kept clear
+    # A refining replan (deviation, periodic) waits while a majority does not yet hold the
+    # current plan, for at most this long: over the acoustic channel a plan takes cycles to
+    # cross, and a newer one begun before the last arrived would never arrive (0: no wait).
+    plan_hold_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -264,13 +268,22 @@ class AuvAgent:
                     0.0,
                 )
         live = tuple(sorted(states))
-        task = self.hunt.plan(now, states, live, self.raft.task)
+        task = self.hunt.plan(now, states, live, self.raft.task, self._plan_in_flight(now))
         if task is None:
             return []
         if self.p.frame_protocol:  # what the followers will hold, bit for bit
             task = canonical_plan(task)
         self.counters["tasks_proposed"] += 1
         return [Outbound("raft", e.msg, e.to) for e in self.raft.propose(task, now)]
+
+    def _plan_in_flight(self, now: float) -> bool:
+        """Whether the current plan is still on its way: a majority has not acknowledged it,
+        and it is younger than `plan_hold_s`."""
+        task = self.raft.task
+        if self.p.plan_hold_s <= 0 or task is None:
+            return False
+        held = self.raft.acked_version >= self.raft.task_version
+        return not held and now - task.t < self.p.plan_hold_s
 
     # --- perception ---------------------------------------------------------------
     def _perceive(self, obs: Observation) -> None:
@@ -386,6 +399,7 @@ class AuvAgent:
                     s.y + s.v * math.sin(s.phi) * dt,
                     s.phi,
                     s.v,
+                    dt,
                 )
             )
         return out

@@ -67,7 +67,7 @@ def test_only_neighbours_that_can_be_in_range_are_dead_reckoned_and_the_planner_
             continue
         dt = max(0.0, now - s.t)
         px, py = s.x + s.v * math.cos(s.phi) * dt, s.y + s.v * math.sin(s.phi) * dt
-        every.append(NeighbourTrack(nid, px, py, s.phi, s.v))
+        every.append(NeighbourTrack(nid, px, py, s.phi, s.v, dt))
     near = agent._neighbour_tracks(x, y, now)
     assert len(near) < len(every)
     plain = agent.planner._neighbour_set(x, y, every)

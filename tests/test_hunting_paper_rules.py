@@ -234,7 +234,7 @@ def test_neighbour_stale_s_decides_who_the_leader_plans_with() -> None:
 
     def live_at(agent, now: float) -> tuple[int, ...]:
         seen: list[tuple[int, ...]] = []
-        agent.hunt.plan = lambda now, states, live, task: seen.append(live)
+        agent.hunt.plan = lambda now, states, live, task, hold=False: seen.append(live)
         agent.on_observation(_obs(now), now)
         agent._lead(now)
         return seen[0]

@@ -123,17 +123,20 @@ class HuntPlanner:
         auv_states: Mapping[int, AuvState],
         live_ids: Iterable[int],
         current: TaskState | None,
+        hold_refining: bool = False,
     ) -> TaskState | None:
         """A new TaskState if a replan is due (see module doc), else None.
 
         Only live AUVs whose state is known take part. Returns None also when
-        there is nothing to plan with (no target observation, no live AUV).
+        there is nothing to plan with (no target observation, no live AUV), and for a
+        refining replan while `hold_refining` (the current plan has not reached the
+        others yet: a newer one would overtake it on a slow channel).
         """
         live = tuple(sorted(i for i in set(live_ids) if i in auv_states))
         if not live or not self._t or self._t[-1] - self._t[0] < self.config.min_track_s:
             return None  # too short a track to tell where the target is going
         reason = self.replan_reason(now, live, current)
-        if reason is None:
+        if reason is None or (hold_refining and reason in REFINING):
             return None
         cfg = self.config
         validate_formation(cfg, len(live))

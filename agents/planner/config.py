@@ -103,6 +103,28 @@ class PlannerConfig:
         help="extra distance beyond R_d kept from other AUVs' predicted paths; absorbs "
         "prediction error (they turn; their state is a message old) (our choice)",
     )
+    neighbour_drift_m_s: float = param(
+        0.5,
+        min=0.0,
+        unit="m/s",
+        help="R_d grows by this per second of a neighbour report's age beyond"
+        " neighbour_drift_grace_s: over an acoustic channel a report is seconds old and the"
+        " neighbour has turned since (our choice: half of v_max, what dead reckoning missed"
+        " on average for AUVs 5-10 s stale in Table 7's melee)",
+    )
+    neighbour_drift_grace_s: float = param(
+        1.0,
+        min=0.0,
+        unit="s",
+        help="a neighbour report younger than this keeps R_d as it is (the LAN's reports are"
+        " never older)",
+    )
+    neighbour_drift_cap_m: float = param(
+        8.0,
+        min=0.0,
+        unit="m",
+        help="the most R_d grows by for a neighbour report's age (our choice)",
+    )
     clearance_term: str = param(
         "closest_capped",
         choices=CLEARANCE_TERMS,

@@ -130,15 +130,27 @@ class Planner:
 
     def _neighbour_set(self, x: float, y: float, neighbours: Sequence[NeighbourTrack]) -> MovingSet:
         r_s2 = self.config.r_s_m**2
-        r_d = self.config.r_d_m  # keep-out of another AUV
         rows = [
-            (n.x, n.y, n.speed * math.cos(n.heading), n.speed * math.sin(n.heading), r_d)
+            (
+                n.x,
+                n.y,
+                n.speed * math.cos(n.heading),
+                n.speed * math.sin(n.heading),
+                self._keep_out(n.age_s),
+            )
             for n in neighbours
             if (n.x - x) ** 2 + (n.y - y) ** 2 <= r_s2
         ]
         if not rows:
             return MovingSet.empty()
         return MovingSet(np.array(rows, dtype=float).T)
+
+    def _keep_out(self, age_s: float) -> float:
+        """R_d around a neighbour reported `age_s` ago: its report's dead reckoning misses
+        more the older it is, so the keep-out grows with the age (and is R_d on a LAN)."""
+        c = self.config
+        grown = c.neighbour_drift_m_s * max(0.0, age_s - c.neighbour_drift_grace_s)
+        return c.r_d_m + min(c.neighbour_drift_cap_m, grown)
 
     def _desired_speed(
         self, dist: float, final_goal: bool, goal_speed: float | None = None

@@ -41,13 +41,14 @@ class ObstacleTrack:
 
 @dataclass(frozen=True)
 class NeighbourTrack:
-    """Another AUV now, as it reports itself."""
+    """Another AUV now, as it reports itself (dead-reckoned from a report `age_s` old)."""
 
     id: int
     x: float
     y: float
     heading: float
     speed: float
+    age_s: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)

@@ -105,6 +105,16 @@ class CommsSection:
     max_range_m: float | None = param(None, min=1.0, max=1e6, unit="m", help=_keep("max_range_m"))
     tx_delay_s: float | None = param(None, min=0.0, max=60.0, unit="s", help=_keep("tx_delay_s"))
     queue_frames: int | None = param(None, min=1, max=100000, help=_keep("queue_frames"))
+    guard_range_m: float = param(
+        0.0,
+        min=0.0,
+        max=1e6,
+        unit="m",
+        help="TDMA: the largest distance between two nodes that a slot's quiet tail waits"
+        " for sound to cross; 0 = the lesser of the modem's max_range_m and the chart's"
+        " diagonal (no two nodes of the mission are farther apart), set when the scenario"
+        " loads; a CommsSection used alone takes max_range_m",
+    )
     protocol: str = param(
         "auto",
         choices=PROTOCOLS,
@@ -174,9 +184,17 @@ class CommsSection:
         return tdma_slot_s(
             longest_airtime_s(profile),
             profile.tx_delay_s,
-            profile.max_range_m,
+            self.guard_m(profile),
             self.water.sound_speed(),
         )
+
+    def guard_m(self, profile: ModemProfile) -> float:
+        """The range a TDMA slot's guard covers: `guard_range_m`, else the modem's range."""
+        return self.guard_range_m if self.guard_range_m > 0 else profile.max_range_m
+
+    def guard_s(self, profile: ModemProfile) -> float:
+        """A TDMA slot's quiet tail: sound's time over `guard_m`."""
+        return tdma_guard_s(self.guard_m(profile), self.water.sound_speed())
 
     def check(self) -> tuple[str, str] | None:
         """The first problem as (key, what is wrong), or None; for the scenario loader."""
@@ -208,11 +226,7 @@ class CommsSection:
                 f" this modem carries {profile.max_payload_bytes} B",
             )
         if self.mac == "tdma" and self.tdma_slot_s > 0:
-            need = (
-                profile.tx_delay_s
-                + longest_airtime_s(profile)
-                + tdma_guard_s(profile.max_range_m, self.water.sound_speed())
-            )
+            need = profile.tx_delay_s + longest_airtime_s(profile) + self.guard_s(profile)
             if self.tdma_slot_s < need - 1e-9:
                 return (
                     "comms.tdma_slot_s",
@@ -252,7 +266,7 @@ def make_modem(
         index=ids.index(auv_id),
         n_slots=len(ids),
         slot_s=comms.slot_s(profile),
-        guard_s=tdma_guard_s(profile.max_range_m, comms.water.sound_speed()),
+        guard_s=comms.guard_s(profile),
         backoff_s=comms.aloha_backoff_s,
         draws=draws,
     )

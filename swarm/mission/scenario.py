@@ -375,6 +375,7 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     if chart.resolution > 1.0:
         raise ConfigError(file, "world.map", f"expected <= 1 m per cell, got {chart.resolution:g}")
     _check_positions(config, chart, file)
+    config = _resolve_guard(config, chart)
     return LoadedScenario(str(path), config, chart, FaultSchedule(events))
 
 
@@ -396,6 +397,19 @@ def _resolve_goal(s: Scenario) -> Scenario:
     d = t.goal_distance_m
     goal = (t.x + d * math.cos(t.heading), t.y + d * math.sin(t.heading))
     return replace(s, target=replace(t, goal=goal))
+
+
+def _resolve_guard(s: Scenario, chart: GridMap) -> Scenario:
+    """`comms.guard_range_m` 0 becomes the lesser of the modem's range and the chart's
+    diagonal: TDMA's guard waits for the farthest two nodes of the mission, no longer."""
+    c = s.comms
+    if not c.acoustic or c.guard_range_m > 0:
+        return s
+    # the area: the chart, and a surface node moored off it
+    width = max(chart.width, c.surface_x or 0.0)
+    height = max(chart.height, c.surface_y or 0.0)
+    reach = min(c.profile().max_range_m, math.hypot(width, height))
+    return replace(s, comms=replace(c, guard_range_m=math.ceil(reach * 10) / 10))
 
 
 def _check_scenario(s: Scenario, file: str) -> None:

@@ -21,6 +21,11 @@ from world.kinematics import VehicleLimits
 from world.metrics import MetricsConfig
 from world.simulation import TargetSetup, WorldSetup
 
+# Over the acoustic protocol the leader holds a refining replan until a majority holds the
+# current plan, for at most this many cycles: a plan of a few dozen bytes crosses in two to
+# four leader frames (agents.comms.plan_codec), and a lost chunk costs one more.
+PLAN_HOLD_CYCLES = 6
+
 
 def limits_of(s: Scenario) -> VehicleLimits:
     """The vehicle limits of every AUV of the scenario."""
@@ -91,6 +96,7 @@ def agent_params(
     agent = s.agent
     hunt_period_s = agent.hunt_period_s
     neighbour_stale_s, target_stale_s = agent.neighbour_stale_s, agent.target_stale_s
+    plan_hold_s = 0.0
     if s.comms.frames:
         # Over the acoustic protocol every timing is a number of cycles (agents.comms.link).
         nodes = frame_nodes(s.comms, members, s.sensing.target_fix_period_s)
@@ -101,6 +107,7 @@ def agent_params(
         hunt_period_s = max(hunt_period_s, cycle)  # the plan cannot travel faster
         neighbour_stale_s = max(neighbour_stale_s, 2.5 * cycle)  # two frames lost
         target_stale_s = max(target_stale_s, 3.0 * cycle)
+        plan_hold_s = PLAN_HOLD_CYCLES * cycle
     return AgentParams(
         auv_id=auv_id,
         members=members,
@@ -127,4 +134,5 @@ def agent_params(
         contact_sigma_m=max(s.sensing.sonar.position_noise_m, 0.1),
         static_map=s.sensing.static_map,
         frame_protocol=s.comms.frames,
+        plan_hold_s=plan_hold_s,
     )
