@@ -68,14 +68,13 @@ def test_a_node_that_votes_twice_is_seen_on_the_acoustic_channel(
             self._become_follower(m.term, None, now)
         return [Envelope(m.sender, VoteResponse(self.term, self.node_id, m.term == self.term))]
 
-    monkeypatch.setattr(RaftNode, "_on_vote_request", vote_for_anyone)
     channel = unet_channel()
     cc = on_cycle(ConsensusConfig(prevote=False), channel.cycle_s)
-    r = run_chaos(
-        60,
-        seed=1,
-        consensus=cc,
-        chaos=acoustic_config(channel, max_loss=0.0, leader_crash_p=1.0),
-    )
+    cfg = acoustic_config(channel, max_loss=0.0, leader_crash_p=1.0)
+    control = run_chaos(60, seed=1, consensus=cc, chaos=cfg)
+    # (without PreVote one schedule misses the heal bound: liveness, not safety)
+    assert not any("two leaders" in v for v in control["violation_examples"])
+    monkeypatch.setattr(RaftNode, "_on_vote_request", vote_for_anyone)
+    r = run_chaos(60, seed=1, consensus=cc, chaos=cfg)
     assert r["violations"] > 0
     assert any("two leaders in term" in v for v in r["violation_examples"])
