@@ -57,7 +57,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         default=None,
         metavar="NAME",
         help="only these experiments: paper loss latency scale assignment ablation sensed-map"
-        " table6-goal table6-draw targets acoustic (default all but acoustic); paper: Tables"
+        " table6-goal table6-draw targets acoustic acoustic-scale (default all but the two"
+        " acoustic ones); paper: Tables"
         " 2, 4, 6 (4 kn and 2 kn) and 8 (the obstacle at 11 kn and at 1.1 kn); ablation:"
         " Tables 1, 3, 5, 5_2kn and 7"
         " with the paper preset, the project's defaults, the paper preset with each departure"
@@ -69,14 +70,18 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         " targets: Tables 1 and 3 with every target behaviour"
         " (target.behaviour.kind), proposed against tracking, with the leader's prediction"
         " error on the live track; acoustic: Tables 1, 3, 5_2kn and 7, the proposed method"
-        " with its messages unchanged, over every modem profile (comms.modem) and MAC"
-        " (comms.mac) beside the ideal links",
+        " beside the ideal links, over every modem profile (comms.modem) and MAC (comms.mac)"
+        " with the LAN's messages unchanged and with the acoustic frame protocol"
+        " (comms.protocol); acoustic-scale: Table 1 scaled to 10 and 50 AUVs on the ideal"
+        " links and on unet-1024/tdma/frames (50 AUVs: 3 seeds)",
     )
     x.add_argument(
         "--quick",
         action="store_true",
         default=None,
-        help="a smaller grid: 2 loss, 2 latency, 2 swarm sizes",
+        help="a smaller grid: 2 loss, 2 latency, 2 swarm sizes, 5 acoustic channels"
+        " (ideal; unet-1024 with messages and frames; nano-640 and fsk-80 with frames;"
+        " all TDMA), 2 seeds of 50 AUVs",
     )
     x.add_argument(
         "--until",

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from swarm.lab import acoustic_study, draw_study, goal_study, target_study
+from swarm.lab import acoustic_scale, acoustic_study, draw_study, goal_study, target_study
 from swarm.lab.ablation import ABLATION_METHOD, ABLATION_SCENARIOS, variants
 from swarm.lab.scaling import load_scaled, merge_overrides
 from swarm.lab.tables import DEFAULT_EXPERIMENTS, FULL_GRID, PAPER_TABLES, PERTURB, Grid
@@ -80,7 +80,8 @@ def plan_entries(
         param = tuple(kw.pop("param", {}).items())
         if preset != "project" and exp != "ablation":
             over = merge_overrides({"preset": preset}, over)
-        for i, s in enumerate(seeds):
+        most = kw.get("max_runs")
+        for i, s in enumerate(seeds if most is None else seeds[:most]):
             job = Job(
                 scenario,
                 method,
@@ -152,6 +153,18 @@ def plan_entries(
                     over = acoustic_study.overrides(modem, mac, proto)
                     p = {"modem": modem, "mac": mac, "protocol": proto}
                     add("acoustic", scenario, acoustic_study.METHOD, over, param=p)
+    if acoustic_scale.EXPERIMENT in experiments and want(acoustic_scale.SCENARIO):
+        for n, most in grid.acoustic_scale:
+            for channel in acoustic_scale.CHANNELS:
+                add(
+                    acoustic_scale.EXPERIMENT,
+                    acoustic_scale.SCENARIO,
+                    acoustic_scale.METHOD,
+                    acoustic_scale.overrides(channel),
+                    auvs=n,
+                    max_runs=most,
+                    param=acoustic_scale.param(n, channel),
+                )
     return out
 
 

@@ -122,7 +122,13 @@ def write_outputs(camp: Campaign) -> list[Path]:
     out = camp.out_dir
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "runs.jsonl"]
-    from swarm.lab import acoustic_study, draw_study, goal_study, target_study  # helpers
+    from swarm.lab import (  # helpers
+        acoustic_scale,
+        acoustic_study,
+        draw_study,
+        goal_study,
+        target_study,
+    )
 
     sections: list[str] = [_header(camp)]
     sections_of = (
@@ -136,6 +142,7 @@ def write_outputs(camp: Campaign) -> list[Path]:
         _ablation_section,
         _sensed_map_section,
         acoustic_study.section,
+        acoustic_scale.section,
     )
     for fn in sections_of:
         text, figs = fn(camp)

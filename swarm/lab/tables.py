@@ -81,10 +81,11 @@ EXPERIMENTS = (
     "table6-draw",
     "targets",
     "acoustic",
+    "acoustic-scale",
 )
-# What `swarm experiments` runs when --experiments is not given: the acoustic sweep
-# (13 channels x 4 scenarios per seed) only when asked for.
-DEFAULT_EXPERIMENTS = tuple(e for e in EXPERIMENTS if e != "acoustic")
+# What `swarm experiments` runs when --experiments is not given: the acoustic sweeps
+# (21 channels x 4 scenarios per seed; swarms of up to 50 AUVs) only when asked for.
+DEFAULT_EXPERIMENTS = tuple(e for e in EXPERIMENTS if not e.startswith("acoustic"))
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,8 @@ class Grid:
     # None = every modem profile under every MAC with today's messages (the baseline)
     # and with the frame protocol under TDMA and ALOHA, beside the ideal links.
     acoustic_channels: tuple[tuple[str, str, str], ...] | None = None
+    # acoustic-scale (swarm.lab.acoustic_scale): (AUVs, most seeds; None = --runs)
+    acoustic_scale: tuple[tuple[int, int | None], ...] = ((10, None), (50, 3))
 
 
 FULL_GRID = Grid()
@@ -117,4 +120,5 @@ QUICK_GRID = Grid(
         ("nano-640", "tdma", "frames"),
         ("fsk-80", "tdma", "frames"),
     ),
+    acoustic_scale=((10, None), (50, 2)),
 )
