@@ -150,6 +150,9 @@ class AuvAgent:
         self.track = TargetTrack(params.track_window_s)
         self._contact: tuple[float, float, float, float, float] | None = None
         self._hulls: dict[int, tuple[float, Contact]] = {}  # failed AUV id -> (t seen, contact)
+        # live AUV id -> (t seen, contact): the sonar's view of a neighbour, fresher than
+        # its last frame over an acoustic channel (sensing.sonar_sees_auvs)
+        self._sonar_auvs: dict[int, tuple[float, Contact]] = {}
         self._last_plan_t = -math.inf
         self._last_state_t = -math.inf
         self._last_hunt_t = -math.inf
@@ -293,6 +296,9 @@ class AuvAgent:
                 self._measure(obs.t, c.x, c.y, self.p.contact_sigma_m)
             elif c.kind == "hull":
                 self._hulls[c.id] = (obs.t, c)
+                self._sonar_auvs.pop(c.id, None)
+            elif c.kind == "auv":
+                self._sonar_auvs[c.id] = (obs.t, c)
         if obs.target_fix is not None:
             self._measure(*obs.target_fix, self.p.fix_sigma_m)
         if self.sensed_map is not None and obs.static_hits:
@@ -331,7 +337,8 @@ class AuvAgent:
                     ty,
                     self.target.vx,
                     self.target.vy,
-                    self.p.target_radius,
+                    # its estimate is extrapolated from a fix that may be a cycle old
+                    self.p.target_radius + self.planner.stale_margin(now - self.target.t),
                     guide_round=False,
                 )
             )
@@ -375,30 +382,38 @@ class AuvAgent:
     def _neighbour_tracks(self, x: float, y: float, now: float) -> list[NeighbourTrack]:
         """Fresh neighbours near enough to (x, y) for the planner, dead-reckoned to `now`.
 
-        The planner ignores AUVs beyond its `neighbour_range_m` of (x, y); a neighbour
-        whose last report is farther than that plus its dead-reckoned run (and a metre
-        to spare for rounding) cannot come inside it, so it is not built at all. The
-        planner sees the same AUVs as with every neighbour passed, in id order.
+        Each neighbour comes from its newest source: its last report, or the sonar's
+        contact of it when that is newer (over water a report is seconds old, the sonar
+        sees it now). The planner ignores AUVs beyond its `neighbour_range_m` of (x, y);
+        a neighbour whose last fix is farther than that plus its dead-reckoned run (and a
+        metre to spare for rounding) cannot come inside it, so it is not built at all.
+        The planner sees the same AUVs as with every neighbour passed, in id order.
         """
         reach = self.planner.neighbour_range_m + 1.0
         stale = self.p.neighbour_stale_s
-        near = []
+        fixes: dict[int, tuple[float, float, float, float, float]] = {}  # id -> t, x, y, phi, v
         for nid, (s, heard) in self.neighbours.items():
-            if now - heard > stale:
-                continue
-            bound = reach + abs(s.v) * max(0.0, now - s.t)
-            if abs(s.x - x) <= bound and abs(s.y - y) <= bound:
-                near.append((nid, s))
+            if now - heard <= stale:
+                fixes[nid] = (s.t, s.x, s.y, s.phi, s.v)
+        for nid, (seen, c) in list(self._sonar_auvs.items()):
+            if now - seen > stale:
+                del self._sonar_auvs[nid]
+            elif nid in self._members and seen > fixes.get(nid, (-math.inf,))[0]:
+                fixes[nid] = (seen, c.x, c.y, math.atan2(c.vy, c.vx), math.hypot(c.vx, c.vy))
         out = []
-        for nid, s in sorted(near, key=itemgetter(0)):
-            dt = max(0.0, now - s.t)
+        for nid in sorted(fixes):
+            t, fx, fy, phi, v = fixes[nid]
+            dt = max(0.0, now - t)
+            bound = reach + abs(v) * dt
+            if abs(fx - x) > bound or abs(fy - y) > bound:
+                continue
             out.append(
                 NeighbourTrack(
                     nid,
-                    s.x + s.v * math.cos(s.phi) * dt,
-                    s.y + s.v * math.sin(s.phi) * dt,
-                    s.phi,
-                    s.v,
+                    fx + v * math.cos(phi) * dt,
+                    fy + v * math.sin(phi) * dt,
+                    phi,
+                    v,
                     dt,
                 )
             )

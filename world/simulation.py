@@ -59,6 +59,7 @@ class WorldSetup:
     target_fix_noise_m: float = 2.0
     nav_noise_m: float = 0.0
     static_returns: bool = False  # report each AUV's sonar returns off the static map
+    sonar_sees_auvs: bool = False  # the sonar reports live AUVs too (kind "auv"), not only hulls
     static_scan_period_s: float = 0.0  # how often to scan them (0: every tick)
     seed: int = 0
 
@@ -198,8 +199,10 @@ class World:
         n = len(self.ids)
         ox = self.obstacles
         nobs = len(ox)
-        # Failed AUVs are hulls in the water: the sonar sees them like any other body.
-        hulls = np.flatnonzero(self.failed & np.isfinite(self.x)).tolist()
+        # Failed AUVs are hulls in the water: the sonar sees them like any other body,
+        # and the live ones too where it is told to (kind "auv").
+        bodies = np.isfinite(self.x) if s.sonar_sees_auvs else self.failed & np.isfinite(self.x)
+        hulls = np.flatnonzero(bodies).tolist()
         if nobs or hulls:
             px = np.concatenate([[self.tx], ox.x, self.x[hulls]])
             py = np.concatenate([[self.ty], ox.y, self.y[hulls]])
@@ -224,7 +227,8 @@ class World:
         hull_r = s.metrics.auv_radius_m
         for h in hulls:
             vx, vy = self.v[h] * math.cos(self.phi[h]), self.v[h] * math.sin(self.phi[h])
-            obstacle_rows.append(("hull", self.ids[h], float(vx), float(vy), hull_r))
+            kind = "hull" if self.failed[h] else "auv"
+            obstacle_rows.append((kind, self.ids[h], float(vx), float(vy), hull_r))
         # Plain-float lists once per tick, not numpy scalars per AUV (same values).
         vis, sx, sy = seen.visible.tolist(), seen.x.tolist(), seen.y.tolist()
         xs, ys = (self.x + nav[0]).tolist(), (self.y + nav[1]).tolist()

@@ -146,11 +146,15 @@ class Planner:
         return MovingSet(np.array(rows, dtype=float).T)
 
     def _keep_out(self, age_s: float) -> float:
-        """R_d around a neighbour reported `age_s` ago: its report's dead reckoning misses
-        more the older it is, so the keep-out grows with the age (and is R_d on a LAN)."""
+        """R_d around a neighbour reported `age_s` ago (see `stale_margin`)."""
+        return self.config.r_d_m + self.stale_margin(age_s)
+
+    def stale_margin(self, age_s: float) -> float:
+        """What a keep-out grows by round a body last fixed `age_s` ago: dead reckoning
+        misses more the older the fix, so the margin grows with the age (0 on a LAN)."""
         c = self.config
         grown = c.neighbour_drift_m_s * max(0.0, age_s - c.neighbour_drift_grace_s)
-        return c.r_d_m + min(c.neighbour_drift_cap_m, grown)
+        return min(c.neighbour_drift_cap_m, grown)
 
     def _desired_speed(
         self, dist: float, final_goal: bool, goal_speed: float | None = None

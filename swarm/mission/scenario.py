@@ -153,6 +153,16 @@ class SensingSection:
         "sight) adds its cell for good; not shared between AUVs. The hunting leader still "
         "places potential points on the chart",
     )
+    sonar_sees_auvs: str = param(
+        "auto",
+        choices=("auto", "on", "off"),
+        help="whether an AUV's sonar reports the other live AUVs in its view as contacts,"
+        " which its planner then avoids with their sonar position instead of their last"
+        " reported one (failed AUVs' hulls are always seen). 'auto': on with an acoustic"
+        " modem, where a neighbour's report is seconds to a minute old; off on the ideal"
+        " links, where the paper's Assumption 4 (each hunter knows the others' states)"
+        " holds as it is",
+    )
     static_scan_period_s: float = param(
         0.5,
         min=0.0,

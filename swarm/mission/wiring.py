@@ -82,9 +82,16 @@ def world_setup(loaded: LoadedScenario, seed: int) -> WorldSetup:
         target_fix_noise_m=s.sensing.target_fix_noise_m,
         nav_noise_m=s.sensing.nav_noise_m,
         static_returns=s.sensing.static_map == "sonar",
+        sonar_sees_auvs=sonar_sees_auvs(s),
         static_scan_period_s=s.sensing.static_scan_period_s,
         seed=seed,
     )
+
+
+def sonar_sees_auvs(s: Scenario) -> bool:
+    """`sensing.sonar_sees_auvs` resolved: 'auto' is on with an acoustic modem."""
+    mode = s.sensing.sonar_sees_auvs
+    return mode == "on" or (mode == "auto" and s.comms.acoustic)
 
 
 def agent_params(
