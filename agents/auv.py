@@ -74,6 +74,9 @@ class AgentParams:
     # current plan, for at most this long: over the acoustic channel a plan takes cycles to
     # cross, and a newer one begun before the last arrived would never arrive (0: no wait).
     plan_hold_s: float = 0.0
+    # Until the first plan of a leader arrives, head for the point of a plan of one's own
+    # (`AuvAgent._provisional_task`): over an acoustic channel that first plan is cycles away.
+    provisional_plan: bool = False
 
 
 @dataclass(frozen=True)
@@ -156,6 +159,8 @@ class AuvAgent:
         self._last_plan_t = -math.inf
         self._last_state_t = -math.inf
         self._last_hunt_t = -math.inf
+        self._provisional: TaskState | None = None
+        self._provisional_t = -math.inf
         self._seen_leader = False
         self.goal: tuple[float, float] | None = None
         self.mode = "idle"
@@ -258,7 +263,8 @@ class AuvAgent:
         if self.raft.leader_id is not None:
             self._seen_leader = True
 
-    def _lead(self, now: float) -> list[Outbound]:
+    def _hunt_states(self, now: float) -> dict[int, tuple[float, float, float, float, float]]:
+        """This AUV's and its fresh neighbours' states, dead-reckoned to `now`, to plan with."""
         states = {self.id: self._own_state_tuple()}
         for nid, (s, heard) in self.neighbours.items():
             if now - heard <= self.p.neighbour_stale_s:
@@ -270,6 +276,10 @@ class AuvAgent:
                     s.v,
                     0.0,
                 )
+        return states
+
+    def _lead(self, now: float) -> list[Outbound]:
+        states = self._hunt_states(now)
         live = tuple(sorted(states))
         task = self.hunt.plan(now, states, live, self.raft.task, self._plan_in_flight(now))
         if task is None:
@@ -278,6 +288,24 @@ class AuvAgent:
             task = canonical_plan(task)
         self.counters["tasks_proposed"] += 1
         return [Outbound("raft", e.msg, e.to) for e in self.raft.propose(task, now)]
+
+    def _provisional_task(self, now: float) -> TaskState | None:
+        """Before any leader's plan has reached it, the plan this AUV would make itself.
+
+        Over an acoustic channel the leader's first plan takes cycles to cross; an AUV
+        that tracked the target meanwhile would end up behind it, far from any point
+        of the intercept. Its own plan puts it on its way to the same base point (its
+        slot may differ; the leader's plan replaces it as soon as it arrives). Made
+        every `hunt_period_s`, never proposed.
+        """
+        if self.obs is None or now - self._provisional_t < self.p.hunt_period_s - 1e-9:
+            return self._provisional
+        self._provisional_t = now
+        states = self._hunt_states(now)
+        plan = self.hunt.plan(now, states, tuple(sorted(states)), None)
+        if plan is not None:
+            self._provisional = plan
+        return self._provisional
 
     def _plan_in_flight(self, now: float) -> bool:
         """Whether the current plan is still on its way: a majority has not acknowledged it,
@@ -460,7 +488,10 @@ class AuvAgent:
         """Where this AUV wants to be, by its method's strategy (None: hold still)."""
         est = self.target
         fresh = est if est and now - est.t <= self.p.target_stale_s else None
-        return self.strategy.goal(Situation(now, obs.x, obs.y, fresh, self.raft.task))
+        task = self.raft.task
+        if task is None and self.p.provisional_plan and self.strategy.plans_ring:
+            task = self._provisional_task(now)
+        return self.strategy.goal(Situation(now, obs.x, obs.y, fresh, task))
 
     # --- outputs -------------------------------------------------------------------
     def _own_state_tuple(self) -> tuple[float, float, float, float, float]:

@@ -25,6 +25,8 @@ from world.simulation import TargetSetup, WorldSetup
 # current plan, for at most this many cycles: a plan of a few dozen bytes crosses in two to
 # four leader frames (agents.comms.plan_codec), and a lost chunk costs one more.
 PLAN_HOLD_CYCLES = 6
+# ... and replans periodically no more often than every this many cycles.
+REPLAN_CYCLES = 4
 
 
 def limits_of(s: Scenario) -> VehicleLimits:
@@ -104,6 +106,7 @@ def agent_params(
     hunt_period_s = agent.hunt_period_s
     neighbour_stale_s, target_stale_s = agent.neighbour_stale_s, agent.target_stale_s
     plan_hold_s = 0.0
+    hunting = s.hunting
     if s.comms.frames:
         # Over the acoustic protocol every timing is a number of cycles (agents.comms.link).
         nodes = frame_nodes(s.comms, members, s.sensing.target_fix_period_s)
@@ -115,6 +118,10 @@ def agent_params(
         neighbour_stale_s = max(neighbour_stale_s, 2.5 * cycle)  # two frames lost
         target_stale_s = max(target_stale_s, 3.0 * cycle)
         plan_hold_s = PLAN_HOLD_CYCLES * cycle
+        # a periodic replan no sooner than a plan crosses and the AUVs act on it
+        hunting = dataclasses.replace(
+            hunting, period_s=max(hunting.period_s, REPLAN_CYCLES * cycle)
+        )
     return AgentParams(
         auv_id=auv_id,
         members=members,
@@ -125,7 +132,7 @@ def agent_params(
         # The hull radius is a vehicle property; the planner plans with the same one.
         planner=dataclasses.replace(s.planner, body_radius_m=s.vehicle.body_radius_m),
         consensus=consensus,
-        hunting=s.hunting,
+        hunting=hunting,
         plan_period_s=s.agent.plan_period_s,
         state_period_s=s.agent.state_period_s,
         hunt_period_s=hunt_period_s,
@@ -142,4 +149,5 @@ def agent_params(
         static_map=s.sensing.static_map,
         frame_protocol=s.comms.frames,
         plan_hold_s=plan_hold_s,
+        provisional_plan=s.comms.frames,
     )
