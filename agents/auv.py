@@ -300,11 +300,10 @@ class AuvAgent:
         """
         if self.obs is None or now - self._provisional_t < self.p.hunt_period_s - 1e-9:
             return self._provisional
-        self._provisional_t = now
         states = self._hunt_states(now)
         plan = self.hunt.plan(now, states, tuple(sorted(states)), None)
-        if plan is not None:
-            self._provisional = plan
+        if plan is not None:  # else: too short a track yet, ask again next time
+            self._provisional, self._provisional_t = plan, now
         return self._provisional
 
     def _plan_in_flight(self, now: float) -> bool:
