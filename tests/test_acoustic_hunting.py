@@ -10,6 +10,7 @@ TDMA guard that covers the mission area rather than the modem's range.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 
@@ -69,10 +70,8 @@ def test_the_target_keep_out_grows_with_its_estimates_age() -> None:
     def target_radius(now: float) -> float:
         seen: list = []
         agent.planner.plan = lambda *a, **k: seen.append(a[7]) or _Stop()  # obstacles
-        try:
+        with contextlib.suppress(_Stop.Raised):
             agent._plan(_obs(now), now)
-        except _Stop.Raised:
-            pass
         (tgt,) = [o for o in seen[0] if not o.guide_round]
         return tgt.radius
 
