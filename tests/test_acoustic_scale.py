@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from swarm.cli import main
 from swarm.lab import acoustic_scale
 from swarm.lab.jobs import plan_entries
@@ -55,3 +57,25 @@ def test_a_tiny_campaign_reports_each_size_and_channel(tmp_path: Path, monkeypat
     rows = [x for x in report.splitlines() if x.startswith(("| 4 |", "| 6 |"))]
     assert len(rows) == 4
     assert all(r.split(" | ")[8] == "0" for r in rows)  # no term with two leaders
+
+
+def test_failover_is_timed_from_the_leaders_failure_and_counted_in_cycles() -> None:
+    from swarm.lab.acoustic_failover import failover_rows, failover_s, leader_failure_s
+
+    assert leader_failure_s("table5_2kn") == 20.0 and leader_failure_s("table1") is None
+    run = {"leaders": [{"t": 6.5, "leader": 4, "term": 1}, {"t": 41.9, "leader": 2, "term": 3}]}
+    assert failover_s(run, 20.0) == pytest.approx(21.9)
+    assert failover_s({"leaders": run["leaders"][:1]}, 20.0) is None
+    frames = ("unet-1024", "tdma", "frames")
+    rows = [
+        dict(run, comms={"cycle_s": 7.3, "election_cycles_max": 3.0}),
+        {"leaders": [{"t": 60.0, "leader": 3, "term": 4}], "comms": {"cycle_s": 7.3}},
+        {"leaders": [], "comms": {"cycle_s": 7.3}},
+    ]
+    by = {("table5_2kn", *frames): rows, ("table1", *frames): rows}
+    (row,) = failover_rows(by, [frames], ("table1", "table5_2kn"))
+    assert row[:4] == ["table5_2kn", *frames]
+    assert row[4] == "2 (1 none)"
+    assert row[5] == "30.9 / 40.0"  # median and max of 21.9 s and 40 s
+    assert row[6] == f"{(21.9 / 7.3 + 40 / 7.3) / 2:.2f} / {40 / 7.3:.2f}"
+    assert row[7] == "1/2 within 5"  # 3.0 cycles yes, 5.48 no

@@ -161,10 +161,30 @@ def section(camp: Campaign) -> tuple[str, list[Path]]:
         " on (sampled every 0.7 s).",
         table(header, cells),
         *_goals(by, present),
+        *_failovers(by, present),
     ]
     figs = _figures(camp, by)
     parts += [f"![{alt}]({p.name})" for alt, p in figs]
     return "\n\n".join(parts), [p for _, p in figs]
+
+
+def _failovers(
+    by: dict[tuple[str, str, str, str], list[dict[str, Any]]],
+    present: list[tuple[str, str, str]],
+) -> list[str]:
+    from swarm.lab.acoustic_failover import HEADER, failover_rows
+    from swarm.lab.report import table
+
+    cells = failover_rows(by, present, SCENARIOS)
+    if not cells:
+        return []
+    return [
+        "### Leader failover in the hunts",
+        "Where the scenario fails the leader (Table 5's, at 20 s), the time from the failure"
+        " to the next leader's election, per channel; over the frame protocol also in TDMA"
+        " cycles, against the election timeout plus two cycles.",
+        table(HEADER, cells),
+    ]
 
 
 # The success goal of each modem's frame protocol against the ideal links' rate.

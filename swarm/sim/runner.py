@@ -361,6 +361,7 @@ class InProcessRun:
                 {
                     "cycle_nodes": len(self.frame_nodes),
                     "cycle_s": round(frame_cycle_s(c, len(self.frame_nodes)), 4),
+                    "election_cycles_max": c.election_cycles_max,
                     "surface_frames": self.surface.frames_sent if self.surface else 0,
                 }
                 if c.frames
