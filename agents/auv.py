@@ -18,7 +18,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from agents.comms.link import TargetFix
+from agents.comms.link import SharedObstacle, TargetFix
 from agents.comms.plan_codec import canonical as canonical_plan
 from agents.consensus import ConsensusConfig, HardState, Heartbeat, RaftNode
 from agents.hunting.formation import HuntingConfig
@@ -77,6 +77,10 @@ class AgentParams:
     # Until the first plan of a leader arrives, head for the point of a plan of one's own
     # (`AuvAgent._provisional_task`): over an acoustic channel that first plan is cycles away.
     provisional_plan: bool = False
+    # Frame protocol: the moving obstacles an AUV's sonar sees (this fast or faster) go in
+    # its frame, and one heard in another's frame is avoided for `reported_obstacle_s`.
+    share_obstacle_speed: float = 0.5
+    reported_obstacle_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -156,6 +160,8 @@ class AuvAgent:
         # live AUV id -> (t seen, contact): the sonar's view of a neighbour, fresher than
         # its last frame over an acoustic channel (sensing.sonar_sees_auvs)
         self._sonar_auvs: dict[int, tuple[float, Contact]] = {}
+        # sender -> the moving obstacles its last frame reported (frame protocol)
+        self._heard_obstacles: dict[int, list[SharedObstacle]] = {}
         self._last_plan_t = -math.inf
         self._last_state_t = -math.inf
         self._last_hunt_t = -math.inf
@@ -184,9 +190,14 @@ class AuvAgent:
         if isinstance(msg, TargetFix):  # the surface node's fix, heard over the water
             self._measure(msg.t, msg.x, msg.y, self.p.fix_sigma_m)
             return []
+        if isinstance(msg, SharedObstacle):  # a mover another AUV's sonar sees
+            if sender in self._members:
+                self._heard_obstacles.setdefault(sender, []).append(msg)
+            return []
         if isinstance(msg, AuvState):
             if sender in self._members:
                 self.neighbours[sender] = (msg, now)
+                self._heard_obstacles[sender] = []  # its frame's obstacles follow its state
                 if msg.target is not None:  # a neighbour's own sonar contact of the target
                     t, x, y, _, _ = msg.target
                     self._measure(t, x, y, self.p.contact_sigma_m)
@@ -355,6 +366,7 @@ class AuvAgent:
         obstacles += self._remembered_hulls(obs.t)
         if self.p.frame_protocol:
             obstacles += self._silent_neighbours(now)
+            obstacles += self._reported_obstacles(now, obstacles)
         if self.target is not None and now - self.target.t <= self.p.target_stale_s:
             tx, ty = self.target.at(now)
             # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.
@@ -444,6 +456,37 @@ class AuvAgent:
                     dt,
                 )
             )
+        return out
+
+    def shared_obstacles(self, now: float) -> list[SharedObstacle]:
+        """The moving obstacles this AUV's sonar sees now, fastest first: what its frame
+        tells the others, whose sonars may not see them coming (frame protocol)."""
+        o = self.obs
+        if o is None or now - o.t > self.p.plan_period_s + 1e-9:
+            return []
+        floor = self.p.share_obstacle_speed
+        moving = [c for c in o.contacts if c.kind == "obstacle" and math.hypot(c.vx, c.vy) >= floor]
+        moving.sort(key=lambda c: -math.hypot(c.vx, c.vy))
+        return [SharedObstacle(o.t, c.x, c.y, c.vx, c.vy, c.radius) for c in moving]
+
+    def _reported_obstacles(self, now: float, seen: list[ObstacleTrack]) -> list[ObstacleTrack]:
+        """Moving obstacles the others' frames reported, dead-reckoned to `now`, that this
+        AUV's own sonar does not see (its own contact is fresher); the keep-out grows with
+        the report's age like a neighbour's."""
+        out: list[ObstacleTrack] = []
+        horizon = self.p.reported_obstacle_s
+        for sender, reports in self._heard_obstacles.items():
+            if sender == self.id:
+                continue
+            for r in reports:
+                age = now - r.t
+                if not 0.0 <= age <= horizon:
+                    continue
+                x, y = r.x + r.vx * age, r.y + r.vy * age
+                radius = r.radius + self.planner.stale_margin(age)
+                near = any(math.hypot(o.x - x, o.y - y) <= o.radius + radius for o in seen + out)
+                if not near:
+                    out.append(ObstacleTrack(x, y, r.vx, r.vy, radius))
         return out
 
     def _remembered_hulls(self, t: float) -> list[ObstacleTrack]:

@@ -210,3 +210,56 @@ def test_the_tdma_guard_covers_the_mission_area_not_the_modems_range() -> None:
         CONFIGS / "table1.toml", {"comms": {**FRAMES["comms"], "guard_range_m": 1500.0}}
     )
     assert fixed.config.comms.guard_range_m == 1500.0
+
+
+# --- the movers the sonar sees, shared in the frames --------------------------------------
+def test_a_frame_carries_the_movers_its_sender_sees_when_there_is_room() -> None:
+    from agents.comms.link import FrameLink, SharedObstacle
+    from agents.consensus import ConsensusConfig, RaftNode
+
+    key, members = b"k" * 32, (1, 2, 3)
+    node = RaftNode(1, members, ConsensusConfig(), seed=1)
+    fast = SharedObstacle(9.8, 150.0, 160.0, 5.6, 0.0, 3.0)
+    old = SharedObstacle(-20.0, 150.0, 160.0, 5.6, 0.0, 3.0)  # too old for a frame
+    me = AuvState(10.0, 100.0, 100.0, 0.0, 1.0)
+    roomy = FrameLink(1, members, key, 56, 30.0)
+    _, msgs = FrameLink(2, members, key, 56, 30.0).receive(
+        roomy.compose(10.0, me, node, [fast, old]), 10.5
+    )
+    (got,) = [m for m in msgs if isinstance(m, SharedObstacle)]
+    assert (got.x, got.y, got.vx, got.radius) == pytest.approx((150.0, 160.0, 5.6, 3.0))
+    assert got.t == pytest.approx(9.8, abs=0.06)
+    tight = FrameLink(1, members, key, 19 + 8, 30.0)  # room for 8 B, an obstacle takes 9
+    _, msgs = FrameLink(2, members, key, 56, 30.0).receive(
+        tight.compose(10.0, me, node, [fast]), 10.5
+    )
+    assert not [m for m in msgs if isinstance(m, SharedObstacle)]
+    assert tight.stats["obstacles_deferred"] == 1
+
+
+def test_an_auv_avoids_a_mover_others_report_until_its_own_sonar_sees_it_or_it_is_old() -> None:
+    from agents.comms.link import SharedObstacle
+
+    agent = _agent(FRAMES)
+    other = sorted(agent._members - {agent.id})[0]
+    agent.on_message(other, AuvState(20.0, 300.0, 300.0, 0.0, 1.0), 20.0)
+    agent.on_message(other, SharedObstacle(20.0, 150.0, 100.0, -5.0, 0.0, 3.0), 20.0)
+    agent.neighbours.clear()
+    (ob,) = agent._reported_obstacles(22.0, [])
+    assert (ob.x, ob.y, ob.vx) == pytest.approx((140.0, 100.0, -5.0))
+    assert ob.radius == pytest.approx(3.0 + agent.planner.stale_margin(2.0))
+    # the AUV's own contact of it, near where the report puts it, wins
+    from agents.planner.types import ObstacleTrack
+
+    assert agent._reported_obstacles(22.0, [ObstacleTrack(141.0, 100.0, -5.0, 0.0, 3.0)]) == []
+    assert agent._reported_obstacles(20.0 + agent.p.reported_obstacle_s + 0.1, []) == []
+    # the sender's next frame replaces what its last one reported
+    agent.on_message(other, AuvState(27.0, 300.0, 300.0, 0.0, 1.0), 27.0)
+    assert agent._reported_obstacles(27.5, []) == []
+    # and what its own sonar sees of movers goes in its own frame, fastest first
+    slow = Contact("obstacle", 1, 120.0, 100.0, 0.1, 0.0, 2.0)
+    quick = Contact("obstacle", 2, 130.0, 100.0, 0.0, -4.0, 2.0)
+    mid = Contact("obstacle", 3, 140.0, 100.0, 1.0, 0.0, 2.0)
+    agent.obs = _obs(30.0, 100.0, 100.0, slow, quick, mid)
+    assert [(o.x, o.vy) for o in agent.shared_obstacles(30.0)] == [(130.0, -4.0), (140.0, 0.0)]
+    assert _agent().p.reported_obstacle_s == 0.0  # on the LAN nothing is reported

@@ -26,6 +26,7 @@ from agents.comms.wire import (
     AcousticFrame,
     FrameError,
     HeartbeatItem,
+    ObstacleItem,
     PlanChunkItem,
     PreVoteRequestItem,
     PreVoteResponseItem,
@@ -97,6 +98,15 @@ def frames(draw: st.DrawFn) -> AcousticFrame:
         st.builds(PreVoteResponseItem, ids, st.booleans(), u16),
         st.builds(VoteRequestItem, u16, u16),
         st.builds(VoteResponseItem, ids, st.booleans()),
+        st.builds(
+            ObstacleItem,
+            st.floats(stamp - 40.0, stamp + 5.0),
+            coords,
+            coords,
+            st.floats(-8.0, 8.0),
+            st.floats(-8.0, 8.0),
+            st.floats(0.0, 30.0),
+        ),
     )
     items: list = draw(st.lists(simple, max_size=6))
     if draw(st.booleans()):
@@ -161,6 +171,14 @@ def test_each_field_is_within_its_resolution(f: AcousticFrame) -> None:
             assert (got.to, got.ok, got.task_version) == (true.to, true.ok, true.task_version)
             echo = min(true.sent_at, q.stamp)
             assert 0.0 <= echo - got.sent_at < 0.01  # floored too: the lease only shortens
+        elif isinstance(true, ObstacleItem):
+            assert abs(got.x - true.x) <= 0.05 + EPS and abs(got.y - true.y) <= 0.05 + EPS
+            for g, t in ((got.vx, true.vx), (got.vy, true.vy)):
+                assert abs(g - min(max(t, -6.35), 6.35)) <= 0.025 + EPS
+            # rounded up, so the keep-out never shrinks (clamped at 25.5 m)
+            assert min(true.radius, 25.5) - EPS <= got.radius < min(true.radius, 25.5) + 0.1
+            age = min(max(q.stamp - true.t, 0.0), 25.5)
+            assert abs((q.stamp - got.t) - age) <= 0.05 + EPS
         else:
             assert got == true
 
@@ -175,6 +193,7 @@ def test_item_and_frame_sizes_are_the_stated_ones() -> None:
         VoteRequestItem(1, 2): 5,
         VoteResponseItem(1, False): 2,
         PlanChunkItem(0, b"12345678"): 9,
+        ObstacleItem(4.0, 100.0, 120.0, 5.6, -1.0, 3.0): 9,
     }
     for item, size in sizes.items():
         assert item_bytes(item) == size, item

@@ -25,6 +25,7 @@ target; they come out as `TargetFix`.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from agents.comms import wire
@@ -43,7 +44,20 @@ from agents.consensus import (
 from agents.messages import AuvState
 
 SURFACE_ID = 254  # the surface node's id on the water (AUV ids are 1..253)
+OBSTACLE_ITEM_BYTES = 9  # an ObstacleItem with its type byte (agents.comms.wire)
 MAX_TARGET_AGE_S = 25.0  # a contact older than this is not worth a frame (the wire holds 25.5 s)
+
+
+@dataclass(frozen=True, slots=True)
+class SharedObstacle:
+    """A moving obstacle another AUV's sonar saw at `t`, heard in its frame."""
+
+    t: float
+    x: float
+    y: float
+    vx: float
+    vy: float
+    radius: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,8 +113,15 @@ class FrameLink:
         addressee = to if isinstance(msg, _ANSWER_KINDS) else None  # requests: one for all
         self._held[(type(msg), addressee)] = msg
 
-    def compose(self, now: float, state: AuvState, raft: RaftNode) -> bytes:
-        """This AUV's frame for the slot at hand: state, consensus, plan, target."""
+    def compose(
+        self,
+        now: float,
+        state: AuvState,
+        raft: RaftNode,
+        obstacles: Sequence[SharedObstacle] = (),
+    ) -> bytes:
+        """This AUV's frame for the slot at hand: state, consensus, plan, target, and as
+        many of `obstacles` (the moving ones its sonar sees, most urgent first) as fit."""
         term = raft.term
         items: list[wire.Item] = []
         if raft.role == LEADER:
@@ -131,6 +152,14 @@ class FrameLink:
         elif target is not None:
             target = None
             self.stats["target_deferred"] += 1
+        for ob in obstacles:  # what is left: the sender's view of fast movers
+            if not now - MAX_TARGET_AGE_S <= ob.t <= now:
+                continue
+            if budget < OBSTACLE_ITEM_BYTES:
+                self.stats["obstacles_deferred"] += 1
+                continue
+            chosen.append(wire.ObstacleItem(ob.t, ob.x, ob.y, ob.vx, ob.vy, ob.radius))
+            budget -= OBSTACLE_ITEM_BYTES
         frame = wire.AcousticFrame(
             sender=self.id,
             stamp=now,
@@ -181,7 +210,7 @@ class FrameLink:
     # --- incoming -----------------------------------------------------------------
     def receive(
         self, data: bytes, now: float
-    ) -> tuple[int, list[AuvState | TargetFix | Message]] | None:
+    ) -> tuple[int, list[AuvState | TargetFix | SharedObstacle | Message]] | None:
         """The sender and what its frame says to this AUV, or None (counted) if it is not
         a frame of a member or the surface node, or a replay."""
         try:
@@ -203,7 +232,12 @@ class FrameLink:
                 return sender, []
             tf = frame.target
             return sender, [TargetFix(tf.t, tf.x, tf.y)]
-        return sender, [self._state_of(frame), *self._messages_of(frame)]
+        shared = [
+            SharedObstacle(i.t, i.x, i.y, i.vx, i.vy, i.radius)
+            for i in frame.items
+            if isinstance(i, wire.ObstacleItem)
+        ]
+        return sender, [self._state_of(frame), *shared, *self._messages_of(frame)]
 
     @staticmethod
     def _state_of(frame: wire.AcousticFrame) -> AuvState:
@@ -237,6 +271,8 @@ class FrameLink:
                 out.append(PreVoteRequest(term + 1, sender, item.task_term, item.task_version))
             elif isinstance(item, wire.VoteRequestItem):
                 out.append(VoteRequest(term, sender, item.task_term, item.task_version))
+            elif isinstance(item, wire.ObstacleItem):
+                continue  # read by receive()
             elif item.to != me:  # an answer for another AUV
                 continue
             elif isinstance(item, wire.AckItem):

@@ -31,7 +31,9 @@ Fields, resolution and range:
     ids          u8, 0..254 (sender, to, leader); leader -1 (none) is 255
 
 Items and their sizes: heartbeat 9, ack 6, pre-vote request 5, pre-vote response
-4, vote request 5, vote response 2, plan chunk 1 + len(data). A chunk's length
+4, vote request 5, vote response 2, plan chunk 1 + len(data), obstacle 9 (a moving
+obstacle the sender's sonar sees: x, y u16, vx, vy i8 as the target's, radius u8 at
+0.1 m, 0..25.5 m, rounded up, age u8 as the target's). A chunk's length
 is not on the wire: it follows from the plan_len of the frame's heartbeat item
 (`plan_codec.chunk_bounds`), so a chunk must come after the frame's one
 heartbeat item. Values that cannot be clamped meaningfully (a position off the
@@ -82,7 +84,10 @@ AGE_SCALE = 10  # 0.1 s
 _STATE = struct.Struct(">HHHBHB")
 _TARGET = struct.Struct(">HHbbB")
 
-T_HEARTBEAT, T_ACK, T_PREVOTE, T_PREVOTE_RESP, T_VOTE, T_VOTE_RESP, T_CHUNK = range(1, 8)
+T_HEARTBEAT, T_ACK, T_PREVOTE, T_PREVOTE_RESP, T_VOTE, T_VOTE_RESP, T_CHUNK, T_OBSTACLE = range(
+    1, 9
+)
+RADIUS_SCALE = 10  # 0.1 m
 # the fields after the type byte, by type (a chunk's are its data)
 _ITEM_FIELDS = {
     T_HEARTBEAT: struct.Struct(">HHHH"),  # task_version, plan_len, plan_changed, plan_digest
@@ -91,6 +96,7 @@ _ITEM_FIELDS = {
     T_PREVOTE_RESP: struct.Struct(">BH"),  # to, prevote_term
     T_VOTE: struct.Struct(">HH"),  # task_term, task_version
     T_VOTE_RESP: struct.Struct(">B"),  # to
+    T_OBSTACLE: struct.Struct(">HHbbBB"),  # x, y, vx, vy, radius, age
 }
 
 
@@ -179,6 +185,18 @@ class PlanChunkItem:
     data: bytes
 
 
+@dataclass(frozen=True, slots=True)
+class ObstacleItem:
+    """A moving obstacle the sender's sonar sees; `t` is absolute, sent as its age."""
+
+    t: float
+    x: float
+    y: float
+    vx: float
+    vy: float
+    radius: float
+
+
 Item = (
     HeartbeatItem
     | AckItem
@@ -187,6 +205,7 @@ Item = (
     | VoteRequestItem
     | VoteResponseItem
     | PlanChunkItem
+    | ObstacleItem
 )
 
 
@@ -243,6 +262,8 @@ def _type_of(item: Item) -> int:
             return T_VOTE_RESP
         case PlanChunkItem():
             return T_CHUNK
+        case ObstacleItem():
+            return T_OBSTACLE
     raise ValueError(f"items: not a frame item: {item!r}")
 
 
@@ -286,6 +307,12 @@ def _speed(field: str, value: float) -> int:
 def _vel(field: str, value: float) -> int:
     k = round(_finite(field, value) * VEL_SCALE)
     return min(max(k, -VEL_MAX_STEPS), VEL_MAX_STEPS)
+
+
+def _age(field: str, t: float, stamp_ticks: int) -> int:
+    """`t` as its age below the stamp, in 0.1 s, clamped to 0..25.5 s."""
+    age = (stamp_ticks / TIME_SCALE - _finite(field, t)) * AGE_SCALE
+    return min(max(round(age), 0), 0xFF)
 
 
 def _flag(field: str, value: bool) -> int:
@@ -335,6 +362,18 @@ def _encode_item(item: Item, stamp_ticks: int, plan_len: int | None) -> bytes:
         case VoteResponseItem(to, granted):
             low = _flag("granted", granted)
             fields = (_id("to", to),)
+        case ObstacleItem(t, x, y, vx, vy, radius):
+            radius = _finite("obstacle.radius", radius)
+            if radius < 0.0:
+                raise ValueError(f"obstacle.radius: cannot be negative, got {radius!r}")
+            fields = (
+                _pos("obstacle.x", x),
+                _pos("obstacle.y", y),
+                _vel("obstacle.vx", vx),
+                _vel("obstacle.vy", vy),
+                min(math.ceil(radius * RADIUS_SCALE - 1e-9), 0xFF),
+                _age("obstacle.t", t, stamp_ticks),
+            )
         case PlanChunkItem(index, data):
             if plan_len is None:
                 raise ValueError("items: a plan chunk must follow the frame's heartbeat item")
@@ -368,13 +407,12 @@ def _body(frame: AcousticFrame) -> bytes:
         leader,
     )
     if tgt is not None:
-        age = (stamp / TIME_SCALE - _finite("target.t", tgt.t)) * AGE_SCALE
         out += _TARGET.pack(
             _pos("target.x", tgt.x),
             _pos("target.y", tgt.y),
             _vel("target.vx", tgt.vx),
             _vel("target.vy", tgt.vy),
-            min(max(round(age), 0), 0xFF),
+            _age("target.t", tgt.t, stamp),
         )
     plan_len: int | None = None
     for item in frame.items:
@@ -493,6 +531,16 @@ def _item(kind: int, low: int, fields: tuple[int, ...], stamp_ticks: int) -> Ite
         return PreVoteResponseItem(fields[0], bool(low), fields[1])
     if kind == T_VOTE:
         return VoteRequestItem(*fields)
+    if kind == T_OBSTACLE:
+        x, y, vx, vy, radius, age = fields
+        return ObstacleItem(
+            stamp_ticks / TIME_SCALE - age / AGE_SCALE,
+            x / POS_SCALE,
+            y / POS_SCALE,
+            vx / VEL_SCALE,
+            vy / VEL_SCALE,
+            radius / RADIUS_SCALE,
+        )
     return VoteResponseItem(fields[0], bool(low))
 
 

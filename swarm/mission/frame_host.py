@@ -100,7 +100,9 @@ class FramedAuvHost(AuvHost):
 
     def _send_frame(self, now: float) -> None:
         try:
-            data = self.link.compose(now, self.agent.state_msg(now), self.agent.raft)
+            data = self.link.compose(
+                now, self.agent.state_msg(now), self.agent.raft, self.agent.shared_obstacles(now)
+            )
         except (ValueError, OverflowError):
             self._error("encode_error", "cannot compose this AUV's frame")
             return

@@ -105,7 +105,7 @@ def agent_params(
     agent = s.agent
     hunt_period_s = agent.hunt_period_s
     neighbour_stale_s, target_stale_s = agent.neighbour_stale_s, agent.target_stale_s
-    plan_hold_s = 0.0
+    plan_hold_s = reported_obstacle_s = 0.0
     hunting = s.hunting
     if s.comms.frames:
         # Over the acoustic protocol every timing is a number of cycles (agents.comms.link).
@@ -118,6 +118,7 @@ def agent_params(
         neighbour_stale_s = max(neighbour_stale_s, 2.5 * cycle)  # two frames lost
         target_stale_s = max(target_stale_s, 3.0 * cycle)
         plan_hold_s = PLAN_HOLD_CYCLES * cycle
+        reported_obstacle_s = 1.5 * cycle  # until the sender's next frame, and one lost
         # a periodic replan no sooner than a plan crosses and the AUVs act on it
         hunting = dataclasses.replace(
             hunting, period_s=max(hunting.period_s, REPLAN_CYCLES * cycle)
@@ -150,4 +151,5 @@ def agent_params(
         frame_protocol=s.comms.frames,
         plan_hold_s=plan_hold_s,
         provisional_plan=s.comms.frames,
+        reported_obstacle_s=reported_obstacle_s,
     )
