@@ -78,7 +78,9 @@ class FramedAuvHost(AuvHost):
         self.link = link
         self.schedule = schedule
         self.lead_s = lead_s
-        self._next_slot = schedule.next_at(0.0)
+        # The first slot from the clock's time: 0 in-process, the mission's time for a live
+        # node that joins (or rejoins) under way.
+        self._next_slot = schedule.next_at(clock())
         self.frame_key = keys.frame(agent.id)
         super().__init__(agent, bus, codec, keys, clock, persist)
 
