@@ -1,6 +1,7 @@
 """The live acoustic plumbing without Zenoh: node modems (`swarm.live.modem_link`) handing
 frames to the world's ocean (`swarm.live.ocean`), which judges and delivers them, on one
-virtual clock; and the checks the world makes of a frame's key."""
+virtual clock; the same with the frame protocol's one key, and a foreign modem's frames;
+and the checks the world makes of a frame's key."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import pytest
 
 from agents.comms import Frame
 from swarm.live.modem_link import ModemLink
-from swarm.live.ocean import Ocean, TickClock
+from swarm.live.ocean import FOREIGN_ID, Ocean, TickClock
 from swarm.live.world_node import _peer_key_of
 from swarm.mission.comms import CommsSection, make_modem
 from swarm.net.bus import Keys
@@ -61,8 +62,15 @@ class VirtualTime:
 class Swarm:
     """Three AUV nodes' modem links and one ocean, joined as the live nodes join them."""
 
-    def __init__(self, mac: str, positions: dict[int, tuple[float, float]], hold_s: float = 0.0):
+    def __init__(
+        self,
+        mac: str,
+        positions: dict[int, tuple[float, float]],
+        hold_s: float = 0.0,
+        frames: bool = False,
+    ):
         self.time = VirtualTime()
+        self.frames = frames
         self.comms = CommsSection(modem="unet-1024", mac=mac, water=Water(fading="none"))
         profile = self.comms.profile()
         rng = np.random.default_rng(1)
@@ -91,6 +99,7 @@ class Swarm:
             self.time.schedule,
             lambda frame, planned: self.ocean.transmit(a, frame, planned),
             lambda src, key, payload: self.got.append((self.time.t, a, src, key, payload)),
+            frames=self.frames,
         )
 
     def _to_node(self, dst: int, f: Frame) -> None:
@@ -131,6 +140,47 @@ def test_what_goes_by_water_and_to_whom() -> None:
     assert link.dsts(KEYS.state(2)) == (1, 3) and link.dsts(KEYS.raft(3, 2)) == (3,)
     link.offer(KEYS.raft(9, 2), b"x")  # no such AUV: nothing is queued
     assert link.counters()["no_destination"] == 1 and len(link.modem) == 0
+
+
+def test_with_frames_only_the_frame_key_goes_by_water_to_every_other_auv() -> None:
+    link = Swarm("tdma", NEAR, frames=True).links[2]
+    assert link.carries(KEYS.frame(2)) and not link.carries(KEYS.frame(3))
+    assert not link.carries(KEYS.state(2)) and not link.carries(KEYS.raft("all", 2))
+    assert not link.carries(KEYS.raft(3, 2))  # votes and acks ride in the frame
+    assert not link.world_copy(KEYS.state(2)) and not link.world_copy(KEYS.frame(2))
+    assert link.dsts(KEYS.frame(2)) == (1, 3)
+
+
+def test_a_frame_that_missed_its_slot_is_superseded_by_the_next() -> None:
+    sw = Swarm("tdma", NEAR, frames=True)
+    slot = sw.comms.slot_s(sw.comms.profile())
+    cycle = 3 * slot
+    link = sw.links[2]  # its slot is the second of each cycle
+    sw.time.run(slot + 0.7)  # too late in its slot for a frame to fit: deferred a cycle
+    link.offer(KEYS.frame(2), b"old" * 10)
+    assert link.counters()["deferred_frames"] == 1
+    sw.time.run(cycle + slot - 0.1)  # the next frame, just before the next slot
+    link.offer(KEYS.frame(2), b"new" * 10)
+    sw.time.run(2 * cycle)
+    assert sorted((dst, p) for _, dst, _, _, p in sw.got) == [(1, b"new" * 10), (3, b"new" * 10)]
+    c = link.counters()
+    assert c["frames_superseded"] == 1 and c["frames_sent"] == 1
+
+
+def test_a_foreign_modems_frame_reaches_every_auv_and_it_sends_one_at_a_time() -> None:
+    sw = Swarm("tdma", NEAR, frames=True)
+    sw.time.run(5.0)
+    frame = Frame(FOREIGN_ID, 1, 0, 1, KEYS.frame(2), tuple(IDS), b"forged")
+    assert sw.ocean.inject(FOREIGN_ID, (100.0, 100.0), frame)
+    again = Frame(FOREIGN_ID, 2, 0, 1, KEYS.frame(2), tuple(IDS), b"flood")
+    assert not sw.ocean.inject(FOREIGN_ID, (100.0, 100.0), again)  # still on the water
+    sw.time.run(30.0)
+    assert sorted((dst, src, key, p) for _, dst, src, key, p in sw.got) == [
+        (a, FOREIGN_ID, KEYS.frame(2), b"forged") for a in IDS
+    ]
+    assert sw.ocean.stats["foreign_frames"] == 1 and sw.ocean.stats["foreign_busy"] == 1
+    assert FOREIGN_ID not in sw.positions  # it is in the water only while it sends
+    assert sw.ocean.inject(FOREIGN_ID, (100.0, 100.0), again)  # done: it may send again
 
 
 def test_a_unicast_reaches_only_its_addressee() -> None:

@@ -16,6 +16,14 @@ The world keeps getting its own copy of `state` and broadcast `raft` messages
 straight over Zenoh, as in-process: it is the viewers' and the supervisor's
 plumbing, not the AUVs' channel, and no AUV listens to those keys over Zenoh.
 
+With the acoustic frame protocol (`frames`: `swarm.mission.frame_host`) the one key
+that crosses the water is the node's `frame` key: one small frame per cycle, to
+every other AUV. Its states and heartbeats still reach the world straight, which
+is the host's own doing (it publishes them on keys no AUV listens to). A frame
+that is still waiting when the next one is offered (its slot was missed: the
+node's timer fired late) is superseded by it: the newer frame says all the older
+one did, newer, and a frame a cycle late would make every later one late too.
+
 No Zenoh here: the node passes in its clock, a scheduler and the two ends
 (hand a frame to the world, hand a message to the host), so this is testable
 without a bus.
@@ -29,6 +37,16 @@ from typing import Protocol
 
 from agents.comms import Frame, ModemTx, Reassembler
 from swarm.net.bus import Keys
+
+FRAME_LEAD_WALL_S = 0.05  # wall seconds: a frame is composed this long before its slot
+
+
+def frame_lead_s(dt: float, speed: float) -> float:
+    """How long before its slot (sim s) a frame is composed and handed to the modem: a
+    world tick, as in-process, or FRAME_LEAD_WALL_S of wall time if that is longer, so
+    that a timer firing a little late still puts the frame on the modem before the slot
+    opens (at `--speed` 20 a tick is 5 ms of wall time)."""
+    return max(dt, FRAME_LEAD_WALL_S * speed)
 
 
 class Cancellable(Protocol):
@@ -54,8 +72,12 @@ class ModemLink:
         schedule: Schedule,
         send_frame: SendFrame,
         deliver: Deliver,
+        frames: bool = False,
     ) -> None:
+        """`auv_ids`: the swarm's AUVs (what a message may be addressed to); `frames`: the
+        node speaks the frame protocol, so only its `frame` key goes by water."""
         self.id = node_id
+        self.frames = frames
         self.others = tuple(a for a in sorted(auv_ids) if a != node_id)
         self.keys = keys
         self.modem = modem
@@ -69,23 +91,26 @@ class ModemLink:
         self._broadcast_key = keys.raft("all", node_id)
         self._raft_prefix = f"{keys.root}/raft/"
         self._raft_suffix = f"/{node_id}"
+        self._frame_key = keys.frame(node_id)
         self._pending: Cancellable | None = None
         self._closed = False
 
     # --- transmit side ------------------------------------------------------------------
     def carries(self, key: str) -> bool:
         """Whether a key this node publishes goes to other AUVs (through the water)."""
+        if self.frames:
+            return key == self._frame_key
         return key == self._state_key or (
             key.startswith(self._raft_prefix) and key.endswith(self._raft_suffix)
         )
 
     def world_copy(self, key: str) -> bool:
         """Whether the world also gets this key straight (its viewers' and scores' copy)."""
-        return key == self._state_key or key == self._broadcast_key
+        return not self.frames and (key == self._state_key or key == self._broadcast_key)
 
     def dsts(self, key: str) -> tuple[int, ...]:
         """The AUVs a message on `key` is addressed to: every other one, or the one named."""
-        if key == self._state_key or key == self._broadcast_key:
+        if key in (self._state_key, self._broadcast_key, self._frame_key):
             return self.others
         to = key[len(self._raft_prefix) :].split("/", 1)[0]
         return (int(to),) if to.isdigit() and int(to) in self.others else ()
@@ -98,6 +123,12 @@ class ModemLink:
         if not dsts:
             self.stats["no_destination"] += 1
             return
+        if self.frames and len(self.modem):  # the last frame missed its slot: this one wins
+            self.stats["frames_superseded"] += len(self.modem)
+            self.modem.clear()
+            if self._pending is not None:
+                self._pending.cancel()
+                self._pending = None
         self.modem.offer(key, payload, dsts)
         self._plan(self.clock())
 

@@ -50,6 +50,7 @@ Schedule = Callable[[float, Callable[[], None]], Cancellable]  # at world sim ti
 DeliverFrame = Callable[[int, Frame], None]  # (receiver, frame)
 Observer = Callable[[str, dict[str, Any]], None]
 
+FOREIGN_ID = 255  # the medium's id of a modem not of the swarm (frame senders stop at 254)
 EARLY_S = 1e-6  # sim seconds: a timer this close to its time counts as at it
 HOLD_WALL_S = 0.05  # wall seconds a frame may come late (or early) and still start as planned
 PRUNE_EVERY = 64  # resolved arrivals between two prunes of the medium's memory
@@ -128,6 +129,29 @@ class Ocean:
             self.stats["late_handover" if planned < now else "early_handover"] += 1
             start = min(max(planned, now - self.hold_s), now + self.hold_s)
         t0 = max(start + self.profile.tx_delay_s, self.medium.busy_until(src))
+        self._put(src, frame, t0, where)
+
+    def inject(self, src: int, xy: tuple[float, float], frame: Frame) -> bool:
+        """A frame from a modem that is not the swarm's, `src` at `xy`: it enters the water
+        now (after the transmit delay), unless that modem is still sending its previous one
+        (refused and counted, `foreign_busy`: one frame at a time, so it cannot flood the
+        water faster than sound leaves it)."""
+        if self._closed:
+            return False
+        t0 = self.clock() + self.profile.tx_delay_s
+        if t0 < self.medium.busy_until(src):
+            self.stats["foreign_busy"] += 1
+            return False
+        where = dict(self.positions())
+        where[src] = xy
+        self.stats["foreign_frames"] += 1
+        self._put(src, frame, t0, where)
+        return True
+
+    def _put(
+        self, src: int, frame: Frame, t0: float, where: Mapping[int, tuple[float, float]]
+    ) -> None:
+        """`frame` of `src` on the water from `t0`, heard from the positions `where`."""
         arrivals = self.medium.transmit(src, t0, frame.payload_bytes, where)
         airtime = self.medium.airtime_s(frame.payload_bytes)
         self._note_busy(t0, t0 + airtime)
