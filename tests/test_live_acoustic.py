@@ -1,7 +1,11 @@
-"""Live swarm over the acoustic channel: the world process is the ocean.
+"""Live swarm over the acoustic channel, with the messages protocol: the world process is
+the ocean.
 
 Real processes over Zenoh on free loopback ports, a unique swarm id each, cleaned up
-whatever happens (tests/live_swarm.py). Two launches, short and fast:
+whatever happens (tests/live_swarm.py). Both launches pin `comms.protocol=messages`
+(the LAN's messages, each through the modem: the channel study's baseline); the
+acoustic frame protocol, which "auto" picks over a modem, is tests/test_live_frames.py.
+Two launches, short and fast:
 
 - table1 on `unet-1024` with TDMA, as issue 30 asks: frames cross the world,
   `swarm status` shows the counters, it runs to its end, and its `.rrd` shows the
@@ -28,7 +32,10 @@ from tests.test_viz import read_rrd
 
 pytestmark = pytest.mark.live
 
-ACOUSTIC = ("--set", "comms.modem=unet-1024", "--set", "comms.mac=tdma")
+ACOUSTIC = (
+    *("--set", "comms.modem=unet-1024", "--set", "comms.mac=tdma"),
+    *("--set", "comms.protocol=messages"),
+)
 FAST_CHANNEL = (
     *ACOUSTIC,
     *("--set", "comms.bit_rate_bps=1000000", "--set", "comms.max_frame_bytes=4096"),
@@ -63,14 +70,14 @@ def test_unet_1024_tdma_runs_to_its_end_with_frames_crossing_the_world(tmp_path)
         s = wait_for(counting, 40, 0.3)
         assert s, f"no frames crossed the world: {_status(sw)}"
         c = s["comms"]
-        assert (c["modem"], c["mac"]) == ("unet-1024", "tdma")
+        assert (c["modem"], c["mac"], c["protocol"]) == ("unet-1024", "tdma", "messages")
         assert 0.0 < c["utilisation"] <= 1.0 and c["medium"]["delivered"] > 0
         for aid, n in s["nodes"].items():
             assert n["comms"]["frames_sent"] > 0, aid
             assert n["comms"]["offered_bps"] > n["comms"]["carried_bps"] > 0, aid
         assert c["total"]["queue_overflow_messages"] > 0  # today's traffic does not fit
         text = sw.cli("status").stdout
-        assert "comms   unet-1024 tdma  utilisation" in text and "tx " in text, text
+        assert "comms   unet-1024 tdma messages  utilisation" in text and "tx " in text, text
 
         assert wait_for(lambda: sw.proc.poll() is not None, 60), "mission did not end"
         assert sw.proc.returncode == 0, sw.err.read_text()[-2000:]
@@ -78,6 +85,7 @@ def test_unet_1024_tdma_runs_to_its_end_with_frames_crossing_the_world(tmp_path)
         assert r["outcome"] in ("timeout", "encircled", "target_escaped")
         comms = r["comms"]
         assert comms["modem"] == "unet-1024" and comms["medium"]["delivered"] > 0
+        assert comms["protocol"] == "messages"
         assert sum(a["frames_delivered"] for a in comms["per_auv"].values()) > 0
 
     # the recording draws the water: a wavefront from every AUV, delivery lines, queues

@@ -5,6 +5,7 @@ and the checks the world makes of a frame's key."""
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import itertools
 import time
@@ -280,6 +281,12 @@ def test_the_world_takes_a_frame_only_on_a_key_of_the_senders_own_peer_traffic()
     assert not _peer_key_of(KEYS, 2, KEYS.raft(3, 2), (1, 3))  # a unicast to two AUVs
     assert not _peer_key_of(KEYS, 2, KEYS.state(3), (1, 3))  # speaking for AUV3
     assert not _peer_key_of(KEYS, 2, KEYS.cmd(2), (1,))
+    assert not _peer_key_of(KEYS, 2, KEYS.frame(2), (1, 3))  # the messages protocol has none
+    # with the frame protocol, only the sender's own frame key
+    assert _peer_key_of(KEYS, 2, KEYS.frame(2), (1, 3), frames=True)
+    assert not _peer_key_of(KEYS, 2, KEYS.frame(3), (1, 3), frames=True)
+    assert not _peer_key_of(KEYS, 2, KEYS.state(2), (1, 3), frames=True)
+    assert not _peer_key_of(KEYS, 2, KEYS.raft(3, 2), (3,), frames=True)
 
 
 def test_status_joins_each_modems_counters_with_the_worlds_receptions() -> None:
@@ -320,3 +327,11 @@ def test_status_joins_each_modems_counters_with_the_worlds_receptions() -> None:
         {0},
     )
     assert "comms" not in ideal and "comms" not in ideal["nodes"]["1"]
+    framed = build_status(
+        {"swarm": "s1", "ids": [1, 2]},
+        nodes,
+        dataclasses.replace(world, comms_protocol="frames"),
+        {0, 1, 2},
+    )
+    assert framed["comms"]["protocol"] == "frames"
+    assert "comms   unet-1024 tdma frames  utilisation 25.0 %" in format_status(framed)

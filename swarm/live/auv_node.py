@@ -28,6 +28,18 @@ another's computer died, so a silent AUV is found by its silence alone. The
 tokens still serve the world (a dead computer stops its thrusters) and the
 operator's tools.
 
+Frames. When the scenario's comms resolve to the acoustic frame protocol
+(`comms.protocol` "frames", or "auto" with an acoustic modem) the host is the
+in-process runner's `FramedAuvHost`: the agent's consensus messages wait in its
+`FrameLink`, and once per cycle, `frame_lead_s` before the AUV's own slot (the
+host's `next_due`, which the node's timer follows), one authenticated frame
+leaves through the modem on the node's `frame` key, the only key that crosses
+the water; frames the world delivers (the other AUVs', the surface node's with
+the target fix, and whatever a foreign modem sent) go to the host, which refuses
+and counts a forged, replayed or stale one. Consensus is timed in cycles, as
+in-process (`swarm.mission.wiring.agent_params`). The states and heartbeats the
+world gets straight are its own copy, as in-process; no AUV listens to them.
+
 End. The node exits 0 when the world publishes the mission's result (or on
 SIGTERM, or when its launcher goes), and 3 when the world reports its vehicle
 failed per the scenario.
@@ -69,10 +81,17 @@ from swarm.live.common import (
     transport_key,
 )
 from swarm.live.deadline_timer import DeadlineTimer
-from swarm.live.modem_link import ModemLink
+from swarm.live.modem_link import ModemLink, frame_lead_s
 from swarm.live.options import AuvOptions
 from swarm.live.raft_store import RaftStore, StateFileError, state_file_path
-from swarm.mission.comms import make_modem
+from swarm.mission.comms import (
+    frame_key,
+    frame_nodes,
+    frame_schedule,
+    make_frame_link,
+    make_modem,
+)
+from swarm.mission.frame_host import FramedAuvHost
 from swarm.mission.hosts import AuvHost
 from swarm.mission.paths import runtime_dir
 from swarm.mission.wiring import agent_params
@@ -159,6 +178,7 @@ class _HostBus:
             node.keys.state("*"),
             node.keys.raft(node.id, "*"),
             node.keys.raft("all", "*"),
+            node.keys.frame("*"),
         )
 
     def publish(self, key: str, payload: bytes) -> None:
@@ -195,6 +215,10 @@ class AuvNode:
         self.speed = float(opts.speed)  # validated by the options
         method = opts.method or s.method
         self.loaded_comms = s.comms
+        self.ids = ids
+        self.dt = s.world.dt_s
+        # Who owns a slot of the frame protocol's cycle: the AUVs and the surface node.
+        self.frame_nodes = frame_nodes(s.comms, ids, s.sensing.target_fix_period_s)
         params = agent_params(s, self.id, method, self.seed, publish_plan=opts.plans)
         self.auth = load_auth(opts, f"AUV{self.id}")  # a bad key stops us before anything opens
         zenoh_key = transport_key(opts, self.auth)
@@ -252,7 +276,9 @@ class AuvNode:
     def _open_modem(self, ids: list[int]) -> None:
         comms = self.loaded_comms
         profile = comms.profile()
-        modem = make_modem(comms, self.id, ids, self.seed, profile.airtime_s)
+        # With frames, the TDMA slots are the frame protocol's (the surface node has one).
+        slots = self.frame_nodes if comms.frames else ids
+        modem = make_modem(comms, self.id, slots, self.seed, profile.airtime_s)
         self.link = ModemLink(
             self.id,
             ids,
@@ -262,6 +288,7 @@ class AuvNode:
             self._schedule,
             self._send_frame,
             self._deliver_acoustic,
+            frames=comms.frames,
         )
         self.bus.subscribe(self.keys.ocean_rx(self.id), self._on_ocean_rx)
 
@@ -387,13 +414,23 @@ class AuvNode:
 
     def _start_host(self) -> None:
         """The first observation: the agent joins the mission on the world's time."""
-        self.host = AuvHost(
+        bus = _HostBus(self.bus, self.keys.obs(self.id), self)
+        persist = self.store.save if self.store is not None else None
+        comms = self.loaded_comms
+        if not comms.frames:
+            self.host = AuvHost(self.agent, bus, self.codec, self.keys, self.clock.now, persist)
+            return
+        key = frame_key(self.opts.swarm, self.auth.key if self.auth is not None else None)
+        self.host = FramedAuvHost(
             self.agent,
-            _HostBus(self.bus, self.keys.obs(self.id), self),
+            bus,
             self.codec,
             self.keys,
             self.clock.now,
-            persist=self.store.save if self.store is not None else None,
+            make_frame_link(comms, self.id, self.ids, key, len(self.frame_nodes)),
+            frame_schedule(comms, self.id, self.frame_nodes),
+            lead_s=frame_lead_s(self.dt, self.speed),
+            persist=persist,
         )
 
     def _on_peer_lost(self, peer: int) -> None:
@@ -500,8 +537,19 @@ class AuvNode:
             hop_ms=tuple(round(b, 3) for _, b in split),
             mode=self.agent.mode if self.host is not None else "waiting",
             restarted=bool(self.opts.restarted),
-            comms=counts(self.link.counters()) if self.link is not None else (),
+            comms=counts(self.comms_counters()) if self.link is not None else (),
         )
+
+    def comms_counters(self) -> dict[str, int]:
+        """The modem's counters and, with the frame protocol, the frames composed and heard
+        (the refused ones, frame_bad_tag and the like, are among the host's drops)."""
+        out = self.link.counters() if self.link is not None else {}
+        host = self.host
+        if isinstance(host, FramedAuvHost):
+            for k, v in host.link.stats.items():
+                if not k.startswith("frame_"):
+                    out[k] = v
+        return out
 
     def publish_status(self) -> None:
         self.seq += 1
@@ -510,10 +558,11 @@ class AuvNode:
 
     # --- tasks -------------------------------------------------------------------------
     def _deadline_ahead(self) -> float:
-        """Sim seconds to the agent's next timer deadline (inf before the agent starts)."""
+        """Sim seconds to the host's next deadline (inf before the agent starts): the
+        agent's timers and, with the frame protocol, the next frame's composition."""
         if self.host is None:
             return float("inf")
-        return self.agent.next_timer_at - self.clock.now()
+        return self.host.next_due - self.clock.now()
 
     def _on_timer(self) -> None:
         host = self.host

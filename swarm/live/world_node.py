@@ -27,6 +27,16 @@ its MAC planned (see `swarm.live.ocean`). Its status
 carries the medium's counts, the utilisation and each AUV's receptions, and the
 result file a `comms` object.
 
+Frames. When the AUVs speak the acoustic frame protocol (`comms.protocol`
+"frames", or "auto" with an acoustic modem) the world also runs the surface node
+(`swarm.mission.surface`), as the in-process runner does: the tracker's fix leaves
+the observations and goes out once per cycle as a frame in the surface node's own
+slot, through a modem of its own, from the buoy's position. And the water is
+open: raw bytes published on a frame key (`auv/<swarm>/frame/<n>`, no envelope,
+no swarm key needed) enter it as a frame of a modem that is not the swarm's,
+sent from the target's position (the enemy's own modem), one at a time; the
+AUVs' frame tags and replay guards are all that stands between it and them.
+
 Viewer. The world streams to the Rerun viewer through a `Viewer` it is handed
 (`run_world_node(opts, start_viewer)`): the command line, which sits above
 both, passes the Rerun recorder's constructor, so this runtime never imports
@@ -49,7 +59,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
 
-from agents.comms import Frame
+from agents.comms import Frame, wire
+from agents.comms.link import SURFACE_ID
 from agents.methods import get_method
 from swarm.live.common import (
     Lifetime,
@@ -61,13 +72,21 @@ from swarm.live.common import (
     tls_files,
     transport_key,
 )
-from swarm.live.ocean import HOLD_WALL_S, Ocean, TickClock
+from swarm.live.modem_link import ModemLink, frame_lead_s
+from swarm.live.ocean import FOREIGN_ID, HOLD_WALL_S, Ocean, TickClock
 from swarm.live.options import WorldOptions
-from swarm.mission.comms import make_medium
+from swarm.mission.comms import (
+    frame_key,
+    frame_nodes,
+    frame_schedule,
+    make_medium,
+    make_modem,
+)
 from swarm.mission.comms_meter import LOSS_CAUSES
 from swarm.mission.files import write_private
-from swarm.mission.hosts import WorldHost
+from swarm.mission.hosts import WorldHost, claimed_sender
 from swarm.mission.supervisor import MissionSupervisor, outcome_of
+from swarm.mission.surface import SurfaceNode
 from swarm.mission.wiring import world_setup
 from swarm.net.authcodec import make_codec
 from swarm.net.bus import WORLD_ID, Keys
@@ -159,6 +178,7 @@ class WorldNode:
             keys=self.keys,
         )
         self.codec = make_codec(opts.swarm, auth)
+        self.frame_key = frame_key(opts.swarm, auth.key if auth is not None else None)
         self.host = WorldHost(self.world, self.bus, self.codec, self.keys)
         self.bus.subscribe(self.keys.control("netem"), self._on_netem)
         self.bus.on_peer_lost = self._on_peer_lost
@@ -179,6 +199,11 @@ class WorldNode:
         self.ocean: Ocean | None = None
         self.queues: dict[int, int] = {}  # frames waiting in each AUV's modem, as it reports
         self.ocean_clock = TickClock(self.speed, self.world.dt)
+        self.frames = s.comms.frames
+        self.surface: SurfaceNode | None = None
+        self.surface_link: ModemLink | None = None
+        self._surface_xy: tuple[float, float] | None = None
+        self._foreign_seq = 0
         if s.comms.acoustic:
             self._open_ocean()
 
@@ -195,16 +220,83 @@ class WorldNode:
             hold_s=HOLD_WALL_S * self.speed,
         )
         self.bus.subscribe(self.keys.ocean_tx("*"), self._on_ocean_tx)
+        if self.frames:
+            self._open_surface()
+            self.bus.subscribe(self.keys.frame("*"), self._on_foreign_frame)
+
+    def _open_surface(self) -> None:
+        """The surface node and its modem, when the tracker's fix crosses the water (as
+        in-process: `swarm.sim.runner`); else no fix reaches the AUVs at all."""
+        s = self.loaded.config
+        nodes = frame_nodes(s.comms, self.ids, s.sensing.target_fix_period_s)
+        if SURFACE_ID not in nodes:
+            self.host.fix_sink = _no_fix  # comms.surface_fix = false
+            return
+        chart = self.loaded.chart
+        sx = s.comms.surface_x if s.comms.surface_x is not None else chart.width / 2
+        sy = s.comms.surface_y if s.comms.surface_y is not None else chart.height / 2
+        self._surface_xy = (float(sx), float(sy))
+        self.surface = SurfaceNode(
+            sx,
+            sy,
+            self.frame_key,
+            frame_schedule(s.comms, SURFACE_ID, nodes),
+            frame_lead_s(self.world.dt, self.speed),
+        )
+        profile = s.comms.profile()
+        modem = make_modem(s.comms, SURFACE_ID, nodes, self.seed, profile.airtime_s)
+        ocean = self.ocean
+        assert ocean is not None
+        self.surface_link = ModemLink(
+            SURFACE_ID,
+            self.ids,
+            self.keys,
+            modem,
+            self.ocean_clock.now,
+            self._schedule,
+            lambda frame, t: ocean.transmit(SURFACE_ID, frame, t),
+            _hears_nothing,
+            frames=True,
+        )
+        self.host.fix_sink = self.surface.note_fix
+
+    def _surface_tick(self, t: float) -> None:
+        """The surface node's frame, when its slot is near, goes to its modem."""
+        if self.surface is None or self.surface_link is None:
+            return
+        frame = self.surface.frame_if_due(t)
+        if frame is not None:
+            self.surface_link.offer(self.keys.frame(SURFACE_ID), frame)
+
+    def _on_foreign_frame(self, key: str, payload: bytes) -> None:
+        """Raw bytes on a frame key: a foreign modem's frame, into the water from the target."""
+        ocean = self.ocean
+        if ocean is None:
+            return
+        claimed = claimed_sender(key)  # a frame's sender is 0..254
+        if (
+            not 0 < len(payload) <= ocean.profile.max_payload_bytes
+            or claimed is None
+            or not 0 <= claimed <= wire.MAX_ID
+        ):
+            ocean.stats["foreign_refused"] += 1  # no modem sends that
+            return
+        self._foreign_seq += 1
+        frame = Frame(FOREIGN_ID, self._foreign_seq, 0, 1, key, self.ids, bytes(payload))
+        ocean.inject(FOREIGN_ID, self.world.target_xy, frame)
 
     def _modem_positions(self) -> dict[int, tuple[float, float]]:
         """True positions of the vehicles whose modems are on: not failed, process alive."""
         w, off = self.world, set(self.failed) | self.lost
         up = self.faults.is_up
-        return {
+        where = {
             aid: (float(w.x[i]), float(w.y[i]))
             for aid, i in w.index.items()
             if aid not in off and up(aid)
         }
+        if self._surface_xy is not None:
+            where[SURFACE_ID] = self._surface_xy
+        return where
 
     def _schedule(self, t: float, fn: Callable[[], None]) -> asyncio.TimerHandle:
         """Call `fn` when the world's clock reaches sim time `t` (at the launch's speed)."""
@@ -237,7 +329,7 @@ class WorldNode:
             or src in dsts
             or not dsts <= set(self.ids)
             or len(dsts) != len(m.dsts)
-            or not _peer_key_of(self.keys, src, m.key, m.dsts)
+            or not _peer_key_of(self.keys, src, m.key, m.dsts, self.frames)
         ):
             return None
         return Frame(src, m.msg_id, m.index, m.count, m.key, tuple(m.dsts), m.chunk)
@@ -259,6 +351,7 @@ class WorldNode:
         return {
             "comms_modem": comms.modem,
             "comms_mac": comms.mac,
+            "comms_protocol": "frames" if self.frames else "messages",
             "comms_busy_s": self.ocean.busy_s,
             "comms_medium": counts(self.ocean.medium.stats + self.ocean.stats),
             "comms_rx": rx,
@@ -278,14 +371,18 @@ class WorldNode:
             for cause in LOSS_CAUSES:
                 row[f"frames_lost_{cause}"] = c.get(f"lost_{cause}", 0)
             per_auv[str(aid)] = row
-        return {
+        out = {
             "modem": comms.modem,
             "mac": comms.mac,
+            "protocol": "frames" if self.frames else "messages",
             "duration_s": round(self.world.t, 3),
             "utilisation": round(self.ocean.busy_s / span, 4),
             "medium": dict(sorted((self.ocean.medium.stats + self.ocean.stats).items())),
             "per_auv": per_auv,
         }
+        if self.frames:
+            out["surface_frames"] = self.surface.frames_sent if self.surface is not None else 0
+        return out
 
     # --- bus inputs ------------------------------------------------------------------
     def _on_netem(self, key: str, payload: bytes) -> None:
@@ -399,6 +496,7 @@ class WorldNode:
             self._apply_faults(w.t)
             self.ocean_clock.tick(w.t)
             self.host.publish_observations()
+            self._surface_tick(w.t)
             w.step()
             self.supervisor.note_leader(w.t)
             if self.recorder is not None:
@@ -552,6 +650,8 @@ class WorldNode:
             self.recorder = None
 
     def close(self) -> None:
+        if self.surface_link is not None:
+            self.surface_link.close()
         if self.ocean is not None:
             self.ocean.close()
         self.bus.close()
@@ -559,12 +659,25 @@ class WorldNode:
             self.session.close()
 
 
-def _peer_key_of(keys: Keys, src: int, key: str, dsts: tuple[int, ...]) -> bool:
-    """Whether `key` is one `src` publishes to other AUVs, addressed as `dsts` says: its
-    state or a consensus broadcast to all, or a consensus message to the one AUV named."""
+def _peer_key_of(
+    keys: Keys, src: int, key: str, dsts: tuple[int, ...], frames: bool = False
+) -> bool:
+    """Whether `key` is one `src` publishes to other AUVs, addressed as `dsts` says: with
+    the frame protocol its frame key, else its state or a consensus broadcast to all, or
+    a consensus message to the one AUV named."""
+    if frames:
+        return key == keys.frame(src)
     if key in (keys.state(src), keys.raft("all", src)):
         return True
     return len(dsts) == 1 and key == keys.raft(dsts[0], src)
+
+
+def _no_fix(fix: tuple[float, float, float] | None) -> None:
+    """Where the tracker's fixes go when none crosses the water (comms.surface_fix false)."""
+
+
+def _hears_nothing(src: int, key: str, payload: bytes) -> None:
+    """The surface node's receive side: it listens to no one."""
 
 
 def run_world_node(opts: WorldOptions, start_viewer: StartViewer | None = None) -> int:

@@ -74,6 +74,7 @@ class WorldStatus:
     comms_busy_s: float = 0.0
     comms_medium: tuple[Count, ...] = ()
     comms_rx: tuple[CommsCounts, ...] = ()
+    comms_protocol: str = ""  # "frames" (the acoustic frame protocol) or "messages"
 
 
 @dataclass(frozen=True)

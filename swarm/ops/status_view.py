@@ -8,8 +8,11 @@ numpy, so `swarm status` on the fast path imports almost nothing.
 With an acoustic modem each AUV's `comms` joins what its own modem counted
 (frames sent, queue overflow, deferred, bytes offered and sent) with what the
 world's medium counted of its receptions (delivered, lost by cause), and the
-swarm's `comms` holds the medium's counts, the channel's utilisation and the
-totals. Rates are over the mission's sim time so far.
+swarm's `comms` holds the protocol ("frames" or "messages"), the medium's counts,
+the channel's utilisation and the totals. With the frame protocol an AUV's
+counters also hold its frames composed and heard, and the frames it refused
+(forged, replayed, stale) are among its drops. Rates are over the mission's sim
+time so far.
 """
 
 from __future__ import annotations
@@ -87,6 +90,7 @@ def _comms(
     swarm = {
         "modem": world.comms_modem,
         "mac": world.comms_mac,
+        "protocol": world.comms_protocol or None,
         "utilisation": round(world.comms_busy_s / span, 4),
         "medium": {c.name: c.n for c in world.comms_medium},
         "total": _rates(dict(sorted(total.items())), span),
@@ -202,7 +206,9 @@ def _comms_line(c: Mapping[str, Any]) -> str:
     """The channel on one line: modem and MAC, utilisation, the medium's verdicts, totals."""
     t = c["total"]
     medium = ", ".join(f"{k} {v}" for k, v in c["medium"].items()) or "-"
+    protocol = f" {c['protocol']}" if c.get("protocol") else ""
     return (
-        f"{c['modem']} {c['mac']}  utilisation {100 * c['utilisation']:.1f} %  medium {medium}"
+        f"{c['modem']} {c['mac']}{protocol}  utilisation {100 * c['utilisation']:.1f} %"
+        f"  medium {medium}"
         f"  {t['offered_bps']:g} bps offered, {t['carried_bps']:g} carried"
     )
