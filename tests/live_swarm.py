@@ -72,6 +72,10 @@ class Watcher:
         self.client = asyncio.run_coroutine_threadsafe(make(), self.loop).result(15)
         self._lock = threading.Lock()
         self._claims: dict[int, set[int]] = {}  # term -> AUVs whose status said "leader"
+        # (term, AUV) -> the node's clock (sim s) in its first status as leader of that
+        # term: a node publishes its status at once when its role changes, so this is when
+        # it won
+        self._claimed_at: dict[tuple[int, int], float] = {}
 
         async def watch_claims() -> None:
             from swarm.net.messages import NodeStatus, status_key
@@ -81,6 +85,7 @@ class Watcher:
                 if r is not None and isinstance(r.msg, NodeStatus) and r.msg.role == "leader":
                     with self._lock:
                         self._claims.setdefault(r.msg.term, set()).add(r.sender)
+                        self._claimed_at.setdefault((r.msg.term, r.sender), r.msg.t)
 
             self.client.bus.subscribe(status_key(self.client.keys, "*"), on_status)
 
@@ -90,6 +95,11 @@ class Watcher:
         """Every (term -> AUVs) that a node status ever named as leader of that term."""
         with self._lock:
             return {t: set(a) for t, a in self._claims.items()}
+
+    def claimed_at(self) -> dict[tuple[int, int], float]:
+        """(term, AUV) -> the sim time of that AUV's first status as leader of that term."""
+        with self._lock:
+            return dict(self._claimed_at)
 
     def nodes(self) -> dict[int, Any]:
         return dict(self.client.nodes)
