@@ -327,6 +327,7 @@ def test_status_joins_each_modems_counters_with_the_worlds_receptions() -> None:
         {0},
     )
     assert "comms" not in ideal and "comms" not in ideal["nodes"]["1"]
+    nodes[1] = node({"frames_sent": 4, "frames_composed": 5, "frames_heard": 17})
     framed = build_status(
         {"swarm": "s1", "ids": [1, 2]},
         nodes,
@@ -334,4 +335,8 @@ def test_status_joins_each_modems_counters_with_the_worlds_receptions() -> None:
         {0, 1, 2},
     )
     assert framed["comms"]["protocol"] == "frames"
-    assert "comms   unet-1024 tdma frames  utilisation 25.0 %" in format_status(framed)
+    assert framed["nodes"]["1"]["comms"]["frames_heard"] == 17
+    text = format_status(framed)
+    assert "comms   unet-1024 tdma frames  utilisation 25.0 %" in text
+    assert "carried  frames composed 5, heard 17" in text
+    assert "frames composed" not in text.split("AUV2")[1]  # no such counters: not shown

@@ -193,12 +193,18 @@ def _lost(row: Mapping[str, Any]) -> str:
 
 
 def _auv_line(row: Mapping[str, Any]) -> str:
-    """One AUV's counters on one line: sent, overflow, deferred, received, lost by cause."""
+    """One AUV's counters on one line: sent, overflow, deferred, received, lost by cause,
+    and with the frame protocol the frames composed and heard (what passed its checks)."""
+    framed = (
+        f"  frames composed {row['frames_composed']}, heard {row.get('frames_heard', 0)}"
+        if "frames_composed" in row
+        else ""
+    )
     return (
         f"tx {row['frames_sent']} frames (overflow {row['queue_overflow_frames']}, deferred"
         f" {row['deferred_frames']}, queued {row['queued_frames_now']})  rx"
         f" {row['frames_delivered']}, lost {_lost(row)}  {row['offered_bps']:g} bps offered,"
-        f" {row['carried_bps']:g} carried"
+        f" {row['carried_bps']:g} carried{framed}"
     )
 
 
