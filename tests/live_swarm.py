@@ -78,10 +78,16 @@ class Watcher:
         self._claimed_at: dict[tuple[int, int], float] = {}
 
         async def watch_claims() -> None:
+            from swarm.net.authcodec import make_codec
             from swarm.net.messages import NodeStatus, status_key
+            from swarm.ops.client import auth_of
+
+            # A codec of its own: the client's would refuse each status it decoded first as
+            # a replay (one replay window per codec), and the other way round.
+            codec = make_codec(entry["swarm"], auth_of(entry))
 
             def on_status(key: str, payload: bytes) -> None:
-                r = self.client.codec.decode(payload)
+                r = codec.decode(payload)
                 if r is not None and isinstance(r.msg, NodeStatus) and r.msg.role == "leader":
                     with self._lock:
                         self._claims.setdefault(r.msg.term, set()).add(r.sender)
@@ -100,6 +106,12 @@ class Watcher:
         """(term, AUV) -> the sim time of that AUV's first status as leader of that term."""
         with self._lock:
             return dict(self._claimed_at)
+
+    def clock_at(self, aid: int, when: float, speed: float) -> float | None:
+        """AUV `aid`'s clock (sim s) at monotonic time `when`, from its last status heard:
+        its stamp, run on at `speed`; None if none was heard."""
+        st, at = self.client.nodes.get(aid), self.client.heard_at.get(aid)
+        return None if st is None or at is None else st.t + (when - at) * speed
 
     def nodes(self) -> dict[int, Any]:
         return dict(self.client.nodes)

@@ -5,9 +5,9 @@ live as in-process: each AUV node runs the runner's `FramedAuvHost`, one authent
 frame per cycle in its own TDMA slot through its modem and the world's ocean, and the
 world runs the surface node, whose frame carries the target fix in its own slot.
 Real processes over Zenoh on free loopback ports, a unique swarm id each, cleaned up
-whatever happens (tests/live_swarm.py). Three launches at `--speed 10` (at 20 the
-planners of five AUVs and the world fall behind on two busy cores and the hunt is not
-the one the scenario describes):
+whatever happens (tests/live_swarm.py). Three launches, at `--speed 10` but the kill's
+at 5 (at 20 the planners of five AUVs and the world fall behind on two busy cores and
+the hunt is not the one the scenario describes):
 
 - the command of the guide, `swarm launch configs/table1.toml --set
   comms.modem=unet-1024 --set comms.mac=tdma`, hunts to "encircled", with every AUV
@@ -16,7 +16,8 @@ the one the scenario describes):
   plus two cycles, found by silence alone, and `swarm restart` brings the killed AUV
   back as a follower;
 - an outsider without the key sends a forged frame and replays a genuine one it
-  overheard into the water (raw bytes on a frame key: a foreign modem): every AUV
+  overheard into the water (raw bytes on a frame key: a foreign modem), on a channel
+  of 4 s slots, quiet enough that its frames are not lost to collisions: every AUV
   refuses both and counts them, and the leader and term stay as they were.
 """
 
@@ -29,6 +30,7 @@ import pytest
 
 from agents.comms import wire
 from agents.comms.link import SURFACE_ID
+from swarm.live.ocean import HOLD_WALL_S
 from swarm.mission.comms import frame_cycle_s, frame_nodes
 from swarm.mission.scenario import load_scenario
 from swarm.net.auth import OVERHEAD
@@ -40,13 +42,27 @@ pytestmark = pytest.mark.live
 
 FRAMES = ("--set", "comms.modem=unet-1024", "--set", "comms.mac=tdma")  # auto: frames
 SPEED = 10.0
-STATUS_PERIOD_S = 0.25  # wall seconds between two statuses of a node (swarm.live.auv_node)
+# The kill and the restart at half that: a restarted process's start-up (imports, the
+# agent and its chart) takes a few seconds of two busy cores, which at --speed 10 is some
+# six cycles of 7.3 s during which frames go late and a leader can miss the acks of
+# CheckQuorum's two cycles and stand down (seen under load, never at --speed 5).
+KILL_SPEED = 5.0
+# Live, each crossing of the water is judged HOLD_WALL_S of wall time after it ends
+# (swarm.live.ocean), a quarter of a sim second at --speed 5; an election's critical path
+# crosses it about four times (pre-vote request, grant, vote request, vote).
+FAILOVER_SLACK_S = 4 * HOLD_WALL_S * KILL_SPEED
+# The outsider's frames cross the water like any and collide like any: a slot of 4 s, of
+# which the swarm's frames fill about half a second, leaves the water mostly quiet, so
+# that the test is of forging and replaying, not of jamming. (Table 1's own slot, 1.2 s,
+# is about half full, and most of the outsider's frames would collide.)
+QUIET_SLOT_S = 4.0
 
 
-def _channel() -> tuple[float, float, int]:
+def _channel(**comms: object) -> tuple[float, float, int]:
     """(one cycle of the frame protocol in sim s, the election timeout's upper end in
-    cycles, the nodes with a slot) of the scenario the tests launch."""
-    s = load_scenario(SCENARIO, {"comms": {"modem": "unet-1024", "mac": "tdma"}}).config
+    cycles, the nodes with a slot) of the scenario the tests launch, with `comms` set."""
+    table = {"modem": "unet-1024", "mac": "tdma", **comms}
+    s = load_scenario(SCENARIO, {"comms": table}).config
     nodes = frame_nodes(s.comms, [a.id for a in s.auvs], s.sensing.target_fix_period_s)
     return frame_cycle_s(s.comms, len(nodes)), s.comms.election_cycles_max, len(nodes)
 
@@ -98,9 +114,9 @@ def test_table1_on_unet_1024_tdma_hunts_to_encircled_over_frames(tmp_path):
 def test_a_killed_leader_is_replaced_within_the_election_timeout_and_two_cycles(tmp_path):
     cycle, cycles_max, _ = _channel()
     bound_s = (cycles_max + 2) * cycle
-    # the kill's sim time is read from statuses up to one status period old
-    slack_s = STATUS_PERIOD_S * SPEED
-    with LiveSwarm(tmp_path, "--keep-running", "--duration", "100000", *FRAMES, speed=SPEED) as sw:
+    with LiveSwarm(
+        tmp_path, "--keep-running", "--duration", "100000", *FRAMES, speed=KILL_SPEED
+    ) as sw:
         ids = sw.ids
         got = sw.wait_agreed(ids, 60)
         assert got is not None, f"no leader agreed over frames: {_status(sw)}"
@@ -109,9 +125,10 @@ def test_a_killed_leader_is_replaced_within_the_election_timeout_and_two_cycles(
         assert s is not None and (s["leader"], s["term"]) == (old, old_term)
         survivors = [a for a in ids if a != old]
         old_pid = sw.watcher.nodes()[old].pid
-        t_kill = max(sw.watcher.nodes()[a].t for a in survivors)
         r = sw.cli("kill", str(old))
         assert r.returncode == 0, r.stderr
+        killed = time.monotonic()  # swarm kill has just sent the SIGKILL and exited
+        t_kill = max(sw.watcher.clock_at(a, killed, KILL_SPEED) for a in survivors)
 
         def new_leader() -> tuple[int, int, float] | None:
             won = [
@@ -121,13 +138,13 @@ def test_a_killed_leader_is_replaced_within_the_election_timeout_and_two_cycles(
             ]
             return min(won) if won else None
 
-        got = wait_for(new_leader, bound_s / SPEED + 20)
+        got = wait_for(new_leader, bound_s / KILL_SPEED + 20)
         assert got is not None, f"no new leader: {_status(sw)}"
         term, new, t_won = got
         failover = t_won - t_kill
-        assert failover <= bound_s + slack_s, (
+        assert failover <= bound_s + FAILOVER_SLACK_S, (
             f"AUV{new} led {failover:.1f} s ({failover / cycle:.2f} cycles) after the kill;"
-            f" bound {bound_s:.1f} s"
+            f" bound {bound_s:.1f} s + {FAILOVER_SLACK_S:.1f} s"
         )
         s = wait_for(lambda: (x := _status(sw)) and x["leader"] == new and x, 10, 0.3)
         assert s, f"swarm status does not show AUV{new}: {_status(sw)}"
@@ -154,8 +171,11 @@ def _refused(sw: LiveSwarm, reason: str) -> dict[int, int]:
 
 
 def test_a_forged_and_a_replayed_frame_change_nothing_and_are_counted(tmp_path):
-    cycle, _, _ = _channel()
-    with LiveSwarm(tmp_path, "--keep-running", "--duration", "100000", *FRAMES, speed=SPEED) as sw:
+    cycle, _, _ = _channel(tdma_slot_s=QUIET_SLOT_S)
+    quiet = ("--set", f"comms.tdma_slot_s={QUIET_SLOT_S}")
+    with LiveSwarm(
+        tmp_path, "--keep-running", "--duration", "100000", *FRAMES, *quiet, speed=SPEED
+    ) as sw:
         ids = sw.ids
         got = sw.wait_agreed(ids, 60)
         assert got is not None, f"no leader agreed over frames: {_status(sw)}"
@@ -209,7 +229,7 @@ def test_a_forged_and_a_replayed_frame_change_nothing_and_are_counted(tmp_path):
             replayed[lead] = _refused(sw, "frame_not_member").get(lead, 0)
             return all(bad.get(a, 0) > 0 and replayed.get(a, 0) > 0 for a in ids)
 
-        for _ in range(6):  # a frame lost to a collision with a genuine one is sent again
+        for _ in range(8):  # a frame lost to a collision with a genuine one is sent again
             # one at a time: a foreign modem sends a frame only once its last has left it
             for data, key in ((forged[0], keys.frame(lead)), (genuine, keys.frame(lead))):
                 session.put(key, data)
