@@ -104,13 +104,14 @@ class PlannerConfig:
         "prediction error (they turn; their state is a message old) (our choice)",
     )
     neighbour_drift_m_s: float = param(
-        0.5,
+        2.0,
         min=0.0,
         unit="m/s",
         help="R_d grows by this per second of a neighbour report's age beyond"
         " neighbour_drift_grace_s: over an acoustic channel a report is seconds old and the"
-        " neighbour has turned since (our choice: half of v_max, what dead reckoning missed"
-        " on average for AUVs 5-10 s stale in Table 7's melee)",
+        " neighbour has turned since (our choice: about v_max, how far a neighbour that"
+        " turned can be off its dead-reckoned track; at 0.5 m/s side-by-side AUVs of a"
+        " 10-AUV swarm on unet-1024 collided in 8 of 20 runs, at 2.0 in 2)",
     )
     neighbour_drift_grace_s: float = param(
         1.0,
@@ -120,7 +121,7 @@ class PlannerConfig:
         " never older)",
     )
     neighbour_drift_cap_m: float = param(
-        8.0,
+        16.0,
         min=0.0,
         unit="m",
         help="the most R_d grows by for a neighbour report's age (our choice)",
