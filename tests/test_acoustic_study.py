@@ -48,3 +48,13 @@ def test_a_tiny_campaign_reports_each_channel(tmp_path: Path) -> None:
     assert len(rows) == len(lines)
     assert (out / "acoustic_success.png").stat().st_size > 0
     assert (out / "acoustic_age.png").stat().st_size > 0
+
+
+def test_new_collisions_are_counted_by_run_and_told_apart_by_what_was_struck() -> None:
+    """The report says how many runs collided where the ideal did not, and with what."""
+    rows = [
+        {"collision_events": [{"kind": "obstacle"}, {"kind": "auv"}]},
+        {"collision_events": [{"kind": "obstacle"}]},
+    ]
+    assert acoustic_study._new_collisions(rows) == "2 (auv 1, obstacle 2)"
+    assert acoustic_study._new_collisions([]) == "0"

@@ -14,6 +14,7 @@ this module gives the jobs' overrides and the report's section.
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 from statistics import mean
 from typing import TYPE_CHECKING, Any
@@ -216,11 +217,11 @@ def _goals(
         ok_ideal = sum(bool(ideal[(sc, r["seed"])]["success"]) for sc, r in paired)
         ratio = ok / ok_ideal if ok_ideal else None
         goal = GOALS.get(modem) if proto == "frames" else None
-        new_collisions = sum(
-            1
+        new = [
+            r
             for sc, r in paired
             if r.get("collisions", 0) and not ideal[(sc, r["seed"])].get("collisions", 0)
-        )
+        ]
         share = _share_bps(modem, paired)
         cells.append(
             [
@@ -234,7 +235,7 @@ def _goals(
                 if goal is None
                 else f">= {100 * goal:.0f}%"
                 + (" met" if ratio is not None and ratio >= goal else " not met"),
-                str(new_collisions),
+                _new_collisions(new),
                 _frame_sizes([r for _, r in paired]),
                 share,
             ]
@@ -257,10 +258,19 @@ def _goals(
         "### Against the ideal links, seed by seed",
         "Each channel's hunts against the ideal links' on the same scenarios and seeds. A"
         " collision counts when the channel's run has one and the ideal run of that seed"
-        " has none. An AUV's share of the channel is the modem's bit rate over the nodes"
-        " in the cycle (the AUVs and the surface node).",
+        " has none; in brackets, its collisions by what was struck. An AUV's share of the"
+        " channel is the modem's bit rate over the nodes in the cycle (the AUVs and the"
+        " surface node).",
         table(header, cells),
     ]
+
+
+def _new_collisions(rows: list[dict[str, Any]]) -> str:
+    """How many runs, and their collisions by what the AUV struck: '7 (obstacle 6, auv 1)'."""
+    if not rows:
+        return "0"
+    kinds = Counter(c.get("kind", "?") for r in rows for c in r.get("collision_events", []))
+    return f"{len(rows)} (" + ", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) + ")"
 
 
 def _frame_sizes(rows: list[dict[str, Any]]) -> str:
