@@ -252,8 +252,11 @@ def test_every_message_kind_drops_an_invalid_part(msg, data):
     c = Codec("s1", MESSAGE_TYPES)
     body = msgpack.unpackb(c.encode(msg, sender=1, seq=1))[5]
     bad = _corrupt(data, type(msg), body)
-    assert c.decode(envelope(msg.KIND, bad)) is None
-    assert dict(c.dropped) == {"invalid": 1}
+    raw = envelope(msg.KIND, bad)
+    assert c.decode(raw) is None
+    # A bytes field made longer than any payload makes the whole envelope too long: it is
+    # refused for its size before its fields are read.
+    assert dict(c.dropped) == {"oversized" if len(raw) > MAX_PAYLOAD_BYTES else "invalid": 1}
 
 
 @settings(max_examples=200, deadline=None)

@@ -187,10 +187,11 @@ def test_acoustic_rrd_shows_wavefronts_links_and_queues(tmp_path: Path, capsys) 
     capsys.readouterr()
     paths, rows, _ = read_rrd(rrd)
     waves = {p for p in paths if p.startswith("/world/acoustic/waves/")}
-    assert waves == {f"/world/acoustic/waves/{i}" for i in range(1, 6)}  # every AUV sent
+    # Every AUV sent, and the surface node (id 254) with the target fix in its own slot.
+    assert waves == {f"/world/acoustic/waves/{i}" for i in (*range(1, 6), 254)}
     assert any(p.startswith("/world/acoustic/links/") for p in paths)
     queues = {p for p in rows if p.startswith("/comms/queue/")}
-    assert len(queues) == 5 and "/comms/utilisation:Scalars:scalars" in rows
+    assert len(queues) == 6 and "/comms/utilisation:Scalars:scalars" in rows
     share = [v[0] for _, v in rows["/comms/utilisation:Scalars:scalars"]]
     assert all(0.0 <= s <= 1.0 for s in share) and max(share) > 0.0
 
