@@ -328,7 +328,7 @@ def _figures(camp: Campaign, by: dict[tuple[str, str, str, str], list[dict[str, 
         xs = [x for x, _ in pts]
         rs = [rate([r["success"] for r in rows]) for _, rows in pts]
         colour = MAC_COLOURS[mac] if proto == "messages" else FRAME_COLOURS[mac]
-        label = mac if proto == "messages" else f"{mac}, frames"
+        label = f"{mac}, messages" if proto == "messages" else f"{mac}, frames"
         success.append(
             Series(
                 label,
@@ -363,7 +363,8 @@ def _figures(camp: Campaign, by: dict[tuple[str, str, str, str], list[dict[str, 
             ),
         ],
         camp.out_dir / "acoustic_success.png",
-        "The proposed method, unchanged, through each modem (tables 1, 3, 5 at 2 kn, 7)",
+        "The proposed method through each modem, with today's messages and with the frame"
+        " protocol (tables 1, 3, 5 at 2 kn, 7)",
     )
     p2 = plot_panels(
         [
