@@ -205,8 +205,8 @@ STRICTER = (
         {"sensing.target_fix_period_s": 0.0},
         "with the rest of the paper preset as it was before issue 28 (P_h re-placed every"
         " 10 s) it failed Tables 4 and 8 in each of 20 seeds (issue 28); with the corrected"
-        " preset Table 3 encircled in 0 of seeds 1-2 against the preset's 1 of 2 (swarm"
-        " experiments --experiments ablation --scenarios table3 table5 --runs 2, variant"
+        " preset Table 3 encircled in 0 of seeds 1-20 against the preset's 17 of 20 (swarm"
+        " experiments --experiments ablation --scenarios table3 table5 --runs 20, variant"
         " `paper + sonar-only-target`)",
     ),
 )
