@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import chain
 from operator import itemgetter
 from typing import Any, Literal
 
@@ -484,7 +485,9 @@ class AuvAgent:
                     continue
                 x, y = r.x + r.vx * age, r.y + r.vy * age
                 radius = r.radius + self.planner.stale_margin(age)
-                near = any(math.hypot(o.x - x, o.y - y) <= o.radius + radius for o in seen + out)
+                near = any(
+                    math.hypot(o.x - x, o.y - y) <= o.radius + radius for o in chain(seen, out)
+                )
                 if not near:
                     out.append(ObstacleTrack(x, y, r.vx, r.vy, radius))
         return out

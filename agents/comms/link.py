@@ -48,16 +48,9 @@ OBSTACLE_ITEM_BYTES = 9  # an ObstacleItem with its type byte (agents.comms.wire
 MAX_TARGET_AGE_S = 25.0  # a contact older than this is not worth a frame (the wire holds 25.5 s)
 
 
-@dataclass(frozen=True, slots=True)
-class SharedObstacle:
-    """A moving obstacle another AUV's sonar saw at `t`, heard in its frame."""
-
-    t: float
-    x: float
-    y: float
-    vx: float
-    vy: float
-    radius: float
+# A moving obstacle another AUV's sonar saw at `t`, heard in its frame: the wire's item
+# as it is (the same six fields), so the agent gets what the frame carried.
+SharedObstacle = wire.ObstacleItem
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,7 +151,7 @@ class FrameLink:
             if budget < OBSTACLE_ITEM_BYTES:
                 self.stats["obstacles_deferred"] += 1
                 continue
-            chosen.append(wire.ObstacleItem(ob.t, ob.x, ob.y, ob.vx, ob.vy, ob.radius))
+            chosen.append(ob)
             budget -= OBSTACLE_ITEM_BYTES
         frame = wire.AcousticFrame(
             sender=self.id,
@@ -232,11 +225,7 @@ class FrameLink:
                 return sender, []
             tf = frame.target
             return sender, [TargetFix(tf.t, tf.x, tf.y)]
-        shared = [
-            SharedObstacle(i.t, i.x, i.y, i.vx, i.vy, i.radius)
-            for i in frame.items
-            if isinstance(i, wire.ObstacleItem)
-        ]
+        shared = [i for i in frame.items if isinstance(i, SharedObstacle)]
         return sender, [self._state_of(frame), *shared, *self._messages_of(frame)]
 
     @staticmethod

@@ -16,6 +16,8 @@ from __future__ import annotations
 from statistics import median
 from typing import TYPE_CHECKING, Any
 
+from swarm.lab import acoustic_study
+
 if TYPE_CHECKING:
     from swarm.lab.jobs import Campaign
 
@@ -30,10 +32,8 @@ GOALS = {10: 0.8}
 
 
 def overrides(channel: tuple[str, str, str]) -> dict[str, Any]:
-    modem, mac, protocol = channel
-    if channel == IDEAL:
-        return {}
-    return {"comms": {"modem": modem, "mac": mac, "protocol": protocol}}
+    """The scenario overrides of a (modem, MAC, protocol) channel: the acoustic study's."""
+    return acoustic_study.overrides(*channel)
 
 
 def param(auvs: int, channel: tuple[str, str, str]) -> dict[str, Any]:

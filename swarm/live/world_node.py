@@ -81,6 +81,7 @@ from swarm.mission.comms import (
     frame_schedule,
     make_medium,
     make_modem,
+    surface_position,
 )
 from swarm.mission.comms_meter import LOSS_CAUSES
 from swarm.mission.files import write_private
@@ -233,9 +234,8 @@ class WorldNode:
             self.host.fix_sink = _no_fix  # comms.surface_fix = false
             return
         chart = self.loaded.chart
-        sx = s.comms.surface_x if s.comms.surface_x is not None else chart.width / 2
-        sy = s.comms.surface_y if s.comms.surface_y is not None else chart.height / 2
-        self._surface_xy = (float(sx), float(sy))
+        sx, sy = surface_position(s.comms, chart.width, chart.height)
+        self._surface_xy = (sx, sy)
         self.surface = SurfaceNode(
             sx,
             sy,

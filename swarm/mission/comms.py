@@ -303,6 +303,14 @@ def frame_nodes(comms: CommsSection, auv_ids: Sequence[int], fix_period_s: float
     return ids
 
 
+def surface_position(comms: CommsSection, width: float, height: float) -> tuple[float, float]:
+    """Where the surface node floats: `comms.surface_x`/`surface_y`, by default the
+    centre of a chart `width` x `height`."""
+    x = comms.surface_x if comms.surface_x is not None else width / 2
+    y = comms.surface_y if comms.surface_y is not None else height / 2
+    return float(x), float(y)
+
+
 def frame_cycle_s(comms: CommsSection, n_nodes: int) -> float:
     """One cycle of the frame protocol: every node's slot once (with any MAC: the frames
     are paced by it, and TDMA also places them in it)."""

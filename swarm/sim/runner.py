@@ -36,6 +36,7 @@ from swarm.mission.comms import (
     frame_schedule,
     make_acoustic_layer,
     make_frame_link,
+    surface_position,
 )
 from swarm.mission.comms_meter import AUV_CHANNELS, AgeMeter, comms_summary
 from swarm.mission.frame_host import FramedAuvHost
@@ -158,9 +159,8 @@ class InProcessRun:
         self.world_host = WorldHost(self.world, self.hub.bus(WORLD_ID), codec(), self.keys)
         fkey = frame_key(swarm_id, key)
         if SURFACE_ID in self.frame_nodes:
-            sx = s.comms.surface_x if s.comms.surface_x is not None else loaded.chart.width / 2
-            sy = s.comms.surface_y if s.comms.surface_y is not None else loaded.chart.height / 2
-            self._surface_xy = (float(sx), float(sy))
+            sx, sy = surface_position(s.comms, loaded.chart.width, loaded.chart.height)
+            self._surface_xy = (sx, sy)
             self.surface = SurfaceNode(
                 sx,
                 sy,
