@@ -49,12 +49,12 @@ def test_acoustic_chaos_is_deterministic_for_a_seed() -> None:
 
 
 def test_amnesia_is_caught_on_the_acoustic_channel() -> None:
-    """Restarts that forget term and vote break safety here too (seed 6's schedule 42
-    elects a leader from a stale stamp); the same schedules with persisted state do not."""
-    amnesia = run_chaos(50, seed=6, chaos=acoustic_config(unet_channel(), restart_mode="amnesia"))
+    """Restarts that forget term and vote break safety here too (seed 7's schedule 41
+    elects two leaders in term 1); the same schedules with persisted state do not."""
+    amnesia = run_chaos(50, seed=7, chaos=acoustic_config(unet_channel(), restart_mode="amnesia"))
     assert amnesia["violations"] > 0
-    assert any("schedule 42" in v for v in amnesia["violation_examples"])
-    persisted = run_chaos(50, seed=6, chaos=acoustic_config(unet_channel()))
+    assert any("schedule 41: " in v for v in amnesia["violation_examples"])
+    persisted = run_chaos(50, seed=7, chaos=acoustic_config(unet_channel()))
     assert persisted["violations"] == 0
 
 

@@ -187,10 +187,14 @@ def on_cycle(
       which the slot's guard already covers. A lease of `election_cycles_min`
       (two cycles) holds through one lost acknowledgement: CheckQuorum still
       sees each follower's newest answer inside the window;
-    - the election timeout is uniform in [min, max) cycles (two to three), and a
-      (pre-)candidate resends its request in its next frame, twice; a swarm that
-      has never had a leader polls within its first cycle (TDMA's slot order
-      settles who asks first).
+    - the election timeout is within [min, max) cycles (two to three), and a
+      host that sends in slots ends it on the node's own slot
+      (`RaftNode.align_to_slots`): with a range of one cycle that is the node's
+      slot two to three cycles after the heartbeat it heard, so the slot order
+      spreads the candidates and a poll never waits for its frame. A new leader
+      is then elected within the timeout plus two cycles (one for the pre-vote,
+      one for the vote). A (pre-)candidate resends its request in its next frame,
+      twice; a swarm that has never had a leader polls within its first cycle.
     No liveliness tokens cross the water, so the hint timings are unused.
     PreVote, CheckQuorum and the lease keep their meaning; only the clock changes.
     """

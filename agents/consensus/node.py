@@ -28,7 +28,9 @@ Rules implemented (Raft paper section 5, thesis 4.2.3 and 9.6, etcd):
   candidates; a majority of the configured membership elects.
 - Candidates step down on a heartbeat of a term >= theirs.
 - Election timeouts are uniform in [min, max), redrawn on every reset (a valid
-  heartbeat, a granted vote, starting a campaign, a term change).
+  heartbeat, a granted vote, starting a campaign, a term change). A host that
+  sends only in its own slots aligns them (`align_to_slots`): the timeout then
+  ends on the node's next own slot, still within [min, max).
 - Leader lease: a follower that heard a leader less than election_timeout_min_s
   ago, and a leader acknowledged by a majority within that window, ignore
   (pre)vote requests (active when prevote or check_quorum is on). Our
@@ -113,6 +115,7 @@ CANDIDATE = "candidate"
 LEADER = "leader"
 _NEVER = -math.inf
 MAX_TERM = 2**53  # the wire's bound on terms and versions (exact in a float64)
+_SLOT_EARLY_S = 1e-6  # an aligned deadline falls this much before the slot (align_to_slots)
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,6 +176,8 @@ class RaftNode:
         self.elections_started = 0  # terms this node opened as a candidate
         self.rejected: Counter[str] = Counter()  # invalid messages dropped, by reason
         self._joined_at: dict[int, float] = {}  # when each peer's token last appeared
+        self._slot_period = 0.0  # > 0: elections start on the node's own send slots
+        self._slot_phase = 0.0
         self._reset_volatile()
         self._fresh = hard_state is None and not lost_state  # never ran before
         # Time after the first call during which (pre)votes are refused (see module doc).
@@ -184,6 +189,39 @@ class RaftNode:
             self._bar_span = 0.0
 
     # --- host interface -------------------------------------------------------------
+    def align_to_slots(self, period_s: float, phase_s: float) -> None:
+        """Start every election on this node's own send slots: at phase_s + k * period_s.
+
+        A host that sends once per slot (an acoustic TDMA cycle) would otherwise hold a
+        poll made between its slots until the next one, adding up to a cycle to every
+        failover. Aligned, the timeout is drawn in [min, max - period_s) and ends at the
+        node's next own slot, so it stays in [min, max) and the poll leaves at once. With
+        the on_cycle timings (two to three cycles) the draw has no width left: the
+        timeout is the node's own slot two to three cycles after the heartbeat, and the
+        slot order, not a draw, spreads the candidates (the earliest slot asks first).
+        Call it before the node's first call.
+        """
+        lo, hi = self._cfg.election_timeout_min_s, self._cfg.election_timeout_max_s
+        if not 0.0 < period_s <= hi - lo + 1e-9 * period_s:
+            raise ValueError(
+                f"slot period: expected > 0 and at most the election timeout's range"
+                f" ({hi - lo:g} s), got {period_s!r}"
+            )
+        self._slot_period = float(period_s)
+        self._slot_phase = float(phase_s) % period_s
+
+    def _on_slot(self, t: float) -> float:
+        """The node's first own send time at or after t (t itself when not aligned).
+
+        A microsecond early, so that a host calling at the slot time, whatever its own
+        rounding of that time, finds the deadline due.
+        """
+        p = self._slot_period
+        if p <= 0.0:
+            return t
+        k = math.ceil((t + _SLOT_EARLY_S - self._slot_phase) / p - 1e-9)
+        return self._slot_phase + k * p - _SLOT_EARLY_S
+
     def tick(self, now: float) -> list[Envelope]:
         """Fire due timers: heartbeats and CheckQuorum (leader), elections (others)."""
         if not self._ready(now):
@@ -482,15 +520,17 @@ class RaftNode:
             if self._fresh and self._cfg.first_election_max_s > 0.0:
                 # A swarm that has never met: no lease to respect, no leader to wait for.
                 self._timeout = self._cfg.first_election_max_s * self._rand()
-                self._election_deadline = now + self._timeout
+                self._election_deadline = self._on_slot(now + self._timeout)
             self._fresh = False
         return True
 
     def _arm_election(self, now: float) -> None:
         cfg = self._cfg
-        lo, hi = cfg.election_timeout_min_s, cfg.election_timeout_max_s
+        lo, hi = cfg.election_timeout_min_s, cfg.election_timeout_max_s - self._slot_period
         self._timeout = lo + (hi - lo) * self._rand()
-        self._election_deadline = max(now + self._timeout, self._barred_until)
+        if self._slot_period > 0.0:  # ends on the next own slot: still in [min, max)
+            self._timeout = self._on_slot(now + self._timeout) - now
+        self._election_deadline = self._on_slot(max(now + self._timeout, self._barred_until))
         self._armed = True
 
     def _become_follower(self, term: int, leader: int | None, now: float) -> None:

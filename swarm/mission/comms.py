@@ -133,9 +133,10 @@ class CommsSection:
     )
     election_cycles_max: float = param(
         3.0,
-        min=1.1,
+        min=2.05,
         max=60.0,
-        help="frames: the upper end (exclusive) of the election timeout, in cycles",
+        help="frames: the upper end (exclusive) of the election timeout, in cycles; at least"
+        " election_cycles_min + 1, as a timeout ends on the AUV's own slot (one a cycle)",
     )
     surface_fix: bool = param(
         True,
@@ -203,10 +204,11 @@ class CommsSection:
                 "comms.protocol",
                 "frames are paced by an acoustic modem's cycle; choose comms.modem too",
             )
-        if not self.election_cycles_min < self.election_cycles_max:
+        if not self.election_cycles_min + 1.0 <= self.election_cycles_max:
             return (
                 "comms.election_cycles_max",
-                f"expected more than election_cycles_min ({self.election_cycles_min:g})",
+                f"expected at least election_cycles_min + 1 ({self.election_cycles_min + 1:g}):"
+                " a timeout ends on the AUV's own slot, one cycle apart",
             )
         if not self.acoustic:
             return None

@@ -11,7 +11,9 @@ changes is how its words travel:
 - just before each of its slots (`FrameSchedule`), the host composes the frame
   from the agent's state of that moment and publishes it on its `frame` key, which
   only the other AUVs hear, through the water;
-- a frame heard is read by the link and its messages go to the agent in order.
+- a frame heard is read by the link and its messages go to the agent in order;
+- the agent's election timeouts end at its own compose times
+  (`RaftNode.align_to_slots`), so a poll is in the frame that follows it.
 
 The world still gets its plain copy of each state and heartbeat (its viewers' and
 the supervisor's plumbing, not the AUVs' channel): no AUV listens to those keys.
@@ -81,6 +83,9 @@ class FramedAuvHost(AuvHost):
         # The first slot from the clock's time: 0 in-process, the mission's time for a live
         # node that joins (or rejoins) under way.
         self._next_slot = schedule.next_at(clock())
+        # Elections start when a frame is composed, so a poll leaves at once instead of
+        # waiting up to a cycle for the slot (the failover bound: timeout + two cycles).
+        agent.raft.align_to_slots(schedule.cycle_s, schedule.index * schedule.slot_s - lead_s)
         self.frame_key = keys.frame(agent.id)
         super().__init__(agent, bus, codec, keys, clock, persist)
 

@@ -106,7 +106,15 @@ def simulate(
     rng = np.random.default_rng(seed)
     ids = tuple(range(1, cfg.members + 1))
     node_seed, model_seed = (int(x) for x in rng.integers(0, 2**31, 2))
-    nodes = [None] + [RaftNode(i, ids, cc, seed=node_seed) for i in ids]
+    channel = cfg.acoustic
+
+    def made(node: RaftNode) -> RaftNode:
+        """A node as its host runs it: under water its elections start in its own slot."""
+        if channel is not None:
+            node.align_to_slots(channel.cycle_s, (node.node_id - 1) * channel.slot_s)
+        return node
+
+    nodes = [None] + [made(RaftNode(i, ids, cc, seed=node_seed)) for i in ids]
     boots = [0] * (cfg.members + 1)  # restarts so far, to give each process its own stream
     peers = [()] + [tuple(j for j in ids if j != i) for i in ids]
     model = FaultModel(model_seed)
@@ -148,7 +156,6 @@ def simulate(
         answers = [e for e in envs if isinstance(e.msg, ANSWERS)]
         push(heap, (now + write_s, next(seq), _WRITTEN, src, (boots[src], state, answers)))
 
-    channel = cfg.acoustic
     outboxes = [Outbox() for _ in range(cfg.members + 1)]
     frame_at = [math.inf] * (cfg.members + 1)  # departure of each node's pending frame
     last_frame = [-math.inf] * (cfg.members + 1)  # departure of each node's last frame
@@ -243,10 +250,10 @@ def simulate(
         boots[i] += 1
         seed_i = node_seed + 1_000_003 * boots[i]
         if cfg.restart_mode == "amnesia":
-            nodes[i] = RaftNode(i, ids, cc, seed=seed_i)
+            nodes[i] = made(RaftNode(i, ids, cc, seed=seed_i))
         else:
             saved = disk[i] if write_s > 0.0 else old.hard_state
-            nodes[i] = RaftNode(i, ids, cc, seed=seed_i, hard_state=saved)
+            nodes[i] = made(RaftNode(i, ids, cc, seed=seed_i, hard_state=saved))
         disk[i] = nodes[i].hard_state  # read back only with write_s > 0
         inv.restarted(i)
         tell_peers(i, _JOIN)
