@@ -188,8 +188,9 @@ def _late_context() -> RingContext:
 def test_least_late_lets_the_late_auv_place_the_base_point_interceptors_do_not() -> None:
     ctx = _late_context()
     quick = VehicleLimits(v_max=2.0, w_max=1e3, a_max=1e6, alpha_max=1e6)
-    least = RingChooser(_paper_hunting(), quick).choose(ctx)
-    inter = RingChooser(_paper_hunting(late_base_point="interceptors"), quick).choose(ctx)
+    assert _paper_hunting().late_base_point == "interceptors"  # the paper preset's reading
+    least = RingChooser(_paper_hunting(late_base_point="least-late"), quick).choose(ctx)
+    inter = RingChooser(_paper_hunting(), quick).choose(ctx)
     # least-late: AUV3's fallback is the last track point (the least late one)
     assert least.base == pytest.approx((60.0, 0.0))
     # interceptors: reaching (x, 0) takes hypot(x - x_a, y_a) / 2 s and the target is
@@ -242,3 +243,18 @@ def test_draw_plan_is_auvs_times_methods_times_seeds_at_both_speeds() -> None:
         for j in IDS
     }
     assert len(entries) == len(want) and got == want
+
+
+def test_the_draw_is_also_reported_by_the_pair_that_failed() -> None:
+    """Which two AUVs are gone decides the hunt; runs with one or three failed are out."""
+
+    def run(failed: list[int], success: bool) -> dict:
+        return {"failed_auvs": failed, "success": success}
+
+    rows = draw_study.pair_rows(
+        {
+            "no-consensus": [run([1, 5], False), run([5, 1], False), run([2, 3], False)],
+            "proposed": [run([1, 5], True), run([5, 1], True), run([3, 2], False), run([4], True)],
+        }
+    )
+    assert rows == [["AUV1 + AUV5", "0/2", "2/2"], ["AUV2 + AUV3", "0/1", "0/1"]]

@@ -193,12 +193,13 @@ class HuntingConfig:
     late_base_point: str = param(
         "least-late",
         choices=("least-late", "interceptors"),
-        help="When some AUV can reach no predicted point in time (the paper's encounter "
-        "constraint has no solution for it and the paper says nothing): 'least-late' (our "
-        "choice, the default) gives that AUV its least-late point, whose time, its own "
-        "arrival, can then make it the slowest AUV and so place P_h; 'interceptors' takes "
-        "P_h over the AUVs that can intercept only, every live AUV still getting a point "
-        "(least-late again when none can). Neither is printed.",
+        help="With base_point = 'paper', when some AUV can reach no predicted point in time "
+        "(the encounter constraint has no solution for it): 'interceptors' (the paper "
+        "preset's reading) takes P_h as the slowest of the encounter points that exist, the "
+        "set the paper takes it from, every live AUV still getting a point (least-late when "
+        "none can intercept); 'least-late' (the key's default) gives that AUV its least-late "
+        "point, whose time, its own arrival, can then make it the slowest AUV and so place "
+        "P_h. What a late AUV does is not printed either way.",
     )
     slide_m: float = param(
         3.0,

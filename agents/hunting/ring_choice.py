@@ -24,9 +24,10 @@ with its paper value:
   keeps the base point whatever the new track until the target reaches it, so P_h
   moves only on a failure, a change of membership or of leader, or once the target
   is past it (the strictest reading of the paper's P_h, defined once);
-- `late_base_point` (not printed either way): "least-late" lets an AUV that can reach
-  no point in time place P_h by its least-late point; "interceptors" takes P_h over
-  the AUVs that can intercept, every live AUV still in the ring.
+- `late_base_point`: "interceptors" (the paper preset's) takes P_h over the encounter
+  points that exist, the AUVs that can intercept, every live AUV still in the ring;
+  "least-late" lets an AUV that can reach no point in time place P_h by its
+  least-late point. What a late AUV does is not printed either way.
 
 With the first four at their paper values "paper" is the printed rule and nothing else.
 

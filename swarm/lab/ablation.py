@@ -20,10 +20,11 @@ PROJECT_VARIANT = "project"
 
 
 # Choices neither preset's rule decides, each measured against the paper preset: the
-# alternative to the least-late fallback (swarm config --preset paper, "not as printed").
-# And the strictest reading of "P_h defined once" (hunting.hold_base_point).
+# alternative to P_h over the interceptors, a late AUV's least-late point placing it
+# (swarm config --preset paper, "not as printed"). And the strictest reading of "P_h
+# defined once" (hunting.hold_base_point).
 ALTERNATIVES: dict[str, dict[str, Any]] = {
-    "P_h over interceptors": {"hunting.late_base_point": "interceptors"},
+    "P_h least-late": {"hunting.late_base_point": "least-late"},
     "P_h held": {"hunting.hold_base_point": True},
 }
 

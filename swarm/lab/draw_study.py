@@ -8,7 +8,9 @@ neither method a ring to close, whatever the consensus does. This experiment
 fixes the second failing AUV (scenario key `failures[1].who`, an AUV id instead
 of "random") and runs Table 6's two methods for each possible second AUV, at
 4 kn (table5) and 2 kn (table5_2kn), beside the random draw of the paper
-experiment, which the report also splits by the AUV it drew.
+experiment, which the report also splits by the AUV it drew, and then by the pair
+of AUVs that failed (`pair_rows`): whatever draw or leader brought it about, which
+two are gone is what leaves a ring within reach or not.
 
 Two things a fixed draw cannot avoid, both counted in the report: in a seed where
 the fixed AUV is the leader at the first failure, it fails then and the second
@@ -91,6 +93,29 @@ def _by_victim(runs: list[dict[str, Any]]) -> str:
     return ", ".join(f"AUV{v} {sum(ok)}/{len(ok)}" for v, ok in sorted(per.items())) or "-"
 
 
+def pair_rows(runs_by_method: dict[str, list[dict[str, Any]]]) -> list[list[str]]:
+    """Success by the pair of AUVs that failed, over every run given (each method's).
+
+    Which two AUVs are gone is what decides whether a ring can still be closed in
+    time, whichever draw or leader brought it about; runs with another number of
+    failed AUVs (a draw not possible, or a new leader that failed too) are left out.
+    """
+    per: dict[tuple[int, ...], dict[str, list[bool]]] = {}
+    for m, runs in runs_by_method.items():
+        for r in runs:
+            failed = tuple(sorted(int(a) for a in r.get("failed_auvs", [])))
+            if len(failed) == 2:
+                per.setdefault(failed, {}).setdefault(m, []).append(bool(r["success"]))
+    rows = []
+    for pair, by_m in sorted(per.items()):
+        cells = []
+        for m in runs_by_method:
+            ok = by_m.get(m, [])
+            cells.append(f"{sum(ok)}/{len(ok)}" if ok else "-")
+        rows.append(["AUV" + " + AUV".join(str(a) for a in pair), *cells])
+    return rows
+
+
 def section(camp: Campaign) -> tuple[str, list[Path]]:
     """The report's section for this experiment (empty when the campaign has none)."""
     from swarm.lab.report import METRIC_HEADER, _metric_cells, groups, table
@@ -142,4 +167,14 @@ def section(camp: Campaign) -> tuple[str, list[Path]]:
                     rows,
                 )
             )
+            every = {
+                m: [r for k, runs in g.items() if k[:2] == (scenario, m) for r in runs]
+                + list(paper.get((scenario, m, ()), []))
+                for m in METHODS
+            }
+            parts.append(
+                "By the pair that failed (the leader and the second AUV), over every run"
+                " above with two AUVs failed: success/runs."
+            )
+            parts.append(table(["failed", *METHODS], pair_rows(every)))
     return "\n\n".join(parts), []

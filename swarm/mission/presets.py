@@ -124,13 +124,16 @@ DEPARTURES = (
     Departure(
         "base-point",
         "P_h is the slowest AUV's earliest encounter point on the predicted track, no"
-        " margin, the potential points where the polygon puts them (5.2.2)",
+        " margin, the potential points where the polygon puts them (5.2.2); the slowest is"
+        " taken over the set of encounter points {p_Kj}, so an AUV that can reach no point"
+        " in time (no solution of the encounter constraint) places none",
         "the earliest track point where every AUV reaches its own potential point 10 s"
         " before the target (slots), points moved to open water",
         {
             "hunting.base_point": "paper",
             "hunting.arrival_margin_s": 0.0,
             "hunting.slot_clearance_m": 0.0,
+            "hunting.late_base_point": "interceptors",
         },
     ),
     Departure(
@@ -229,11 +232,14 @@ PAPER = Preset(
         " true), failed Table 4 in every seed tried: a first plan from 12 s of track"
         " misses a 4 kn target's path by up to 30 m (the ablation measures it)",
         "an AUV that can reach no predicted point in time has no encounter point (the"
-        " constraint has no solution and the paper says nothing): it is given its least-late"
-        " point, whose time, its own arrival, can make it the slowest AUV and so place P_h"
-        " (agents/hunting/intercept.py, hunting.late_base_point = 'least-late');"
-        " 'interceptors' takes P_h over the AUVs that can intercept instead, every live AUV"
-        " still getting a point; neither is printed",
+        " constraint has no solution): P_h is the slowest of the encounter points that exist"
+        " (hunting.late_base_point = 'interceptors'), and that AUV still gets a potential"
+        " point; what it does then, and P_h when no AUV can intercept at all (the least-late"
+        " point of each, agents/hunting/intercept.py), the paper does not say. The"
+        " alternative, 'least-late' (the key's default; the project's 'slots' rule ignores it),"
+        " lets the late AUV's least-late point place P_h: Table 4 encircled in 17 of 20"
+        " seeds with it against 18 of 20 (swarm experiments --experiments ablation"
+        " --scenarios table3 table5 --runs 20)",
         "the polar matching re-orders the points clockwise (T_1, T_m, ..., T_2) to match"
         " the AUVs' clockwise order (agents/hunting/assignment.py): the printed T_i run"
         " counter-clockwise, and matched to a clockwise order literally they would send"
