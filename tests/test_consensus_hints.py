@@ -51,3 +51,28 @@ def test_a_poll_refused_by_a_majority_is_over_and_starts_no_election() -> None:
     assert n.pre_candidate is False and n.role == FOLLOWER
     n.tick(t + 0.01)  # nothing until its timer fires again: no candidacy on a lost poll
     assert (n.role, n.term, n.elections_started) == (FOLLOWER, 0, 0)
+
+
+def _hinted_poller() -> tuple[RaftNode, float]:
+    """Node 1, first in rank after leader 2's token vanished at 1.0 s, polling at once."""
+    n = RaftNode(1, IDS, CFG, seed=1)
+    n.receive(Heartbeat(3, 2, 2, 3, 1, None), 0.9)
+    n.peer_lost(2, 1.0)
+    assert n.pre_candidate  # rank 0: its poll is due at the hint
+    return n, 1.0 + CFG.peer_lost_confirm_s  # the round trip reported is 0
+
+
+def test_a_hinted_poll_won_at_its_confirm_instant_stands_at_once() -> None:
+    """The confirm time is the earliest a hinted poll may conclude, not a time it must
+    pass: the grant that completes the majority at that instant starts the candidacy
+    and its vote requests go out with the answer, not on a later tick."""
+    n, confirm = _hinted_poller()
+    n.receive(PreVoteResponse(3, 3, True, 4), confirm)
+    out = n.receive(PreVoteResponse(3, 4, True, 4), confirm)
+    assert n.role == CANDIDATE and n.term == 4
+    assert [(e.to, type(e.msg).__name__) for e in out] == [(None, "VoteRequest")]
+    # the control: a majority a microsecond earlier waits for the confirm instant
+    early, confirm = _hinted_poller()
+    early.receive(PreVoteResponse(3, 3, True, 4), confirm - 1e-6)
+    assert early.receive(PreVoteResponse(3, 4, True, 4), confirm - 1e-6) == []
+    assert early.role == FOLLOWER and early.next_deadline == confirm
