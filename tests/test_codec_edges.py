@@ -66,6 +66,9 @@ def test_an_envelope_of_another_length_is_malformed(n: int) -> None:
 def test_a_kind_that_is_not_a_string_is_unknown() -> None:
     assert outcome(envelope(kind=1)) == "unknown_kind"
     assert outcome(envelope(kind=b"cmd")) == "unknown_kind"  # bytes are not the kind's name
+    # unhashable: never looked up (a lookup would raise out of the decoder)
+    assert outcome(envelope(kind=["cmd"])) == "unknown_kind"
+    assert outcome(envelope(kind={"k": "cmd"})) == "unknown_kind"
 
 
 def test_a_map_with_non_string_keys_is_malformed() -> None:

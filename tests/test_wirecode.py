@@ -121,6 +121,13 @@ def test_generated_sequence_decoders_hold_the_sequence_bound(item: Any) -> None:
     assert outcome(fast_dec, full) == outcome(plain_dec, full)
     assert outcome(fast_dec, full)[0] == "ok" and len(fast_dec(full)) == MAX_SEQUENCE
     assert outcome(fast_dec, [*full, one]) == outcome(plain_dec, [*full, one]) == ("refused", None)
+    # refused as the plain decoder refuses it: a WireError with its reason, not any error
+    for bad in ([*full, one], {"a": one}):
+        with pytest.raises(WireError) as fast_err:
+            fast_dec(bad)
+        with pytest.raises(WireError) as plain_err:
+            plain_dec(bad)
+        assert str(fast_err.value) == str(plain_err.value)
 
 
 def test_a_message_with_one_item_too_many_is_dropped_as_invalid() -> None:

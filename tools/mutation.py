@@ -146,6 +146,7 @@ _FRESH = "swarm.net.auth.x\u01c1Verifier\u01c1fresh__mutmut_"
 _BITS = "bits at or beyond WINDOW are never read: a counter that far back is refused by `back >= WINDOW` first"
 _ADM = "agents.planner.dwa.x\u01c1DwaCore\u01c1_admissibility__mutmut_"
 _DTYPE = "the positions are floats wherever they come from (the world's arrays, float tuples); numpy's float operations give the same values for an int array"
+_MSGPACK = "the argument is msgpack's own default in every version the project allows (msgpack>=1.0), so leaving it out changes nothing"
 _BOUND = "differs only for a gap equal to the float bound itself, which is a tolerance (1e-12) put there to absorb rounding: not a value a formation's angles produce"
 EQUIVALENT: dict[str, str] = {
     # consensus
@@ -179,6 +180,12 @@ EQUIVALENT: dict[str, str] = {
     f"{_FRESH}25": _BITS + " (the mask keeps one bit more)",
     f"{_FRESH}27": "a jump of exactly WINDOW: the masked shift gives 1, as the else branch does",
     "swarm.net.policy.x_may_send__mutmut_6": "sender 0 is the world, answered by the first branch",
+    # the codec
+    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_4": _MSGPACK + " (raw=None reads as false)",
+    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_8": _MSGPACK + " (raw=False)",
+    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_9": _MSGPACK + " (strict_map_key=True)",
+    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_10": _MSGPACK + " (use_list=True)",
+    "swarm.net.wirecode.x__sequence_converters__mutmut_12": "every list then takes the plain decoder, which the fast path equals value for value (tests/test_wirecode.py holds them equal, refusals included): only slower",
     # the DWA
     f"{_ADM}17": "at equality the open-water shortcut is exact by construction (the field is 1-Lipschitz up to a cell diagonal, which the bound includes): both branches admit every sample with a saturated clearance",
     f"{_ADM}39": "at here == static_min + a cell diagonal the lowered floor is min(static_min, here - diagonal) = static_min: the same floor",
