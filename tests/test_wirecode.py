@@ -85,6 +85,41 @@ def test_generated_decoders_take_the_plain_path_for_what_they_do_not_inline(msg,
     assert same_object(fast[1], plain[1])
 
 
+WRONG_VALUES = (True, 7, 1.5, "x", None, [], {})  # one of each wire type
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from(MESSAGE_TYPES).flatmap(messages_of))
+def test_a_value_of_another_type_in_any_field_is_decoded_as_the_plain_decoder_does(msg):
+    """Each field in turn given a value of each other wire type: the generated decoder's
+    inline checks may send a value to the plain decoder, never past it."""
+    body = body_of(msg)
+    fast_dec, plain_dec = fast_converters(type(msg))[1], plain_converters(type(msg))[1]
+    for i in range(len(body)):
+        for wrong in WRONG_VALUES:
+            bad = [*body[:i], wrong, *body[i + 1 :]]
+            fast, plain = outcome(fast_dec, bad), outcome(plain_dec, bad)
+            assert fast[0] == plain[0], (type(msg).__name__, i, wrong)
+            assert same_object(fast[1], plain[1]), (type(msg).__name__, i, wrong)
+
+
+@dataclasses.dataclass(frozen=True)
+class _AllOptional:
+    """A message whose inline-checked parts are all optional (none of the project's is)."""
+
+    a: int | None = None
+    b: float | None = None
+
+
+@pytest.mark.parametrize("body", [["x", None], [None, "x"], [1.5, None], [True, 2.0], [1, 2.0]])
+def test_a_message_of_optional_scalars_only_is_decoded_as_the_plain_decoder_does(body):
+    fast, plain = (
+        outcome(fast_converters(_AllOptional)[1], body),
+        outcome(plain_converters(_AllOptional)[1], body),
+    )
+    assert fast[0] == plain[0] and same_object(fast[1], plain[1])
+
+
 def test_an_int_in_a_float_field_decodes_to_a_float_in_both():
     body = body_of(AuvState(t=1.0, x=2.0, y=3.0, phi=0.0, v=1.0))
     body[1] = 2

@@ -147,6 +147,9 @@ _BITS = "bits at or beyond WINDOW are never read: a counter that far back is ref
 _ADM = "agents.planner.dwa.x\u01c1DwaCore\u01c1_admissibility__mutmut_"
 _DTYPE = "the positions are floats wherever they come from (the world's arrays, float tuples); numpy's float operations give the same values for an int array"
 _MSGPACK = "the argument is msgpack's own default in every version the project allows (msgpack>=1.0), so leaving it out changes nothing"
+_STRICTER = "a stricter inline check only sends more values to the plain decoder, which gives the same result (tests/test_wirecode.py holds the two equal, refusals included): only slower"
+_OPT_CONVERTED = "an optional scalar part then takes a converter, the inner scalar's plain one, instead of the inline check: the same values, more slowly"
+_OPT_NONE = "the check of an optional part becomes `a is None or None`: None still passes as None, and anything else fails it and goes to the plain decoder, which gives the same result"
 _BOUND = "differs only for a gap equal to the float bound itself, which is a tolerance (1e-12) put there to absorb rounding: not a value a formation's angles produce"
 EQUIVALENT: dict[str, str] = {
     # consensus
@@ -181,10 +184,31 @@ EQUIVALENT: dict[str, str] = {
     f"{_FRESH}27": "a jump of exactly WINDOW: the masked shift gives 1, as the else branch does",
     "swarm.net.policy.x_may_send__mutmut_6": "sender 0 is the world, answered by the first branch",
     # the codec
-    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_4": _MSGPACK + " (raw=None reads as false)",
+    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_4": _MSGPACK
+    + " (raw=None reads as false)",
     "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_8": _MSGPACK + " (raw=False)",
-    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_9": _MSGPACK + " (strict_map_key=True)",
+    "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_9": _MSGPACK
+    + " (strict_map_key=True)",
     "swarm.net.codec.x\u01c1Codec\u01c1decode_uncounted__mutmut_10": _MSGPACK + " (use_list=True)",
+    "swarm.net.wirecode.x__scalar_check__mutmut_2": _STRICTER
+    + " (only MAX_INT itself passes the int check)",
+    "swarm.net.wirecode.x__scalar_check__mutmut_6": _OPT_CONVERTED,
+    "swarm.net.wirecode.x__scalar_check__mutmut_7": _OPT_CONVERTED,
+    "swarm.net.wirecode.x__scalar_check__mutmut_9": _OPT_CONVERTED,
+    "swarm.net.wirecode.x__scalar_check__mutmut_8": _OPT_NONE,
+    "swarm.net.wirecode.x__scalar_check__mutmut_10": _OPT_NONE
+    + "; an optional scalar takes its converter, as in __mutmut_6",
+    "swarm.net.wirecode.x__scalar_check__mutmut_11": _OPT_NONE,
+    "swarm.net.wirecode.x__scalar_check__mutmut_12": "the inner check then tests None in place of the value, which fails it (None is neither int, float, bool nor str): anything but None goes to the plain decoder, which gives the same result",
+    "swarm.net.wirecode.x__decode_parts__mutmut_4": _OPT_CONVERTED.replace(
+        "an optional scalar part", "every scalar part"
+    ),
+    "swarm.net.wirecode.x__decode_parts__mutmut_5": _OPT_CONVERTED.replace(
+        "an optional scalar part", "every scalar part"
+    ),
+    "swarm.net.wirecode.x__sequence_converters__mutmut_14": _STRICTER
+    + " (a list of exactly MAX_SEQUENCE items, which the plain decoder accepts too)",
+    "swarm.net.wirecode.x__sequence_converters__mutmut_20": "the plain decoder is reached only with a value it refuses (not a list, or longer than MAX_SEQUENCE), and it refuses None with the same WireError and message ('expected a bounded list')",
     "swarm.net.wirecode.x__sequence_converters__mutmut_12": "every list then takes the plain decoder, which the fast path equals value for value (tests/test_wirecode.py holds them equal, refusals included): only slower",
     # the DWA
     f"{_ADM}17": "at equality the open-water shortcut is exact by construction (the field is 1-Lipschitz up to a cell diagonal, which the bound includes): both branches admit every sample with a saturated clearance",
