@@ -120,6 +120,25 @@ def test_a_message_of_optional_scalars_only_is_decoded_as_the_plain_decoder_does
     assert fast[0] == plain[0] and same_object(fast[1], plain[1])
 
 
+@dataclasses.dataclass(frozen=True)
+class _OneContact:
+    """A message of one part (none of the project's has one): its decoder unpacks one."""
+
+    c: Contact
+
+
+def test_a_message_and_a_tuple_of_one_part_decode_as_the_plain_decoder_does():
+    contact = plain_converters(Contact)[0](Contact("target", 0, 5.0, 6.0, 0.5, 0.5, 1.0))
+    for tp in (_OneContact, tuple[Contact]):
+        for body in ([contact], [contact, contact], [], [None]):
+            fast, plain = (
+                outcome(fast_converters(tp)[1], body),
+                outcome(plain_converters(tp)[1], body),
+            )
+            assert fast[0] == plain[0] and same_object(fast[1], plain[1]), (tp, body)
+    assert outcome(fast_converters(_OneContact)[1], [contact])[0] == "ok"
+
+
 def test_an_int_in_a_float_field_decodes_to_a_float_in_both():
     body = body_of(AuvState(t=1.0, x=2.0, y=3.0, phi=0.0, v=1.0))
     body[1] = 2
