@@ -151,6 +151,7 @@ _STRICTER = "a stricter inline check only sends more values to the plain decoder
 _OPT_CONVERTED = "an optional scalar part then takes a converter, the inner scalar's plain one, instead of the inline check: the same values, more slowly"
 _OPT_NONE = "the check of an optional part becomes `a is None or None`: None still passes as None, and anything else fails it and goes to the plain decoder, which gives the same result"
 _OPT_PART = "an optional part that is not a scalar then takes the optional type's own converter, which maps None to None and decodes anything else as the inner type's converter does: the same values"
+_ZIP = "the fields and the decoded values are always of one length (one value per field, built from the fields), so zip's strictness is never tested"
 _BOUND = "differs only for a gap equal to the float bound itself, which is a tolerance (1e-12) put there to absorb rounding: not a value a formation's angles produce"
 EQUIVALENT: dict[str, str] = {
     # consensus
@@ -213,6 +214,11 @@ EQUIVALENT: dict[str, str] = {
     "swarm.net.wirecode.x__encode_value__mutmut_1": "an optional part is then encoded by the optional type's own converter, which maps None to None and encodes anything else as the inner type's does: the same wire value",
     "swarm.net.wirecode.x__encode_value__mutmut_2": "as x__encode_value__mutmut_1",
     "swarm.net.wirecode.x__fixed_converters__mutmut_9": "a trailing comma after the names unpacks the same values for any number of parts (`a0, a1, = v` is `a0, a1 = v`), and with no parts the line is not written",
+    "swarm.net.wirecode.x__fixed_converters__mutmut_18": "with no inline test the fast path is never taken and every value goes to the plain decoder, which the fast path equals: only slower",
+    "swarm.net.wirecode.x__fixed_converters__mutmut_25": "the message is then built by its class's own __init__, the object the fast path builds by hand (tests/test_wirecode.py holds the two alike down to the order of the attributes): only slower",
+    "swarm.net.wirecode.x__fixed_converters__mutmut_36": _ZIP,
+    "swarm.net.wirecode.x__fixed_converters__mutmut_39": _ZIP,
+    "swarm.net.wirecode.x__fixed_converters__mutmut_40": _ZIP,
     "swarm.net.wirecode.x__sequence_converters__mutmut_14": _STRICTER
     + " (a list of exactly MAX_SEQUENCE items, which the plain decoder accepts too)",
     "swarm.net.wirecode.x__sequence_converters__mutmut_20": "the plain decoder is reached only with a value it refuses (not a list, or longer than MAX_SEQUENCE), and it refuses None with the same WireError and message ('expected a bounded list')",
