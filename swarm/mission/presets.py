@@ -208,9 +208,9 @@ STRICTER = (
         {"sensing.target_fix_period_s": 0.0},
         "with the rest of the paper preset as it was before issue 28 (P_h re-placed every"
         " 10 s) it failed Tables 4 and 8 in each of 20 seeds (issue 28); with the corrected"
-        " preset Table 3 encircled in 0 of seeds 1-20 against the preset's 17 of 20 (swarm"
-        " experiments --experiments ablation --scenarios table3 table5 --runs 20, variant"
-        " `paper + sonar-only-target`)",
+        " preset Table 4 (configs/table3) encircled in 14 of seeds 1-20 against the preset's"
+        " 18 and Table 8 (configs/table7) in 0 against 19 (swarm experiments --experiments"
+        " ablation --runs 20, variant `paper + sonar-only-target`)",
     ),
 )
 
@@ -238,8 +238,8 @@ PAPER = Preset(
         " point of each, agents/hunting/intercept.py), the paper does not say. The"
         " alternative, 'least-late' (the key's default; the project's 'slots' rule ignores it),"
         " lets the late AUV's least-late point place P_h: Table 4 encircled in 17 of 20"
-        " seeds with it against 18 of 20 (swarm experiments --experiments ablation"
-        " --scenarios table3 table5 --runs 20)",
+        " seeds with it against 18 of 20, the other tables alike (swarm experiments"
+        " --experiments ablation --runs 20, variant `paper, P_h least-late`)",
         "the polar matching re-orders the points clockwise (T_1, T_m, ..., T_2) to match"
         " the AUVs' clockwise order (agents/hunting/assignment.py): the printed T_i run"
         " counter-clockwise, and matched to a clockwise order literally they would send"
