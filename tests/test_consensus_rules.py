@@ -124,6 +124,15 @@ def test_stale_leader_is_told_the_newer_term() -> None:
     assert ack.to == 4 and ack.msg == HeartbeatAck(5, 1, False, 1)
 
 
+def test_stale_candidate_is_told_the_newer_term_and_no_one_else() -> None:
+    """A vote request of an older term (a valid one: its stamp predates its term) is
+    refused to its sender alone, with the voter's term, so that it steps down."""
+    n = follower_of(leader=2, term=5)
+    out = n.receive(VoteRequest(3, 4, 2, 1), 0.5)
+    assert out == [Envelope(4, VoteResponse(5, 1, False))]
+    assert (n.term, n.leader_id, n.voted_for) == (5, 2, None)
+
+
 # --- elections -----------------------------------------------------------------------
 def test_follower_polls_prevotes_on_timeout_without_bumping_term() -> None:
     n = RaftNode(1, IDS, CFG, seed=0)

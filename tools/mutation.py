@@ -139,6 +139,7 @@ TARGETS: dict[str, Target] = {
 # Mutants that survive because they cannot change behaviour: mutant name -> why. A name is
 # tied to its function's source: if that function changes, mutmut renumbers its mutants,
 # a stale entry no longer matches, and the survivor shows up unexplained (the safe side).
+_FRESH_DEAD = "restart arms the election before it returns, and `_fresh` is read only by a node not yet armed, which only __init__ leaves it: after a restart it is never read"
 _RS = "swarm.live.raft_store.x\u01c1RaftStore\u01c1"
 _COUNTS = "the drop counts of the store's private codec are never read: only their keys, to name the reasons in the error"
 _SEQ = "only the order of the two slots' sequence numbers is ever compared, and it is kept"
@@ -156,6 +157,8 @@ _BOUND = "differs only for a gap equal to the float bound itself, which is a tol
 EQUIVALENT: dict[str, str] = {
     # consensus
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_3": "restart arms the timers, so no read of `_now` comes before the next call sets it: the only reads outside a call are a leader's (has_quorum, lease_expiry, heartbeats), and a restarted node is a follower with no leader",
+    f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_4": _FRESH_DEAD,
+    f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_5": _FRESH_DEAD,
     f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_10": "`_poll_won` is private and only ever tested for truth: None and False read alike",
     f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_20": "a message whose sender is the node itself never reaches a handler (`receive` drops it), so sender == own id cannot occur here",
     f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_23": "`_poll_won` is private and only ever tested for truth: None and False read alike",
