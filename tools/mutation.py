@@ -140,6 +140,7 @@ TARGETS: dict[str, Target] = {
 # tied to its function's source: if that function changes, mutmut renumbers its mutants,
 # a stale entry no longer matches, and the survivor shows up unexplained (the safe side).
 _FRESH_DEAD = "restart arms the election before it returns, and `_fresh` is read only by a node not yet armed, which only __init__ leaves it: after a restart it is never read"
+_SPAN_DEAD = "`_bar_span` is read only by a node not yet armed, and this block arms it; restart arms before it returns, so the span is never read again"
 _RS = "swarm.live.raft_store.x\u01c1RaftStore\u01c1"
 _COUNTS = "the drop counts of the store's private codec are never read: only their keys, to name the reasons in the error"
 _SEQ = "only the order of the two slots' sequence numbers is ever compared, and it is kept"
@@ -157,6 +158,18 @@ _BOUND = "differs only for a gap equal to the float bound itself, which is a tol
 EQUIVALENT: dict[str, str] = {
     # consensus
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_3": "restart arms the timers, so no read of `_now` comes before the next call sets it: the only reads outside a call are a leader's (has_quorum, lease_expiry, heartbeats), and a restarted node is a follower with no leader",
+    f"{NODE}.x\u01c1RaftNode\u01c1_ready__mutmut_7": "a bar of zero span ends at the call that sets it: votes are refused only while now < barred_until, and a deadline is at least now",
+    f"{NODE}.x\u01c1RaftNode\u01c1_ready__mutmut_11": _SPAN_DEAD,
+    f"{NODE}.x\u01c1RaftNode\u01c1_ready__mutmut_12": _SPAN_DEAD,
+    f"{NODE}.x\u01c1RaftNode\u01c1_ready__mutmut_22": _FRESH_DEAD.replace(
+        "restart arms", "this block arms"
+    ),
+    f"{NODE}.x\u01c1RaftNode\u01c1_ready__mutmut_23": _FRESH_DEAD.replace(
+        "restart arms", "this block arms"
+    ),
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_7": "`_poll_won` is private and only ever tested for truth: None and False read alike",
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_9": "the one caller that passes a leader, the heartbeat handler, sets `_leader_id` to that same sender right after; every other caller passes None",
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_11": "a follower's refusals are never read: every reader is a (pre-)candidate, and a campaign sets them anew before it asks",
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_4": _FRESH_DEAD,
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_5": _FRESH_DEAD,
     f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_10": "`_poll_won` is private and only ever tested for truth: None and False read alike",
