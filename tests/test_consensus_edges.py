@@ -9,11 +9,14 @@ import dataclasses
 import pytest
 
 from agents.consensus import (
+    CANDIDATE,
     FOLLOWER,
+    LEADER,
     ConsensusConfig,
     Heartbeat,
     HeartbeatAck,
     PreVoteRequest,
+    PreVoteResponse,
     RaftNode,
     VoteRequest,
     VoteResponse,
@@ -82,3 +85,70 @@ def test_a_candidate_that_steps_down_counts_no_votes() -> None:
     assert n.votes_granted == 2
     n.receive(Heartbeat(4, 3, 3, 4, 1, TASK), n.next_deadline - 0.01)
     assert (n.role, n.term, n.leader_id, n.votes_granted) == (FOLLOWER, 4, 3, 0)
+
+
+# --- a campaign's flags once it is won ----------------------------------------------
+def test_acknowledgements_exactly_a_window_old_no_longer_count() -> None:
+    from tests.test_consensus_rules import make_leader
+
+    n = RaftNode(1, IDS, ConsensusConfig(), seed=1)
+    make_leader(n)  # its votes are acknowledgements dated by its campaign
+    won_at = n.lease_expiry - n.config.election_timeout_min_s
+    n.tick(won_at + n.config.election_timeout_min_s - 1e-6)
+    assert n.role == LEADER and n.has_quorum
+    n.tick(won_at + n.config.election_timeout_min_s)  # CheckQuorum: none left in the window
+    assert n.role == FOLLOWER
+
+
+def test_a_candidate_and_a_leader_are_no_longer_polling() -> None:
+    n = RaftNode(1, IDS, ConsensusConfig(), seed=1)
+    n.tick(0.0)
+    t = n.next_deadline
+    n.tick(t)
+    for v in (2, 3):
+        n.receive(PreVoteResponse(0, v, True, 1), t)
+    assert n.role == CANDIDATE and not n.pre_candidate
+    assert (n.leader_id, n.elections_started, n.term) == (None, 1, 1)  # one term opened
+    retry = n.tick(t + n.config.vote_retry_s)  # unanswered: asked again for votes, not pre-votes
+    assert retry and {type(e.msg) for e in retry} == {VoteRequest}
+    for v in (2, 3):
+        n.receive(VoteResponse(1, v, True), t + n.config.vote_retry_s)
+    assert n.role == LEADER and not n.pre_candidate
+
+
+def _stand_on_a_hint() -> tuple[RaftNode, float]:
+    """Node 1 polls on leader 2's lost token and stands once the confirm time is up."""
+    n = RaftNode(1, IDS, ConsensusConfig(), seed=1)
+    n.receive(Heartbeat(3, 2, 2, 3, 1, None), 0.9)
+    n.peer_lost(2, 1.0)
+    confirm = 1.0 + n.config.peer_lost_confirm_s
+    for v in (3, 4):
+        n.receive(PreVoteResponse(3, v, True, 4), confirm)
+    assert n.role == CANDIDATE and n.term == 4
+    return n, confirm
+
+
+def _polls_at_once_when_next_it_polls(n: RaftNode) -> None:
+    """Run the node's timers to its next poll; a majority then makes it stand at once."""
+    while not n.pre_candidate:
+        t = n.next_deadline
+        n.tick(t)
+    term = n.term
+    for v in (3, 4):
+        n.receive(PreVoteResponse(term, v, True, term + 1), t)
+    assert n.role == CANDIDATE and n.term == term + 1  # no confirm time: the hint is over
+
+
+def test_a_candidacy_ends_the_hint_so_a_later_poll_does_not_wait() -> None:
+    n, _ = _stand_on_a_hint()  # then no votes come: the candidacy times out
+    _polls_at_once_when_next_it_polls(n)
+
+
+def test_a_leadership_ends_the_hint_so_a_poll_after_stepping_down_does_not_wait() -> None:
+    n, confirm = _stand_on_a_hint()
+    for v in (3, 4):
+        n.receive(VoteResponse(4, v, True), confirm)
+    assert n.role == LEADER
+    while n.role == LEADER:  # no acknowledgement ever comes: CheckQuorum steps it down
+        n.tick(n.next_deadline)
+    _polls_at_once_when_next_it_polls(n)

@@ -140,6 +140,7 @@ TARGETS: dict[str, Target] = {
 # tied to its function's source: if that function changes, mutmut renumbers its mutants,
 # a stale entry no longer matches, and the survivor shows up unexplained (the safe side).
 _FRESH_DEAD = "restart arms the election before it returns, and `_fresh` is read only by a node not yet armed, which only __init__ leaves it: after a restart it is never read"
+_TRUTHY = "`{}` is private and only ever tested for truth: None and False read alike"
 _SPAN_DEAD = "`_bar_span` is read only by a node not yet armed, and this block arms it; restart arms before it returns, so the span is never read again"
 _RS = "swarm.live.raft_store.x\u01c1RaftStore\u01c1"
 _COUNTS = "the drop counts of the store's private codec are never read: only their keys, to name the reasons in the error"
@@ -170,6 +171,12 @@ EQUIVALENT: dict[str, str] = {
     f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_7": "`_poll_won` is private and only ever tested for truth: None and False read alike",
     f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_9": "the one caller that passes a leader, the heartbeat handler, sets `_leader_id` to that same sender right after; every other caller passes None",
     f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_11": "a follower's refusals are never read: every reader is a (pre-)candidate, and a campaign sets them anew before it asks",
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_candidate__mutmut_9": _TRUTHY.format("_poll_won"),
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_candidate__mutmut_11": _TRUTHY.format("_hinted"),
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_leader__mutmut_4": _TRUTHY.format("_poll_won"),
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_leader__mutmut_6": _TRUTHY.format("_hinted"),
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_leader__mutmut_5": "a leader never reads `_poll_won` (tick and next_deadline take the leader's branch first), and every way out of leadership goes through _become_follower, which clears it",
+    f"{NODE}.x\u01c1RaftNode\u01c1_take_task__mutmut_3": "one stamp names one value (only the leader of task_term writes stamps of that term, and it bumps the version on every write), so a heartbeat of the stamp already held brings the value already held",
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_4": _FRESH_DEAD,
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_5": _FRESH_DEAD,
     f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_10": "`_poll_won` is private and only ever tested for truth: None and False read alike",
