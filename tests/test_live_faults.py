@@ -103,7 +103,14 @@ def test_garbage_on_every_key_partition_and_heal(tmp_path):
         assert set(swarm_pids(sw.name)) == pids, "a process died from garbage"
         assert wait_for(lambda: sw.watcher.peers() >= {0, *ids}, 10), "a node's token is gone"
 
-        st = json.loads(sw.cli("status", "--json").stdout)
+        def status() -> dict:
+            return json.loads(sw.cli("status", "--json").stdout)
+
+        def world_drops() -> int:  # its status comes every 0.25 s, behind the flood it reads
+            return sum(((status().get("world") or {}).get("dropped") or {}).values())
+
+        assert wait_for(lambda: world_drops() > 0, 15), "the world counted no garbage"
+        st = status()
         for aid, n in st["nodes"].items():
             assert n["alive"], f"AUV{aid} down"
             bad = {k: v for k, v in n["dropped"].items() if k != "dropped_fault"}
@@ -111,7 +118,6 @@ def test_garbage_on_every_key_partition_and_heal(tmp_path):
             assert "handler_error" not in n["dropped"], f"AUV{aid} handler raised"
             for kind in kinds:
                 assert n["dropped"].get(kind, 0) > 0, f"AUV{aid}: no {kind!r} drops"
-        assert sum(st["world"]["dropped"].values()) > 0
         assert st["leader"] is not None
 
         # partition the leader with one follower away from the majority
