@@ -24,6 +24,8 @@ from agents.consensus import (
 from agents.consensus.messages import HardState
 from agents.consensus.node import MAX_TERM
 from agents.task import TaskState
+from tests.test_consensus_hints import _hinted_poller
+from tests.test_consensus_rules import make_leader
 
 IDS = (1, 2, 3, 4, 5)
 TASK = TaskState(t=1.0, reason="plan")
@@ -89,8 +91,6 @@ def test_a_candidate_that_steps_down_counts_no_votes() -> None:
 
 # --- a campaign's flags once it is won ----------------------------------------------
 def test_acknowledgements_exactly_a_window_old_no_longer_count() -> None:
-    from tests.test_consensus_rules import make_leader
-
     n = RaftNode(1, IDS, ConsensusConfig(), seed=1)
     make_leader(n)  # its votes are acknowledgements dated by its campaign
     won_at = n.lease_expiry - n.config.election_timeout_min_s
@@ -118,10 +118,7 @@ def test_a_candidate_and_a_leader_are_no_longer_polling() -> None:
 
 def _stand_on_a_hint() -> tuple[RaftNode, float]:
     """Node 1 polls on leader 2's lost token and stands once the confirm time is up."""
-    n = RaftNode(1, IDS, ConsensusConfig(), seed=1)
-    n.receive(Heartbeat(3, 2, 2, 3, 1, None), 0.9)
-    n.peer_lost(2, 1.0)
-    confirm = 1.0 + n.config.peer_lost_confirm_s
+    n, confirm = _hinted_poller()
     for v in (3, 4):
         n.receive(PreVoteResponse(3, v, True, 4), confirm)
     assert n.role == CANDIDATE and n.term == 4

@@ -168,7 +168,7 @@ EQUIVALENT: dict[str, str] = {
     f"{NODE}.x\u01c1RaftNode\u01c1_ready__mutmut_23": _FRESH_DEAD.replace(
         "restart arms", "this block arms"
     ),
-    f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_7": "`_poll_won` is private and only ever tested for truth: None and False read alike",
+    f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_7": _TRUTHY.format("_poll_won"),
     f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_9": "the one caller that passes a leader, the heartbeat handler, sets `_leader_id` to that same sender right after; every other caller passes None",
     f"{NODE}.x\u01c1RaftNode\u01c1_become_follower__mutmut_11": "a follower's refusals are never read: every reader is a (pre-)candidate, and a campaign sets them anew before it asks",
     f"{NODE}.x\u01c1RaftNode\u01c1_become_candidate__mutmut_9": _TRUTHY.format("_poll_won"),
@@ -179,12 +179,12 @@ EQUIVALENT: dict[str, str] = {
     f"{NODE}.x\u01c1RaftNode\u01c1_take_task__mutmut_3": "one stamp names one value (only the leader of task_term writes stamps of that term, and it bumps the version on every write), so a heartbeat of the stamp already held brings the value already held",
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_4": _FRESH_DEAD,
     f"{NODE}.x\u01c1RaftNode\u01c1restart__mutmut_5": _FRESH_DEAD,
-    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_10": "`_poll_won` is private and only ever tested for truth: None and False read alike",
+    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_10": _TRUTHY.format("_poll_won"),
     f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_20": "a message whose sender is the node itself never reaches a handler (`receive` drops it), so sender == own id cannot occur here",
-    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_23": "`_poll_won` is private and only ever tested for truth: None and False read alike",
-    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_25": "`_hinted` is private and only ever tested for truth: None and False read alike",
-    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_27": "`_may_defer` is private and only ever tested for truth: None and False read alike",
-    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_response__mutmut_22": "`_poll_won` is private and only ever tested for truth: None and False read alike",
+    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_23": _TRUTHY.format("_poll_won"),
+    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_25": _TRUTHY.format("_hinted"),
+    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_request__mutmut_27": _TRUTHY.format("_may_defer"),
+    f"{NODE}.x\u01c1RaftNode\u01c1_on_prevote_response__mutmut_22": _TRUTHY.format("_poll_won"),
     # the state file
     f"{_RS}_read_slots__mutmut_5": _COUNTS,
     f"{_RS}_read_slots__mutmut_6": _COUNTS,
