@@ -27,7 +27,7 @@ from swarm.sim.runner import InProcessRun
 class Job:
     """One run. `overrides` is canonical JSON so that equal jobs compare and hash equal."""
 
-    scenario: str  # the scenario file's stem (configs/<scenario>.toml)
+    scenario: str  # the scenario file's stem (configs/<scenario>.toml), or a .toml file's path
     method: str
     seed: int
     overrides: str = "{}"
@@ -38,6 +38,8 @@ class Job:
 
     @property
     def path(self) -> Path:
+        if self.scenario.endswith(".toml"):  # a file of its own (a fuzzed scenario)
+            return Path(self.scenario)
         return CONFIGS / f"{self.scenario}.toml"
 
 

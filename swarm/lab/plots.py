@@ -312,6 +312,38 @@ def plot_panels(panels: Sequence[Panel], path: str | Path, title: str, ncols: in
     return _save(fig, path)
 
 
+@dataclass(frozen=True)
+class Histogram:
+    """One panel of `plot_histograms`: values, bin edges and the lines to mark on them."""
+
+    title: str
+    xlabel: str
+    values: Sequence[float]
+    bins: Sequence[float]
+    marks: Sequence[tuple[float, str]] = ()  # (x, label) drawn as vertical lines
+
+
+def plot_histograms(panels: Sequence[Histogram], path: str | Path, title: str) -> Path:
+    """Histograms side by side (one figure), each with its marked values, e.g. a
+    distribution of minimum distances beside the collision radius."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 3.6), dpi=110)
+    colours = ("tab:red", "tab:orange", "tab:purple")
+    for ax, h in zip(np.atleast_1d(axes), panels, strict=True):
+        vals = np.asarray([v for v in h.values if np.isfinite(v)], float)
+        ax.hist(np.clip(vals, h.bins[0], h.bins[-1]), bins=list(h.bins), color="tab:blue")
+        for (x, label), colour in zip(h.marks, colours, strict=False):
+            ax.axvline(x, color=colour, ls="--", lw=1.2, label=label)
+        ax.set_title(f"{h.title} ({len(vals)} runs)", fontsize=10)
+        ax.set_xlabel(h.xlabel)
+        ax.set_ylabel("runs")
+        ax.grid(alpha=0.3)
+        if h.marks:
+            ax.legend(fontsize=8, framealpha=0.85)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def _save(fig: plt.Figure, path: str | Path) -> Path:
     """Save atomically: a figure rewritten by a resume is the old one or the new one."""
     out = Path(path)
