@@ -138,6 +138,31 @@ def test_target_contact_and_nan_absent_auvs() -> None:
     assert s.distance_per_auv == (1.0, 0.0)
 
 
+def test_closest_approaches_count_live_auvs_only() -> None:
+    occ = np.zeros((100, 100), dtype=bool)
+    occ[:, 60:] = True  # wall from x = 60: a cell centre at x = 55.5 is 5 m from it
+    chart = GridMap(occ, 1.0)
+    acc = MetricsAccumulator(3)
+    assert acc.summary().min_rock_clearance_m == float("inf")  # nothing measured yet
+    obstacle = np.array([[20.0, 50.0, 5.0]])
+    # AUV 2 is failed and sits nearest everything; AUV 1 is absent.
+    for k, x0 in enumerate([40.0, 55.5]):
+        acc.update(
+            k * 0.1,
+            [x0, np.nan, 58.5],
+            [50.0, np.nan, 50.0],
+            [0.0, np.nan, 0.0],
+            [True, True, False],
+            chart=chart,
+            obstacles_xy_r=obstacle,
+            target_xy=(30.0, 50.0),
+        )
+    s = acc.summary()
+    assert s.min_rock_clearance_m == 5.0  # AUV 0 at x = 55.5; the failed one was at 2 m
+    assert s.min_obstacle_distance_m == 15.0  # 20 m centre to centre, less its 5 m radius
+    assert s.min_target_distance_m == 10.0
+
+
 # --- encirclement ------------------------------------------------------------------
 
 CRIT = EncirclementCriteria()

@@ -2,8 +2,9 @@
 
 Two parts:
 - `MetricsAccumulator`: the paper's travel distance and turning cost
-  (Tables 2/4/6/8), plus minimum AUV-AUV separation and collision events,
-  updated once per world tick with the truth arrays.
+  (Tables 2/4/6/8), plus the minimum AUV-AUV separation, the closest live
+  approaches to rock, the dynamic obstacles and the target, and collision
+  events, updated once per world tick with the truth arrays.
 - Encirclement: an exact test of "the AUVs have encircled the target"
   (`encircled`) and a tracker that declares the formation formed once the
   test has held continuously for `hold_s` (`EncirclementTracker`). The paper
@@ -12,7 +13,8 @@ Two parts:
 Conventions: positions of AUVs absent from the world are NaN and ignored
 everywhere. Travel distance and turning cost count every AUV with a finite
 position, alive or not (a failed AUV that drifts still travels); minimum
-separation is taken among live AUVs only; collisions count every present
+separation and the closest approaches are taken over live AUVs only
+(a hull drifting onto rock is no near miss); collisions count every present
 AUV (a failed AUV is still a body to hit).
 """
 
@@ -77,6 +79,11 @@ class MetricsSummary:
     turning_cost_rad: float
     min_separation_m: float  # inf if never two live AUVs
     min_separation_t: float  # time of the minimum (nan if none)
+    # Closest live approaches (inf if never measured): rock as the chart's clearance of the
+    # AUV's centre, an obstacle's surface (centre distance - its radius), the target's centre.
+    min_rock_clearance_m: float
+    min_obstacle_distance_m: float
+    min_target_distance_m: float
     n_collisions: int
     collisions: tuple[CollisionEvent, ...]
     distance_per_auv: tuple[float, ...]
@@ -93,6 +100,12 @@ class MetricsAccumulator:
         self.turning_per_auv = np.zeros(self.n)
         self.min_separation = float("inf")
         self.min_separation_t = float("nan")
+        # Closest live approaches so far, kept per AUV (per AUV and obstacle): one ufunc
+        # call a tick each, the minimum over them taken only when asked.
+        self._min_clearance = np.full(self.n, np.inf)
+        self._min_target = np.full(self.n, np.inf)
+        self._min_surface = np.full((self.n, 0), np.inf)
+        self._min_surface_before = float("inf")  # of obstacles no longer in the field
         self.collisions: list[CollisionEvent] = []
         self.collided = np.zeros(self.n, dtype=bool)  # ever in any contact
         self.n_updates = 0
@@ -110,6 +123,21 @@ class MetricsAccumulator:
     @property
     def turning_cost(self) -> float:
         return float(self.turning_per_auv.sum())
+
+    @property
+    def min_rock_clearance(self) -> float:
+        """Least chart clearance of a live AUV's centre (inf if never measured)."""
+        return float(self._min_clearance.min(initial=np.inf))
+
+    @property
+    def min_obstacle_distance(self) -> float:
+        """Least distance from a live AUV's centre to an obstacle's surface (inf: none)."""
+        return min(self._min_surface_before, float(self._min_surface.min(initial=np.inf)))
+
+    @property
+    def min_target_distance(self) -> float:
+        """Least distance between a live AUV's centre and the target's (inf: none)."""
+        return float(self._min_target.min(initial=np.inf))
 
     def update(
         self,
@@ -147,10 +175,11 @@ class MetricsAccumulator:
         i, j = iu
         # Each pair i < j once (the same differences as the full matrix, half the work).
         pair_d = np.hypot(x[i] - x[j], y[i] - y[j])  # nan where either is absent
-        if all_present and bool(alive.all()):
+        # None: every AUV is present and alive (the common case, no masking needed).
+        live = None if all_present and bool(alive.all()) else present & alive
+        if live is None:
             dmin = float(pair_d.min(initial=np.inf))
         else:
-            live = present & alive
             live_pair = live[i] & live[j]
             dmin = float(np.where(live_pair, pair_d, np.inf).min(initial=np.inf))
         if dmin < self.min_separation:
@@ -161,10 +190,12 @@ class MetricsAccumulator:
         # AUV-map
         if chart is not None:
             if all_present:
-                in_map = chart.clearance_at(x, y) < cfg.auv_radius_m
+                clr = chart.clearance_at(x, y)
             else:
-                in_map = np.zeros(self.n, dtype=bool)
-                in_map[present] = chart.clearance_at(x[present], y[present]) < cfg.auv_radius_m
+                clr = np.full(self.n, np.inf)
+                clr[present] = chart.clearance_at(x[present], y[present])
+            np.minimum(self._min_clearance, _of_live(clr, live), out=self._min_clearance)
+            in_map = clr < cfg.auv_radius_m
             new = in_map & ~self._in_map
             if new.any():
                 events += [CollisionEvent(float(t), "map", (int(i),)) for i in np.flatnonzero(new)]
@@ -182,6 +213,11 @@ class MetricsAccumulator:
         if obstacles_xy_r is not None and len(obstacles_xy_r):
             ob = np.asarray(obstacles_xy_r, float).reshape(-1, 3)
             dob = np.hypot(x[:, None] - ob[None, :, 0], y[:, None] - ob[None, :, 1])
+            surface = _of_live(dob - ob[None, :, 2], live)
+            if surface.shape != self._min_surface.shape:  # the field changed: keep its minimum
+                self._min_surface_before = self.min_obstacle_distance
+                self._min_surface = np.full(surface.shape, np.inf)
+            np.minimum(self._min_surface, surface, out=self._min_surface)
             in_obs = dob < (ob[None, :, 2] + cfg.auv_radius_m)
             prev = self._in_obs if self._in_obs.shape == in_obs.shape else np.zeros_like(in_obs)
             new = in_obs & ~prev
@@ -194,6 +230,7 @@ class MetricsAccumulator:
         # AUV-target
         if target_xy is not None:
             d_t = np.hypot(x - target_xy[0], y - target_xy[1])
+            np.minimum(self._min_target, _of_live(d_t, live), out=self._min_target)
             in_target = d_t < cfg.auv_radius_m + cfg.target_radius_m
             new = in_target & ~self._in_target
             if new.any():
@@ -213,11 +250,21 @@ class MetricsAccumulator:
             turning_cost_rad=self.turning_cost,
             min_separation_m=self.min_separation,
             min_separation_t=self.min_separation_t,
+            min_rock_clearance_m=self.min_rock_clearance,
+            min_obstacle_distance_m=self.min_obstacle_distance,
+            min_target_distance_m=self.min_target_distance,
             n_collisions=len(self.collisions),
             collisions=tuple(self.collisions),
             distance_per_auv=tuple(float(v) for v in self.distance_per_auv),
             turning_per_auv=tuple(float(v) for v in self.turning_per_auv),
         )
+
+
+def _of_live(values: Array, live: NDArray[np.bool_] | None) -> Array:
+    """Per-AUV values (rows) with inf for the AUVs not live (live None: all are)."""
+    if live is None:
+        return values
+    return np.where(live if values.ndim == 1 else live[:, None], values, np.inf)
 
 
 # --- encirclement -------------------------------------------------------------------

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from world.contact_causes import ContactCause, ContactRecorder
 from world.gridmap import GridMap
 from world.kinematics import VehicleLimits, step, step_one
 from world.metrics import (
@@ -28,6 +29,7 @@ from world.sonar import SonarConfig, observe, static_returns
 from world.target import TargetConfig, TargetController
 
 Array = NDArray[np.float64]
+_NO_OBSTACLES = np.zeros((5, 0))
 
 
 @dataclass(frozen=True)
@@ -115,22 +117,16 @@ class World:
             chart=self.chart,
         )
         self.metrics = MetricsAccumulator(n, setup.metrics)
+        # Why each collision happened, in step with metrics.collisions (same order).
+        self.contacts = ContactRecorder(self.chart, setup.metrics, setup.sonar, setup.dt)
+        self.contact_causes: list[ContactCause] = []
         self.tracker = EncirclementTracker(setup.criteria)
         self.t = 0.0
         self.tick = 0
         self.target_reached = False
         self._next_fix_t = 0.0
         self._next_scan_t = 0.0
-        self.metrics.update(
-            self.t,
-            self.x,
-            self.y,
-            self.phi,
-            ~self.failed,
-            self.chart,
-            self._obstacles_xyr(),
-            self.target_xy,
-        )
+        self._score()
 
     # --- views ---------------------------------------------------------------------
     @property
@@ -297,7 +293,26 @@ class World:
         )
         self.tick += 1
         self.t = self.tick * dt
-        self.metrics.update(
+        self._score()
+        if not self.tracker.formed:
+            self.tracker.update(self.t, self.target_xy, self.live_xy())
+        if not self.tracker.formed and self.target_ctl.reached(*self.target_xy, s.target.goal):
+            self.target_reached = True
+
+    def _score(self) -> None:
+        """Score the state now, and explain the collisions that started with it."""
+        ox = self.obstacles
+        self.contacts.record(
+            self.t,
+            self.x,
+            self.y,
+            self.phi,
+            self.v,
+            self.failed,
+            np.concatenate((ox.pos, ox.vel, ox.radius[None])) if len(ox) else _NO_OBSTACLES,
+            (self.tx, self.ty, self.tphi, self.tv),
+        )
+        events = self.metrics.update(
             self.t,
             self.x,
             self.y,
@@ -307,7 +322,5 @@ class World:
             self._obstacles_xyr(),
             self.target_xy,
         )
-        if not self.tracker.formed:
-            self.tracker.update(self.t, self.target_xy, self.live_xy())
-        if not self.tracker.formed and self.target_ctl.reached(*self.target_xy, s.target.goal):
-            self.target_reached = True
+        if events:
+            self.contact_causes += [self.contacts.classify(e) for e in events]

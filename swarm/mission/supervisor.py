@@ -162,6 +162,17 @@ class MissionSupervisor:
         self._collisions_seen = len(cols)
         return list(new)
 
+    def closest_approaches(self) -> dict[str, float | None]:
+        """The closest live approaches to rock, the obstacles and the target, rounded as
+        min_separation_m. Not in `scores`: the live world node's result message
+        (swarm.net.messages.MissionResult) carries a fixed set of fields."""
+        m = self.world.metrics.summary()
+        return {
+            "min_rock_clearance_m": _rounded(m.min_rock_clearance_m),
+            "min_obstacle_distance_m": _rounded(m.min_obstacle_distance_m),
+            "min_target_distance_m": _rounded(m.min_target_distance_m),
+        }
+
     def scores(self, interrupted: bool = False) -> dict[str, Any]:
         """The mission's result fields both runtimes share, rounded as they are reported."""
         w = self.world
@@ -185,3 +196,8 @@ class MissionSupervisor:
             "sim_time_s": round(w.t, 6),
             "final_encirclement_error_m": round(float(err), 3) if math.isfinite(err) else None,
         }
+
+
+def _rounded(v: float) -> float | None:
+    """A distance to 3 decimals; None if never measured (inf)."""
+    return round(float(v), 3) if math.isfinite(v) else None

@@ -52,6 +52,7 @@ from swarm.net.bus import WORLD_ID, Keys
 from swarm.net.codec import Codec, DecodeCache
 from swarm.net.faults import FaultModel
 from swarm.net.membus import MemoryHub
+from swarm.sim.contact_report import cause_dict
 from swarm.sim.probe import PredictionProbe
 from world.simulation import World
 
@@ -78,7 +79,7 @@ class RunResult:
     turning_cost_rad: float
     min_separation_m: float | None
     collisions: int
-    collision_events: list[dict[str, Any]]
+    collision_events: list[dict[str, Any]]  # each with its "cause" (swarm.sim.contact_report)
     sim_time_s: float
     wall_time_s: float
     failed_auvs: list[int]
@@ -88,6 +89,10 @@ class RunResult:
     dropped: dict[str, int]
     planner: dict[str, int]
     comms: dict[str, Any]
+    # Closest live approaches (MissionSupervisor.closest_approaches); None if never measured.
+    min_rock_clearance_m: float | None = None
+    min_obstacle_distance_m: float | None = None
+    min_target_distance_m: float | None = None
     events: list[RunEvent] = field(default_factory=list, repr=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -196,6 +201,9 @@ class InProcessRun:
         self.supervisor = MissionSupervisor(loaded, self.world, self.seed, self.leader)
         self.failed = self.supervisor.failed  # the same list: AUVs failed so far
         self.events: list[RunEvent] = []
+        # One cause per collision the world scored, in its order, with what the AUV knew
+        # when the collision was first seen (None where the world has no cause for it).
+        self.causes: list[dict[str, Any] | None] = []
         self.finished = False
         self.trace = Trace(self.world.ids, trace_every) if trace_every else None
         if self.trace is not None:
@@ -307,9 +315,14 @@ class InProcessRun:
             )
 
     def _note_collisions(self) -> None:
+        w = self.world
         for c in self.supervisor.new_collisions():
-            ids = collision_ids(self.world, c)
+            ids = collision_ids(w, c)
             self.events.append(RunEvent(c.t, "collision", f"{c.kind} collision {ids}"))
+            k = len(self.causes)  # this collision's index in w.metrics.collisions
+            cause = w.contact_causes[k] if k < len(w.contact_causes) else None
+            agents = {aid: h.agent for aid, h in self.hosts.items()}
+            self.causes.append(None if cause is None else cause_dict(w, cause, agents))
 
     def result(self, wall: float) -> RunResult:
         sent: dict[str, int] = {}
@@ -324,8 +337,10 @@ class InProcessRun:
                 dropped[k] = dropped.get(k, 0) + v
         sent.update({f"hub_{k}": v for k, v in self.hub.stats.items()})
         scores = self.supervisor.scores()
+        self._note_collisions()  # any the last step scored (result() may come before a step)
         scores["collision_events"] = [
-            {"t": c.t, "kind": c.kind, "ids": list(c.ids)} for c in scores["collision_events"]
+            {"t": c.t, "kind": c.kind, "ids": list(c.ids), "cause": cause}
+            for c, cause in zip(scores["collision_events"], self.causes, strict=True)
         ]
         return RunResult(
             scenario=self.loaded.name,
@@ -339,6 +354,7 @@ class InProcessRun:
             dropped=dropped,
             planner=planner,
             comms=self.comms_summary(),
+            **self.supervisor.closest_approaches(),
             events=self.events,
         )
 
