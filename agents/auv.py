@@ -11,6 +11,7 @@ the target, dynamic obstacles, the other AUVs — only from messages.
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass
 from itertools import chain
@@ -68,9 +69,18 @@ class AgentParams:
     target_stale_s: float = 30.0  # beyond this the target estimate is too old to chase
     static_map: str = "chart"  # "chart": plan on the chart; "sonar": on the AUV's own returns
     # The acoustic frame protocol (agents.comms.link): the plan is proposed in the compact
-    # form its frames carry, and a neighbour gone silent stays a hull to avoid.
+    # form its frames carry.
     frame_protocol: bool = False
-    silent_hull_s: float = 120.0  # how long a silent neighbour's last place is kept clear
+    # A neighbour gone silent (failed, or out of range over water) stays a hull to avoid,
+    # drifting from its last state as the scenario says a failed AUV drifts: on this turn
+    # rate, its speed decaying by this fraction per second (failures[].turn_rate and
+    # speed_decay_per_s), its keep-out growing by silent_hull_growth_m_s per second of
+    # silence (it may have failed later, or been stopped by a collision) up to the cap.
+    area_margin_m: float = 5.0  # a goal off the chart is held this far inside its edge
+    hull_turn_rate: float = 0.15
+    hull_speed_decay_per_s: float = 0.02
+    silent_hull_growth_m_s: float = 0.05
+    silent_hull_growth_cap_m: float = 6.0
     # A refining replan (deviation, periodic) waits while a majority does not yet hold the
     # current plan, for at most this long: over the acoustic channel a plan takes cycles to
     # cross, and a newer one begun before the last arrived would never arrive (0: no wait).
@@ -155,6 +165,9 @@ class AuvAgent:
         # id -> (its newest state, when it was heard): a plain pair, stored once per
         # state heard (N - 1 times per state period in a swarm of N).
         self.neighbours: dict[int, tuple[AuvState, float]] = {}
+        # id -> its last state and when: kept when the neighbour goes silent or its process
+        # is gone, for its hull (`_silent_neighbours`)
+        self._last_heard: dict[int, tuple[AuvState, float]] = {}
         self.track = TargetTrack(params.track_window_s)
         self._contact: tuple[float, float, float, float, float] | None = None
         self._hulls: dict[int, tuple[float, Contact]] = {}  # failed AUV id -> (t seen, contact)
@@ -197,7 +210,7 @@ class AuvAgent:
             return []
         if isinstance(msg, AuvState):
             if sender in self._members:
-                self.neighbours[sender] = (msg, now)
+                self.neighbours[sender] = self._last_heard[sender] = (msg, now)
                 self._heard_obstacles[sender] = []  # its frame's obstacles follow its state
                 if msg.target is not None:  # a neighbour's own sonar contact of the target
                     t, x, y, _, _ = msg.target
@@ -248,7 +261,8 @@ class AuvAgent:
         self.raft.peer_joined(peer, now)
 
     def on_peer_lost(self, peer: int, now: float) -> list[Outbound]:
-        """The transport saw a peer's liveliness token vanish."""
+        """The transport saw a peer's liveliness token vanish: its hull stays
+        (`_silent_neighbours`), its state no longer counts."""
         self.neighbours.pop(peer, None)
         if not self.raft_active:
             return []
@@ -365,8 +379,8 @@ class AuvAgent:
             if c.kind == "obstacle"
         ]
         obstacles += self._remembered_hulls(obs.t)
+        obstacles += self._silent_neighbours(now)
         if self.p.frame_protocol:
-            obstacles += self._silent_neighbours(now)
             obstacles += self._reported_obstacles(now, obstacles)
         if self.target is not None and now - self.target.t <= self.p.target_stale_s:
             tx, ty = self.target.at(now)
@@ -382,9 +396,8 @@ class AuvAgent:
                     guide_round=False,
                 )
             )
-        if g is None:
-            self.mode = "idle"
-            return [Outbound("cmd", Command(obs.tick, 0.0, 0.0))]
+        if g is None:  # hold still where it is (and give way there, as at any final point)
+            g = Goal((obs.x, obs.y), final=True)
         plan = self.planner.plan(
             now,
             obs.x,
@@ -398,7 +411,7 @@ class AuvAgent:
             final_goal=g.final,
             goal_velocity=g.velocity,
         )
-        self.mode = plan.info.mode
+        self.mode = "idle" if self.goal is None and plan.info.mode == "arrived" else plan.info.mode
         self.counters["plans"] += 1
         out = [Outbound("cmd", Command(obs.tick, float(plan.v_cmd), float(plan.w_cmd)))]
         if self.p.publish_plan:
@@ -511,22 +524,27 @@ class AuvAgent:
         return out
 
     def _silent_neighbours(self, now: float) -> list[ObstacleTrack]:
-        """Neighbours whose frames stopped: each is still a hull where it last could be.
+        """Neighbours whose states stopped: each is still a hull, drifting from its last state.
 
-        Over water an AUV that falls silent may have failed or drifted out of range;
-        either way its hull is somewhere near its last report. It is dead-reckoned for
-        the neighbour_stale_s in which it counted as alive, then held there, kept clear
-        by R_d like a failed AUV's hull, for silent_hull_s or until it is heard again.
+        An AUV that falls silent has failed (or, over water, drifted out of range); its
+        hull is in the water all the same, and a silent hull is one the others may not
+        see coming (the sonar's window is 120 degrees). It counts as alive for
+        neighbour_stale_s (dead-reckoned straight by `_neighbour_tracks`); after that it
+        is a hull that failed at its last state and drifts as the scenario says a failed
+        AUV drifts (`hull_drift`), kept clear by R_d plus a margin that grows with the
+        silence, until it is heard again or the sonar sees it (`_remembered_hulls`). This
+        goes beyond the paper, whose AUVs learn of a failure only by losing the leader.
         """
-        stale, out = self.p.neighbour_stale_s, []
-        for _nid, (s, heard) in sorted(self.neighbours.items(), key=itemgetter(0)):
+        p, out = self.p, []
+        for nid, (s, heard) in sorted(self._last_heard.items(), key=itemgetter(0)):
             silent = now - heard
-            if silent <= stale or silent > self.p.silent_hull_s:
+            if (silent <= p.neighbour_stale_s and nid in self.neighbours) or nid in self._hulls:
                 continue
-            dt = max(0.0, heard + stale - s.t)
-            x = s.x + s.v * math.cos(s.phi) * dt
-            y = s.y + s.v * math.sin(s.phi) * dt
-            out.append(ObstacleTrack(x, y, 0.0, 0.0, self._hull_radius, guide_round=False))
+            x, y, vx, vy = hull_drift(
+                s.x, s.y, s.phi, s.v, now - s.t, p.hull_turn_rate, p.hull_speed_decay_per_s
+            )
+            grow = min(p.silent_hull_growth_cap_m, p.silent_hull_growth_m_s * silent)
+            out.append(ObstacleTrack(x, y, vx, vy, self._hull_radius + grow, guide_round=False))
         return out
 
     def _choose_goal(self, obs: Observation, now: float) -> Goal | None:
@@ -536,7 +554,23 @@ class AuvAgent:
         task = self.raft.task
         if task is None and self.p.provisional_plan and self.strategy.plans_ring:
             task = self._provisional_task(now)
-        return self.strategy.goal(Situation(now, obs.x, obs.y, fresh, task))
+        goal = self.strategy.goal(Situation(now, obs.x, obs.y, fresh, task))
+        return None if goal is None else self._inside_area(goal)
+
+    def _inside_area(self, goal: Goal) -> Goal:
+        """The goal, moved inside the mission area by area_margin_m where it lies outside.
+
+        A ring round a target near the edge puts slots off the chart; an AUV sent
+        there runs along the edge, squeezed between it and anyone in its way (the
+        fuzzer found two such AUVs colliding). It holds the nearest point inside instead.
+        """
+        m = self.p.area_margin_m
+        x0, y0, x1, y1 = self.hunt.area or (-math.inf, -math.inf, math.inf, math.inf)
+        gx = min(max(goal.xy[0], x0 + m), x1 - m)
+        gy = min(max(goal.xy[1], y0 + m), y1 - m)
+        if (gx, gy) == goal.xy:
+            return goal
+        return goal._replace(xy=(gx, gy))
 
     # --- outputs -------------------------------------------------------------------
     def _own_state_tuple(self) -> tuple[float, float, float, float, float]:
@@ -564,6 +598,26 @@ class AuvAgent:
             target=tgt,
             goal=self.goal,
         )
+
+
+def hull_drift(
+    x: float, y: float, phi: float, v: float, age: float, turn_rate: float, decay: float
+) -> tuple[float, float, float, float]:
+    """Where a hull that failed `age` seconds after the state (x, y, phi, v) is, and its
+    velocity: it turns at `turn_rate` while its speed decays at `decay` per second.
+
+    The world steps v' = v (1 - k dt); in continuous time v(t) = v e^(-k t) and the
+    heading phi + w t, so the position is x + v integral_0^t e^((-k + i w) s) ds in
+    complex form: v e^(i phi) (1 - e^((-k + i w) t)) / (k - i w), a straight line when
+    k = w = 0.
+    """
+    age = max(0.0, age)
+    a = complex(-decay, turn_rate)
+    head = v * cmath.exp(1j * phi)
+    turned = cmath.exp(a * age)
+    run = head * age if abs(a) < 1e-12 else head * (turned - 1.0) / a
+    vel = head * turned
+    return x + run.real, y + run.imag, vel.real, vel.imag
 
 
 __all__ = ["AgentParams", "AuvAgent", "Outbound", "TargetEstimate", "TaskState"]

@@ -19,14 +19,15 @@ from world.gridmap import GridMap
 from world.kinematics import VehicleLimits
 
 LIMITS = VehicleLimits()
-CFG = PlannerConfig()
+# The horizon's rules alone; the straight stop after it (mover_stop_check) has its own tests.
+CFG = PlannerConfig(mover_stop_check="none")
 STATE = (30.0, 30.0, 0.0, 1.0, 0.0)  # x, y, heading east, 1 m/s, no turn
 GOAL = (55.0, 30.0)
 
 
-def core() -> DwaCore:
+def core(cfg: PlannerConfig = CFG) -> DwaCore:
     chart = GridMap(np.zeros((60, 60), dtype=bool), 1.0)
-    return DwaCore(CFG, LIMITS, ClearanceLookup(chart), chart.resolution)
+    return DwaCore(cfg, LIMITS, ClearanceLookup(chart), chart.resolution)
 
 
 def evaluate(c: DwaCore, obstacles: MovingSet) -> Evaluation:
@@ -169,3 +170,50 @@ def test_the_neighbours_critic_takes_part_from_one_neighbour() -> None:
     critic = NeighboursCritic(CFG, LIMITS)
     assert critic.prepare(CycleInputs(GOAL, 2.0, None, 0, 1))
     assert not critic.prepare(CycleInputs(GOAL, 2.0, None, 3, 0))
+
+
+# --- the straight stop after the horizon (mover_stop_check) -----------------------------
+STOP_CFG = PlannerConfig(mover_stop_check="obstacles")
+
+
+def stop_gaps(ev: Evaluation, m: MovingSet, fractions: np.ndarray) -> np.ndarray:
+    """Each sample's smallest centre distance to the mover over its straight stop from the
+    end pose, less the keep-out, computed here from the evaluation's end states: (S,)."""
+    a = LIMITS.a_max
+    tau = fractions[:, None] * ev.end_v[None, :] / a
+    run = ev.end_v[None, :] * tau - 0.5 * a * tau**2
+    x = ev.end_xy[0] + run * np.cos(ev.end_phi)
+    y = ev.end_xy[1] + run * np.sin(ev.end_phi)
+    when = CFG.horizon_s + tau
+    d = np.hypot(x - (m.x[0] + m.vx[0] * when), y - (m.y[0] + m.vy[0] * when))
+    return d.min(axis=0) - m.keep_out[0]
+
+
+def test_the_stop_after_the_horizon_must_keep_clear_of_a_mover_too() -> None:
+    # At rest 9 m ahead: the fast samples end short of it within the horizon, but cannot
+    # stop before they reach it. The horizon alone admits them; the stop check does not.
+    ahead = mover(39.0, 30.0, 0.0, 0.0, 1.5)
+    ev_horizon = evaluate(core(), ahead)
+    ev_stop = evaluate(core(STOP_CFG), ahead)
+    fractions = np.linspace(0.0, 1.0, 401)[1:]
+    margin = STOP_CFG.dynamic_margin_m
+    both = np.minimum(gaps(core(STOP_CFG), ev_stop, ahead), stop_gaps(ev_stop, ahead, fractions))
+    clear_cut = np.abs(both - margin) > 0.05  # the check samples 4 points of each stop
+    np.testing.assert_array_equal(ev_stop.admissible[clear_cut], (both >= margin)[clear_cut])
+    dropped = ev_horizon.admissible & ~ev_stop.admissible
+    assert dropped.any()  # the straight, fast samples
+    assert (ev_stop.end_v[dropped] > ev_stop.end_v[ev_stop.admissible].min()).all()
+    assert not (ev_stop.admissible & ~ev_horizon.admissible).any()  # it only ever drops
+
+
+def test_the_pre_filter_keeps_a_mover_the_stop_can_reach() -> None:
+    # Closing at 4 m/s from just beyond what the horizon's pre-filter reaches: within the
+    # stops it comes into the fast samples' way. Kept and avoided with the stop check;
+    # dropped without, as it cannot reach any sample within the horizon.
+    reach = max(STATE[3], LIMITS.v_max) * CFG.horizon_s
+    cap = CFG.dynamic_margin_m + CFG.dynamic_cap_m
+    far = mover(30.0 + reach + cap + 4.0 * CFG.horizon_s + 1.5 + 1.0, 30.0, -4.0, 0.0, 1.5)
+    assert not far.near_mask(*STATE[:2], reach, CFG.horizon_s, cap).any()
+    ev = evaluate(core(STOP_CFG), far)
+    assert not ev.admissible.all()
+    assert evaluate(core(), far).admissible.all()

@@ -156,6 +156,40 @@ class PlannerConfig:
     goal_tolerance_m: float = param(
         2.0, min=0.1, unit="m", help="distance at which a final goal counts as reached"
     )
+    mover_stop_check: str = param(
+        "all",
+        choices=("none", "obstacles", "all"),
+        help="a sample is admissible only if the straight stop after its horizon also"
+        " keeps clear of these movers on their constant-velocity tracks, as the static"
+        " check asks of rock (at v_max an AUV needs longer than the horizon to stop):"
+        " 'obstacles' the dynamic obstacles, hulls and the target, 'all' other AUVs too"
+        " (in the fuzzer's cases it ended more AUV-AUV contacts than 'obstacles' did),"
+        " 'none' the horizon alone, as the paper's admissibility",
+    )
+    give_way: bool = param(
+        True,
+        help="an AUV holding (or closing on) its final point steps out of the way of a"
+        " mover (dynamic obstacle, target, hull) whose track crosses the point"
+        " (agents.planner.give_way; not in the paper, whose AUVs wait at their points)",
+    )
+    give_way_watch_s: float = param(
+        10.0,
+        min=0.0,
+        unit="s",
+        help="how far ahead a mover's constant-velocity track is watched for give_way",
+    )
+    give_way_range_m: float = param(
+        20.0,
+        min=0.0,
+        unit="m",
+        help="give_way applies while the AUV is within this of its final point",
+    )
+    give_way_margin_m: float = param(
+        3.0,
+        min=0.0,
+        unit="m",
+        help="how far beyond its keep-out from the mover's track an AUV steps aside",
+    )
 
     # --- inter-AUV space division and rule (4.1, 4.2) ------------------------------------
     r_d_m: float = param(
@@ -313,7 +347,9 @@ class PlannerConfig:
 
 
 def traditional_dwa_config(base: PlannerConfig) -> PlannerConfig:
-    """The baseline DWA: same planner, one-cycle window, no window/RRT/rule improvements."""
+    """The baseline DWA: same planner, one-cycle window, no window/RRT/rule improvements,
+    and none of the project's checks against movers (the stop after the horizon, giving
+    way at a held point): the traditional DWA the paper compares with."""
     return dataclasses.replace(
         base,
         improved_window=False,
@@ -321,4 +357,6 @@ def traditional_dwa_config(base: PlannerConfig) -> PlannerConfig:
         sagrrt=False,
         dagrrt=False,
         avoid_rule=False,
+        mover_stop_check="none",
+        give_way=False,
     )

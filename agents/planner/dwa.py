@@ -93,9 +93,15 @@ class MovingSet:
         return self if keep is None else MovingSet(self.state[:, keep])
 
     def near_mask(
-        self, x: float, y: float, reach: float, horizon: float, cap: float | Array
+        self,
+        x: float,
+        y: float,
+        reach: float | Array,
+        horizon: float | Array,
+        cap: float | Array,
     ) -> NDArray[np.bool_] | None:
-        """Which movers `near` keeps (cap: one for all, or one each), None for all of them."""
+        """Which movers `near` keeps (reach, horizon, cap: one for all, or one each), None
+        for all of them."""
         if not self.size:
             return None
         mx, my, vx, vy, keep_out = self.state
@@ -183,6 +189,10 @@ class _Admissibility(NamedTuple):
     nbr_gap: Array | None  # (S,) smallest gap to a near AUV beyond its margin, None if none
     n_obstacles: int
     n_neighbours: int
+
+
+# Where a sample's straight stop is checked against movers: fractions of its duration.
+STOP_POINTS = np.array([0.25, 0.5, 0.75, 1.0])
 
 
 class DwaCore:
@@ -296,11 +306,16 @@ class DwaCore:
         np.matmul(self._cum, self._prod.reshape(2, h, self.samples), out=self._rxy)
 
     # --- admissibility pieces ---------------------------------------------------------
-    def _min_gaps(self, origin: Array, movers: MovingSet) -> Array:
-        """Per mover, smallest centre distance minus keep-out over the horizon, (N, S).
+    def _min_gaps(self, roll: _Rollout, movers: MovingSet, n_obs: int) -> Array:
+        """Per mover, smallest centre distance minus keep-out over the horizon, (N, S),
+        and for the first n_obs (the obstacles, `mover_stop_check`) over the straight
+        stop that follows it (`_stop_gaps`). Other AUVs avoid in turn: for them the
+        horizon is enough, and a stop against their straight tracks would see a crowd
+        where a ring of AUVs closes on the target.
 
         In float32 like the offsets: relative positions of tens of metres, ~1e-5 m.
         """
+        origin = roll.origin
         n, h, s = movers.size, self.steps, self.samples
         p = scratch.leading("mover offsets", (2, n, h), 1, np.float32)
         d = scratch.leading("mover gaps", (2, n, h, s), 1, np.float32)
@@ -313,8 +328,38 @@ class DwaCore:
         sq += d[1]
         closest = sq.min(axis=1).astype(np.float64)  # (N, S); float64, then its root:
         np.sqrt(closest, out=closest)  # the values of np.sqrt(..., dtype=np.float64)
+        stopped = self._stopping(n, n_obs)
+        if stopped:
+            obs = MovingSet(st[:, :stopped])
+            np.minimum(closest[:stopped], self._stop_gaps(roll, obs), out=closest[:stopped])
         closest -= st[4][:, None]
         return closest
+
+    def _stopping(self, n: int, n_obs: int) -> int:
+        """How many of the movers (obstacles first) the stop check covers."""
+        mode = self.cfg.mover_stop_check
+        return n if mode == "all" else n_obs if mode == "obstacles" else 0
+
+    def _stop_gaps(self, roll: _Rollout, movers: MovingSet) -> Array:
+        """Per mover, smallest centre distance over each sample's straight stop, (N, S).
+
+        The static check asks that a straight stop from the end pose be clear (the next
+        cycle can always fall back to it); a mover does not stop for it. At 2 m/s an
+        AUV needs 4 s and 4 m to stop, longer than the 3 s horizon, so a sample that is
+        clear of a mover only up to the horizon can leave no way out of its path. The
+        stop is sampled at STOP_POINTS fractions of its duration while each mover goes
+        on at constant velocity.
+        """
+        a = self.limits.a_max
+        st = movers.state
+        tau = STOP_POINTS[:, None] * (roll.end_v / a)[None, :]  # (K, S) time into the stop
+        run = roll.end_v[None, :] * tau - 0.5 * a * tau * tau  # (K, S) distance run
+        ax = roll.end_x + run * np.cos(roll.end_phi)  # (K, S)
+        ay = roll.end_y + run * np.sin(roll.end_phi)
+        when = self.t[-1] + tau  # (K, S)
+        dx = ax[None] - (st[0][:, None, None] + st[2][:, None, None] * when[None])  # (N, K, S)
+        dy = ay[None] - (st[1][:, None, None] + st[3][:, None, None] * when[None])
+        return np.sqrt((dx * dx + dy * dy).min(axis=1))
 
     def _static_lookup(self, roll: _Rollout, v: float) -> tuple[Array, NDArray[np.bool_]]:
         """Static clearance at every step, (H, S), and where the straight stop is clear, (S,).
@@ -450,7 +495,7 @@ class DwaCore:
         static_ok = ok.copy()
         dyn_gap = nbr_gap = None
         if movers.size:
-            gaps = self._min_gaps(roll.origin, movers)
+            gaps = self._min_gaps(roll, movers, n_obs)
             if n_obs:
                 dyn_gap = gaps[:n_obs].min(axis=0)
                 ok &= dyn_gap >= cfg.dynamic_margin_m
@@ -475,7 +520,15 @@ class DwaCore:
             return movers, 0
         caps = np.full(movers.size, cfg.neighbour_margin_m + cfg.neighbour_cap_m)
         caps[:n_obs] = cfg.dynamic_margin_m + cfg.dynamic_cap_m
-        keep = movers.near_mask(x, y, reach, cfg.horizon_s, caps)
+        stopped = self._stopping(movers.size, n_obs)
+        if stopped:  # those the stop check covers: over the samples' stops too
+            horizon = np.full(movers.size, cfg.horizon_s)
+            horizon[:stopped] += self.limits.v_max / self.limits.a_max
+            reach_each = np.full(movers.size, reach)
+            reach_each[:stopped] += float(self.limits.braking_distance(self.limits.v_max))
+            keep = movers.near_mask(x, y, reach_each, horizon, caps)
+        else:
+            keep = movers.near_mask(x, y, reach, cfg.horizon_s, caps)
         if keep is None:
             return movers, n_obs
         return MovingSet(movers.state[:, keep]), int(np.count_nonzero(keep[:n_obs]))

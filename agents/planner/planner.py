@@ -8,6 +8,8 @@ detector and counters. It never reads a clock; the RRT searches are bounded
 by iteration counts and seeded from the planner's seed.
 
 One cycle:
+0. near a final goal whose point a mover's track crosses, hold beside it instead
+   (`agents.planner.give_way`);
 1. final goal reached -> stop;
 2. stall detector and obstacle sampling window (trap flag F_a);
 3. static guidance: keep/advance/drop SAGRRT guidance points, or search for
@@ -36,6 +38,7 @@ from agents.planner.avoid_rule import avoidance_direction
 from agents.planner.config import PlannerConfig
 from agents.planner.dwa import DwaCore, Evaluation, MovingSet
 from agents.planner.field import ClearanceLookup
+from agents.planner.give_way import step_aside, threat
 from agents.planner.sampling_window import SamplingWindow
 from agents.planner.stall import StallDetector
 from agents.planner.types import NeighbourTrack, ObstacleTrack, Plan, PlanInfo
@@ -58,6 +61,7 @@ COUNTERS = (
     "dagrrt_failures",
     "guidance_reached",
     "arrivals",
+    "give_ways",
 )
 
 
@@ -96,6 +100,7 @@ class Planner:
         self._searches = 0  # RRT stream index, for seeding
         self._was_stalled = False
         self._arrived = False
+        self._giving_way = False
         self._paper_trigger = config.sagrrt_trigger == "trap"
 
     @property
@@ -144,6 +149,20 @@ class Planner:
         if not rows:
             return MovingSet.empty()
         return MovingSet(np.array(rows, dtype=float).T)
+
+    def _give_way(self, goal: Point, obstacles: Sequence[ObstacleTrack]) -> Point | None:
+        """Where to hold instead of `goal` while a mover's track crosses it (give_way)."""
+        cfg = self.config
+        movers = self._obstacle_set(obstacles)
+        if not movers.size:
+            return None
+        movers.state[4] += cfg.dynamic_margin_m
+        found = threat(goal[0], goal[1], movers, cfg.give_way_watch_s)
+        was, self._giving_way = self._giving_way, found is not None
+        if found is None:
+            return None
+        self._counters["give_ways"] += not was  # each time it starts giving way
+        return step_aside(goal[0], goal[1], movers, found[0], cfg.give_way_margin_m)
 
     def _keep_out(self, age_s: float) -> float:
         """R_d around a neighbour reported `age_s` ago (see `stale_margin`)."""
@@ -305,6 +324,12 @@ class Planner:
         goal_speed = None if goal_velocity is None else math.hypot(*goal_velocity)
         if goal_speed is not None:
             final_goal = False
+        aside = None
+        if final_goal and cfg.give_way and dist <= cfg.give_way_range_m:
+            aside = self._give_way(goal, obstacles)
+            if aside is not None:
+                goal = aside
+                dist = math.hypot(goal[0] - x, goal[1] - y)
         if final_goal and dist <= cfg.goal_tolerance_m:
             if not self._arrived:
                 self._counters["arrivals"] += 1
@@ -350,7 +375,7 @@ class Planner:
         elif self._static_guide:
             local, mode = self._static_guide[0], "sagrrt"
         else:
-            local, mode = goal, ("stalled" if stalled else "goal")
+            local, mode = goal, ("stalled" if stalled else "give-way" if aside else "goal")
 
         nbrs = self._neighbour_set(x, y, neighbours)
         avoid = None

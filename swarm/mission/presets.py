@@ -185,6 +185,28 @@ DEPARTURES = (
         {"planner.sagrrt_trigger": "trap"},
     ),
     Departure(
+        "give-way",
+        "an AUV that has reached its potential point holds it: the DWA plans its motion"
+        " towards a goal, and nothing is printed for an AUV at rest whose point a moving"
+        " obstacle or the target is about to cross",
+        "an AUV holding (or within give_way_range_m of) its final point steps aside from a"
+        " mover whose constant-velocity track crosses the point within give_way_watch_s"
+        " (agents.planner.give_way; the scenario fuzzer found AUVs run down at their"
+        " points)",
+        {"planner.give_way": False},
+    ),
+    Departure(
+        "mover-stop",
+        "a sample is admissible when it keeps clear of the dynamic obstacles over the"
+        " prediction period (3.1, 3.3)",
+        "also over the straight stop that follows the period, as the static check asks of"
+        " rock, against the dynamic obstacles, hulls, the target and the other AUVs"
+        " (planner.mover_stop_check):"
+        " the fuzzer found AUVs at full speed that no sample could take out of a slow"
+        " mover's path",
+        {"planner.mover_stop_check": "none"},
+    ),
+    Departure(
         "clearance",
         "the DWA's obstacle term is the distance to collision along the trajectory, less"
         " the braking distance (Algorithm 1)",
@@ -261,6 +283,10 @@ PAPER = Preset(
         "timings the paper does not give (agent.neighbour_stale_s, agent.target_stale_s,"
         " failures[].speed_decay_per_s, the 2 s freshness of shared sonar contacts) keep"
         " the project's values",
+        "a neighbour whose states stop stays a hull to avoid, drifting from its last state"
+        " as the scenario's failures drift (agents/auv.py, _silent_neighbours), and a hull"
+        " the sonar saw is remembered (agent.hull_memory_s): the paper's AUVs learn of a"
+        " failure only by losing the leader and say nothing of the hull left behind",
     ),
 )
 

@@ -16,7 +16,7 @@ from agents.auv import AgentParams
 from agents.consensus.config import on_cycle
 from agents.methods import get_method
 from swarm.mission.comms import frame_cycle_s, frame_nodes
-from swarm.mission.scenario import LoadedScenario, Scenario
+from swarm.mission.scenario import FailureSpec, LoadedScenario, Scenario
 from world.kinematics import VehicleLimits
 from world.metrics import MetricsConfig
 from world.simulation import TargetSetup, WorldSetup
@@ -101,6 +101,9 @@ def agent_params(
 ) -> AgentParams:
     """What agent `auv_id` is built from; its seed is derived from the run's seed and its id."""
     members = tuple(a.id for a in s.auvs)
+    # How a failed AUV drifts, as the scenario says (its first failure's; the default
+    # failure's when none is scheduled): what an AUV dead-reckons a silent hull with.
+    drift = s.failures[0] if s.failures else FailureSpec()
     consensus = s.consensus
     agent = s.agent
     hunt_period_s = agent.hunt_period_s
@@ -149,6 +152,8 @@ def agent_params(
         contact_sigma_m=max(s.sensing.sonar.position_noise_m, 0.1),
         static_map=s.sensing.static_map,
         frame_protocol=s.comms.frames,
+        hull_turn_rate=drift.turn_rate,
+        hull_speed_decay_per_s=drift.speed_decay_per_s,
         plan_hold_s=plan_hold_s,
         provisional_plan=s.comms.frames,
         reported_obstacle_s=reported_obstacle_s,

@@ -11,7 +11,8 @@ before or at contact, its last observation had a contact of it, or it keeps
 the body from a recent sonar contact: a remembered hull, a live AUV seen),
 "messages" (a neighbour whose state reached the AUV at any time: its place is
 known from its last report, whether the agent still uses it or not; an obstacle
-another AUV's frame reported; a target estimate younger than target_stale_s) and "chart" (rock, with static_map "chart").
+another AUV's frame reported; a target estimate younger than target_stale_s) and
+"chart" (rock, with static_map "chart").
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ def knowledge(world: World, c: ContactCause, agents: Mapping[int, AuvAgent]) -> 
             or (seen is not None and now - seen[0] <= p.neighbour_stale_s)
         ):
             by.add("sonar")
-        if oid in agent.neighbours:  # its state reached the AUV (however long ago)
+        if oid in agent._last_heard:  # its state reached the AUV (however long ago)
             by.add("messages")
     elif c.what == "auv-obstacle":
         if any(k.kind == "obstacle" and k.id == c.other for k in contacts):
