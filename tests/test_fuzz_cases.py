@@ -1,0 +1,34 @@
+"""The worst scenarios the fuzzer found before the fixes, kept as regression cases.
+
+Each is a scenario `swarm fuzz --seed 1` drew (tests/data/fuzz/, with its map) in which,
+on the code before the fixes of issue 32 (commit 8eb0269), a live AUV drove into
+another that it knew of: fuzz-1-0152 (AUV 1 into AUV 4 at 197.1 s, both closing at a
+relative 3.4 m/s, acoustic channel), fuzz-1-0225 (AUV 4 into AUV 5 at 501.1 s, 2.9 m/s,
+acoustic) and fuzz-1-0016 (AUV 6 into AUV 4 at 315.0 s, 2.1 m/s, acoustic). They ranked
+first, second and seventh of the first 259 runs of `swarm fuzz --scenarios 1000 --seed 1`
+by their worst contact; the third and the others between (fuzz-1-0094, 0046, 0235, 0057)
+still have an AUV-caused contact after the fixes (the closing note of issue 32).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from swarm.lab.fuzz.report import contact_class
+from swarm.mission.scenario import load_scenario
+from swarm.sim.runner import InProcessRun
+from tests.golden import REPO
+
+CASES = REPO / "tests" / "data" / "fuzz"
+
+
+@pytest.mark.parametrize("name", ["fuzz-1-0152", "fuzz-1-0225", "fuzz-1-0016"])
+def test_no_auv_drives_into_a_body_it_knows_of(name: str) -> None:
+    loaded = load_scenario(CASES / f"{name}.toml")
+    result = InProcessRun(loaded, None, loaded.config.seed).run().to_json()
+    bad = [
+        (e["t"], e["cause"]["what"], e["cause"]["auv"], e["cause"]["other"])
+        for e in result["collision_events"]
+        if contact_class(e["cause"]) in ("AUV-caused", "avoidable target contact")
+    ]
+    assert bad == []
