@@ -10,6 +10,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from swarm.cli.main import main
 from swarm.lab.fuzz import report
 from swarm.lab.fuzz.campaign import FuzzError, FuzzSpec, read_spec, run_fuzz
 from swarm.lab.fuzz.files import toml_text, write_drawn
@@ -132,6 +133,18 @@ def test_a_campaign_writes_its_runs_and_resumes_what_is_missing(tmp_path):
 
     with pytest.raises(FuzzError):
         run_fuzz(out, FuzzSpec(seed=4, scenarios=3, until_s=20.0), workers=1, resume=True)
+
+    # The report of what a directory holds now, without running: the same summary.
+    (out / "summary.json").unlink()
+    assert main(["fuzz", "--report", str(out)]) == 0
+    assert json.loads((out / "summary.json").read_text()) == summary
+
+
+def test_bad_fuzz_options_are_one_line_and_status_2(tmp_path, capsys):
+    assert main(["fuzz", "--scenarios", "0", "--out", str(tmp_path)]) == 2
+    assert main(["fuzz", "--report", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err
+    assert "--scenarios must be at least 1" in err and "no fuzz campaign" in err
 
 
 def _record(name: str, *causes: dict) -> dict:

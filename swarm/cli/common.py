@@ -7,6 +7,7 @@ the parser (and `swarm --help`) stays instant.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 EXIT_USAGE = 2
@@ -50,3 +51,16 @@ def ops_call(fn: Any, *a: Any) -> Any:
         return fn(*a)
     except OpsError as e:
         raise UserError(str(e)) from None
+
+
+def campaign_dir(args: argparse.Namespace, default: str) -> Path:
+    """The directory a campaign command writes: `--resume DIR`, else `--out`, else `default`.
+
+    `--resume` and `--out` naming different directories is a mistake, not a choice.
+    """
+    if args.resume is None:
+        return Path(args.out if args.out is not None else default)
+    out = Path(args.resume)
+    if args.out is not None and Path(args.out).resolve() != out.resolve():
+        raise UserError(f"--resume {out} and --out {args.out} name different directories")
+    return out

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING
 
-from swarm.cli.common import UserError, preset_names
+from swarm.cli.common import UserError, campaign_dir, preset_names
 
 if TYPE_CHECKING:
     from swarm.lab.campaign_file import CampaignSpec
@@ -151,14 +150,12 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--runs and --jobs must be at least 1")
     try:
         if args.resume is not None:
-            out = Path(args.resume)
-            if args.out is not None and Path(args.out).resolve() != out.resolve():
-                raise UserError(f"--resume {out} and --out {args.out} name different directories")
+            out = campaign_dir(args, "experiments")
             stored, _ = read_campaign(out)
             spec = _asked_spec(args, stored)
             check_matches(out, stored, spec)
         else:
-            out = Path(args.out if args.out is not None else "experiments")
+            out = campaign_dir(args, "experiments")
             spec = _asked_spec(args, None)
         camp = run_campaign(
             out,

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from swarm.cli.common import UserError, method_names
+from swarm.cli.common import UserError, campaign_dir, method_names
 
 if TYPE_CHECKING:
     from swarm.lab.fuzz.campaign import FuzzSpec
@@ -64,6 +64,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         " match); the scenarios without an ok line in DIR/runs.jsonl run again",
     )
     x.add_argument(
+        "--report",
+        metavar="DIR",
+        default=None,
+        help="only write the report of the runs DIR/runs.jsonl holds so far (of a campaign"
+        " stopped or still running), without running anything",
+    )
+    x.add_argument(
         "--jobs", type=int, default=None, help="worker processes (default: the number of CPUs)"
     )
     x.add_argument(
@@ -81,7 +88,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def run(args: argparse.Namespace) -> int:
     from swarm.lab.campaign import CampaignStopped
     from swarm.lab.dask_pool import DaskMissing
-    from swarm.lab.fuzz.campaign import FuzzError, read_spec, run_fuzz
+    from swarm.lab.fuzz.campaign import FuzzError, read_spec, report_only, run_fuzz
     from swarm.lab.fuzz.generate import DrawError
     from swarm.lab.run_log import RunLogError
 
@@ -92,16 +99,20 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed < 0:
         raise UserError("--seed must be at least 0")
     try:
+        if args.report is not None:
+            out = Path(args.report)
+            summary = report_only(out)
+            done = summary["runs"]
+            print(f"wrote the report of {done} runs in {out} (report: {out / 'report.md'})")
+            return 0
         if args.resume is not None:
-            out = Path(args.resume)
-            if args.out is not None and Path(args.out).resolve() != out.resolve():
-                raise UserError(f"--resume {out} and --out {args.out} name different directories")
+            out = campaign_dir(args, "fuzz")
             spec = read_spec(out)
             asked = _spec(args, spec)
             if asked != spec:
                 raise UserError(f"--resume {out}: the options given differ from its fuzz.json")
         else:
-            out = Path(args.out if args.out is not None else "fuzz")
+            out = campaign_dir(args, "fuzz")
             spec = _spec(args, None)
         records = run_fuzz(
             out,

@@ -168,6 +168,16 @@ def run_fuzz(
     return records
 
 
+def report_only(out: Path) -> dict[str, Any]:
+    """Write the report of the runs `out` holds now (a stopped or running campaign)."""
+    from swarm.lab.fuzz.report import write_report
+
+    spec = read_spec(out)
+    latest = {r.get("name"): r for r in read_runs(out / RUNS_FILE)}
+    records = sorted(latest.values(), key=lambda r: r.get("index", 0))
+    return write_report(out, spec, records)
+
+
 def _kept(
     records: Sequence[dict[str, Any]],
     planned: Sequence[tuple[dict[str, Any], Job]],
