@@ -207,13 +207,28 @@ def test_the_stop_after_the_horizon_must_keep_clear_of_a_mover_too() -> None:
 
 
 def test_the_pre_filter_keeps_a_mover_the_stop_can_reach() -> None:
-    # Closing at 4 m/s from just beyond what the horizon's pre-filter reaches: within the
-    # stops it comes into the fast samples' way. Kept and avoided with the stop check;
-    # dropped without, as it cannot reach any sample within the horizon.
+    # Closing at v_max from just beyond what the horizon's pre-filter reaches: within the
+    # stops it comes near the samples, so with the stop check it is kept (and scored);
+    # without, it is dropped and changes nothing.
     reach = max(STATE[3], LIMITS.v_max) * CFG.horizon_s
     cap = CFG.dynamic_margin_m + CFG.dynamic_cap_m
-    far = mover(30.0 + reach + cap + 4.0 * CFG.horizon_s + 1.5 + 1.0, 30.0, -4.0, 0.0, 1.5)
+    v = LIMITS.v_max
+    far = mover(30.0 + reach + cap + v * CFG.horizon_s + 1.5 + 1.0, 30.0, -v, 0.0, 1.5)
     assert not far.near_mask(*STATE[:2], reach, CFG.horizon_s, cap).any()
-    ev = evaluate(core(STOP_CFG), far)
-    assert not ev.admissible.all()
-    assert evaluate(core(), far).admissible.all()
+    empty = evaluate(core(STOP_CFG), MovingSet.empty()).total.copy()
+    assert not np.allclose(evaluate(core(STOP_CFG), far).total, empty)
+    assert np.array_equal(evaluate(core(), far).total, evaluate(core(), MovingSet.empty()).total)
+
+
+def test_the_stop_check_leaves_out_movers_faster_than_the_auv() -> None:
+    # Crossing the fast samples' stop region 2 s after the horizon: one as fast as the
+    # AUV makes them inadmissible, one faster than it (which no stop can keep clear of)
+    # is left to the horizon's check, as with the check off.
+    def crossing(speed: float) -> MovingSet:
+        return mover(38.0, 30.0 - speed * (CFG.horizon_s + 2.0), 0.0, speed, 1.5)
+
+    for speed, changes in ((LIMITS.v_max, True), (2.5 * LIMITS.v_max, False)):
+        m = crossing(speed)
+        with_check = evaluate(core(STOP_CFG), m).admissible
+        without = evaluate(core(), m).admissible
+        assert (not np.array_equal(with_check, without)) is changes, speed

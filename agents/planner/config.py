@@ -161,7 +161,8 @@ class PlannerConfig:
         choices=("none", "obstacles", "all"),
         help="a sample is admissible only if the straight stop after its horizon also"
         " keeps clear of these movers on their constant-velocity tracks, as the static"
-        " check asks of rock (at v_max an AUV needs longer than the horizon to stop):"
+        " check asks of rock (at v_max an AUV needs longer than the horizon to stop);"
+        " movers faster than v_max are left to the horizon and DAGRRT:"
         " 'obstacles' the dynamic obstacles, hulls and the target, 'all' other AUVs too"
         " (in the fuzzer's cases it ended more AUV-AUV contacts than 'obstacles' did),"
         " 'none' the horizon alone, as the paper's admissibility",

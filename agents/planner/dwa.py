@@ -348,7 +348,7 @@ class DwaCore:
         AUV needs 4 s and 4 m to stop, longer than the 3 s horizon, so a sample that is
         clear of a mover only up to the horizon can leave no way out of its path. The
         stop is sampled at STOP_POINTS fractions of its duration while each mover goes
-        on at constant velocity.
+        on at constant velocity. Movers faster than the AUV's v_max are left out (inf).
         """
         a = self.limits.a_max
         st = movers.state
@@ -359,7 +359,13 @@ class DwaCore:
         when = self.t[-1] + tau  # (K, S)
         dx = ax[None] - (st[0][:, None, None] + st[2][:, None, None] * when[None])  # (N, K, S)
         dy = ay[None] - (st[1][:, None, None] + st[3][:, None, None] * when[None])
-        return np.sqrt((dx * dx + dy * dy).min(axis=1))
+        gaps = np.sqrt((dx * dx + dy * dy).min(axis=1))
+        # A mover faster than the AUV cannot be kept clear of by stopping: the horizon's
+        # check and DAGRRT's detours are what answer it (Table 7's 11 kn obstacle, which
+        # the stop check let strike AUVs in `evade` that the horizon alone kept clear).
+        faster = np.hypot(st[2], st[3]) > self.limits.v_max
+        gaps[faster] = np.inf
+        return gaps
 
     def _static_lookup(self, roll: _Rollout, v: float) -> tuple[Array, NDArray[np.bool_]]:
         """Static clearance at every step, (H, S), and where the straight stop is clear, (S,).
