@@ -5,7 +5,8 @@ step by step, checks it against every obstacle and scores it term by term.
 This module does exactly that for the inputs `DwaCore.evaluate` takes, with
 the same window, the same admissibility rules (static clearance with the
 squeezed-start floor, the straight-stop braking probe, dynamic obstacles and
-neighbours on constant-velocity predictions, the same keep-outs) and the same
+neighbours on constant-velocity predictions over the horizon and over the stop after
+it, the same keep-outs) and the same
 critics, weights and normalisation (`agents.planner.critics`), in plain Python
 floats. It is not used by any agent: it exists so the vectorised planner's
 speed is quoted against a loop measured in the same run, and so a test can
@@ -21,7 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from agents.planner.config import PlannerConfig
-from agents.planner.dwa import MovingSet
+from agents.planner.dwa import STOP_POINTS, MovingSet
 from agents.planner.field import ClearanceLookup
 from world.kinematics import VehicleLimits, step_one
 
@@ -74,10 +75,21 @@ def reference_evaluate(
     probe_step = 0.5 * resolution
     n_probe = max(1, math.ceil(float(limits.braking_distance(limits.v_max)) / probe_step))
     reach = max(v, float(v_axis[-1])) * cfg.horizon_s
-    obstacles = obstacles.near(x, y, reach, cfg.horizon_s, cfg.dynamic_margin_m + cfg.dynamic_cap_m)
-    neighbours = neighbours.near(
-        x, y, reach, cfg.horizon_s, cfg.neighbour_margin_m + cfg.neighbour_cap_m
+    # The movers the stop after the horizon is checked against (mover_stop_check) are
+    # looked for as far as the longest stop reaches too.
+    stop_kinds = {"all": ("obstacle", "neighbour"), "obstacles": ("obstacle",)}.get(
+        cfg.mover_stop_check, ()
     )
+    stop_time = limits.v_max / limits.a_max
+    stop_reach = float(limits.braking_distance(limits.v_max))
+
+    def near(kind: str, s: MovingSet, cap: float) -> MovingSet:
+        if kind in stop_kinds:
+            return s.near(x, y, reach + stop_reach, cfg.horizon_s + stop_time, cap)
+        return s.near(x, y, reach, cfg.horizon_s, cap)
+
+    obstacles = near("obstacle", obstacles, cfg.dynamic_margin_m + cfg.dynamic_cap_m)
+    neighbours = near("neighbour", neighbours, cfg.neighbour_margin_m + cfg.neighbour_cap_m)
     movers = [
         (kind, float(s.x[k]), float(s.y[k]), float(s.vx[k]), float(s.vy[k]), float(s.keep_out[k]))
         for kind, s in (("obstacle", obstacles), ("neighbour", neighbours))
@@ -95,6 +107,19 @@ def reference_evaluate(
                 t = n * cfg.dt
                 for kind, mx, my, mvx, mvy, keep in movers:
                     gap = math.hypot(sx - (mx + mvx * t), sy - (my + mvy * t)) - keep
+                    if kind == "obstacle":
+                        dyn_gap = min(dyn_gap, gap)
+                    else:
+                        nbr_gap = min(nbr_gap, gap)
+            for kind, mx, my, mvx, mvy, keep in movers:
+                if kind not in stop_kinds or math.hypot(mvx, mvy) > limits.v_max:
+                    continue
+                for frac in STOP_POINTS:  # the straight stop from the end pose
+                    tau = float(frac) * sv / limits.a_max
+                    run = sv * tau - 0.5 * limits.a_max * tau * tau
+                    t = cfg.horizon_s + tau
+                    px, py = sx + run * math.cos(sphi), sy + run * math.sin(sphi)
+                    gap = math.hypot(px - (mx + mvx * t), py - (my + mvy * t)) - keep
                     if kind == "obstacle":
                         dyn_gap = min(dyn_gap, gap)
                     else:
