@@ -3,7 +3,7 @@
 The goldens stop at 90 simulated seconds and every paper scenario captures later, so no
 fast test saw "success" before: a world that never detects the encirclement, or a result
 that always reports failure, passed them all. Table 3's proposed method captures at
-124.7 s, about 3 s of wall time here. The capture is checked three ways: the result, the
+124.6 s, about 3 s of wall time here. The capture is checked three ways: the result, the
 world's tracker, and the encirclement test recomputed on the final positions.
 """
 
@@ -19,7 +19,7 @@ from world.metrics import encircled
 SCENARIO, METHOD, SEED = "table3", "proposed", 3
 # A change that moves it (the scenario, the planner, the hunting) says so in its commit and
 # updates this, as for the goldens.
-CAPTURE_S = 124.7
+CAPTURE_S = 124.6
 
 
 @pytest.fixture(scope="module")
