@@ -32,16 +32,15 @@ WHATS = ("auv-rock", "auv-auv", "auv-hull", "auv-obstacle", "target-auv")
 CLASSES = ("AUV-caused", "avoidable target contact", "not caused", "target contact")
 SEVERITY = {c: len(CLASSES) - i for i, c in enumerate(CLASSES)}  # AUV-caused is worst
 WORST_LISTED = 20
-R_D_PLANNER_M = 4.0  # planner.r_d_m's default: the separation the planner keeps
-R_D_CONTACT_M = 3.0  # the metrics' auv_collision_dist_m: closer is a collision
-BODY_M = 1.0  # the metrics' auv_radius_m and target_radius_m
+R_D_M = 4.0  # planner.r_d_m's default: two AUVs closer than R_d have collided (paper 4.1)
+BODY_M = 1.0  # the metrics' auv_radius_m and target_radius_m: hulls touch at 2 m
 # (run key, label, axis, the distances marked on its histogram)
 DISTANCES = (
     (
         "min_separation_m",
         "AUV to AUV",
         "centre to centre (m)",
-        ((R_D_CONTACT_M, "collision"), (R_D_PLANNER_M, "R_d")),
+        ((2 * BODY_M, "hulls touch"), (R_D_M, "R_d: a collision")),
     ),
     (
         "min_obstacle_distance_m",
@@ -215,10 +214,10 @@ def report_text(summary: dict[str, Any], seed: int) -> str:
         "",
         "## Closest approaches",
         "",
-        f"Each run's minimum over its live AUVs; the planner keeps R_d = {R_D_PLANNER_M:g} m"
-        f" between AUVs, and closer than {R_D_CONTACT_M:g} m is a collision"
-        " (`min_distances.png`). The last column counts the runs below R_d for AUV to AUV,"
-        " and below contact for the others.",
+        f"Each run's minimum over its live AUVs (`min_distances.png`). Two AUVs closer than"
+        f" R_d = {R_D_M:g} m have collided (paper 4.1; their hulls touch at"
+        f" {2 * BODY_M:g} m), and the planner keeps R_d plus a margin. The last column counts"
+        " the runs below R_d for AUV to AUV, and below contact for the others.",
         "",
         "| distance | runs | min | 1 % | 5 % | median | runs below |",
         "|---|---|---|---|---|---|---|",
