@@ -149,9 +149,14 @@ def test_head_on_both_pass_on_the_right():
 
 
 def test_head_on_without_rule_is_not_forced_right():
-    """Control: the right-side pass comes from the rule term, not from chance."""
+    """Control: the right-side pass comes from the rule term, not from chance.
+
+    The stop check against other AUVs (mover_stop_check) is off here: it breaks the
+    head-on symmetry by itself, and both AUVs then pass right without the rule, so the
+    control would no longer tell the rule's effect from it.
+    """
     chart = GridMap(np.zeros((120, 120), dtype=bool), 1.0)
-    cfg = PlannerConfig(avoid_rule=False)
+    cfg = PlannerConfig(avoid_rule=False, mover_stop_check="none")
     starts = [(10.0, 60.0, 0.0), (110.0, 60.0, math.pi)]
     states, _, _, _ = simulate(chart, cfg, starts, [(110.0, 60.0), (10.0, 60.0)], 90.0)
     sep = np.hypot(states[:, 0, 0] - states[:, 1, 0], states[:, 0, 1] - states[:, 1, 1])
