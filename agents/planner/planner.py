@@ -150,12 +150,12 @@ class Planner:
             return MovingSet.empty()
         return MovingSet(np.array(rows, dtype=float).T)
 
-    def _give_way(self, goal: Point, obstacles: Sequence[ObstacleTrack]) -> Point | None:
+    def _give_way(self, goal: Point, obstacles: MovingSet) -> Point | None:
         """Where to hold instead of `goal` while a mover's track crosses it (give_way)."""
         cfg = self.config
-        movers = self._obstacle_set(obstacles)
-        if not movers.size:
+        if not obstacles.size:
             return None
+        movers = MovingSet(obstacles.state.copy())
         movers.state[4] += cfg.dynamic_margin_m
         found = threat(goal[0], goal[1], movers, cfg.give_way_watch_s)
         was, self._giving_way = self._giving_way, found is not None
@@ -324,9 +324,10 @@ class Planner:
         goal_speed = None if goal_velocity is None else math.hypot(*goal_velocity)
         if goal_speed is not None:
             final_goal = False
+        obstacle_set = self._obstacle_set(obstacles)
         aside = None
         if final_goal and cfg.give_way and dist <= cfg.give_way_range_m:
-            aside = self._give_way(goal, obstacles)
+            aside = self._give_way(goal, obstacle_set)
             if aside is not None:
                 goal = aside
                 dist = math.hypot(goal[0] - x, goal[1] - y)
@@ -410,7 +411,7 @@ class Planner:
             w_axis,
             local,
             v_des,
-            self._obstacle_set(obstacles),
+            obstacle_set,
             nbrs,
             avoid,
         )

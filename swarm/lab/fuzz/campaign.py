@@ -125,7 +125,6 @@ def run_fuzz(
         for old in ("report.md", "summary.json", "min_distances.png"):
             (out / old).unlink(missing_ok=True)
         atomic_write(out / SPEC_FILE, json.dumps(spec.to_json(), indent=2) + "\n")
-        rewrite_runs(out / RUNS_FILE, [])
     planned = write_scenarios(out, spec)
     heads = {job: head for head, job in planned}
     kept = _kept(read_runs(out / RUNS_FILE), planned) if resume else []

@@ -76,7 +76,7 @@ def worst_contact(record: dict[str, Any]) -> dict[str, Any] | None:
     found = contacts(record)
     if not found:
         return None
-    return max(found, key=lambda c: (SEVERITY[c["class"]], c.get("rel_speed_mps") or 0.0))
+    return max(found, key=_rank_key)
 
 
 def summarise(records: Sequence[dict[str, Any]], out: Path) -> dict[str, Any]:
@@ -92,11 +92,8 @@ def summarise(records: Sequence[dict[str, Any]], out: Path) -> dict[str, Any]:
             by_what[c["what"]]["auv_moving"] += bool(c.get("auv_moving"))
             seen.add(c["class"])
         scenarios_with.update(seen)
-    ranked = sorted(
-        (r for r in ok if worst_contact(r) is not None),
-        key=lambda r: _rank_key(worst_contact(r)),
-        reverse=True,
-    )
+    worst = [(r, c) for r in ok if (c := worst_contact(r)) is not None]
+    ranked = sorted(worst, key=lambda rc: _rank_key(rc[1]), reverse=True)
     outcomes = Counter(r["outcome"] for r in ok)
     return {
         "runs": len(records),
@@ -109,12 +106,11 @@ def summarise(records: Sequence[dict[str, Any]], out: Path) -> dict[str, Any]:
         "contacts_by_class": {k: sum(c[k] for c in by_what.values()) for k in CLASSES},
         "scenarios_by_class": {k: scenarios_with[k] for k in CLASSES},
         "min_distances": {key: _quantiles(ok, key, marks[-1][0]) for key, _, _, marks in DISTANCES},
-        "worst": [_worst_row(r, out) for r in ranked[:WORST_LISTED]],
+        "worst": [_worst_row(r, c, out) for r, c in ranked[:WORST_LISTED]],
     }
 
 
-def _rank_key(c: dict[str, Any] | None) -> tuple[int, float]:
-    assert c is not None
+def _rank_key(c: dict[str, Any]) -> tuple[int, float]:
     return SEVERITY[c["class"]], c.get("rel_speed_mps") or 0.0
 
 
@@ -145,11 +141,9 @@ def _quantiles(
     }
 
 
-def _worst_row(r: dict[str, Any], out: Path) -> dict[str, Any]:
+def _worst_row(r: dict[str, Any], c: dict[str, Any], out: Path) -> dict[str, Any]:
     from swarm.lab.fuzz.campaign import replay_command
 
-    c = worst_contact(r)
-    assert c is not None
     return {
         "name": r["name"],
         "class": c["class"],
