@@ -92,3 +92,15 @@ def test_cli_prints_one_line_and_exits_2(tmp_path, capsys):
     assert main(["sim", str(p)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "world.dt_s" in err and "Traceback" not in err
+
+
+def test_a_config_error_survives_the_trip_back_from_a_worker_process():
+    # A pool's worker returns its exception by pickle: without __reduce__ the
+    # unpickling calls ConfigError(message) and the whole pool breaks.
+    import pickle
+
+    err = ConfigError("run.toml", "planner.r_d_m", "a number")
+    back = pickle.loads(pickle.dumps(err))
+    assert isinstance(back, ConfigError)
+    assert (back.file, back.key, back.expected) == (err.file, err.key, err.expected)
+    assert str(back) == str(err)

@@ -25,6 +25,11 @@ class ConfigError(Exception):
         where = f"key '{key}': " if key else ""
         super().__init__(f"{file}: {where}{expected}")
 
+    def __reduce__(self) -> tuple[type[ConfigError], tuple[str, str, str]]:
+        # A worker process's error crosses back to the pool by pickle, which would
+        # call __init__ with the message alone and break the pool instead.
+        return (type(self), (self.file, self.key, self.expected))
+
 
 def _describe(tp: Any) -> str:
     if tp is int:
