@@ -143,8 +143,14 @@ class AuvAgent:
             standoff_band_m=params.standoff_band_m,
             await_plan_s=params.await_plan_s,
         )
-        # Keep-out radius of a failed AUV's hull: its centre no closer than R_d.
-        self._hull_radius = max(0.0, params.planner.r_d_m - params.planner.body_radius_m)
+        # Keep-out radius of a failed AUV's hull: kept as far from as a live neighbour,
+        # R_d plus neighbour_margin_m, once the planner adds its body radius and the
+        # dynamic margin (a hull's track is dead-reckoned from a sonar fix or its last
+        # state, as uncertain as a neighbour's).
+        pc = params.planner
+        self._hull_radius = max(
+            0.0, pc.r_d_m + pc.neighbour_margin_m - pc.body_radius_m - pc.dynamic_margin_m
+        )
         self.raft = RaftNode(
             params.auv_id,
             params.members,
@@ -382,20 +388,9 @@ class AuvAgent:
         obstacles += self._silent_neighbours(now)
         if self.p.frame_protocol:
             obstacles += self._reported_obstacles(now, obstacles)
-        if self.target is not None and now - self.target.t <= self.p.target_stale_s:
-            tx, ty = self.target.at(now)
-            # Keep clear of the target, but it is what we hunt: no DAGRRT detours round it.
-            obstacles.append(
-                ObstacleTrack(
-                    tx,
-                    ty,
-                    self.target.vx,
-                    self.target.vy,
-                    # its estimate is extrapolated from a fix that may be a cycle old
-                    self.p.target_radius + self.planner.stale_margin(now - self.target.t),
-                    guide_round=False,
-                )
-            )
+        target = self._target_obstacle(now)
+        if target is not None:
+            obstacles.append(target)
         if g is None:  # hold still where it is (and give way there, as at any final point)
             g = Goal((obs.x, obs.y), final=True)
         plan = self.planner.plan(
@@ -431,6 +426,29 @@ class AuvAgent:
                 )
             )
         return out
+
+    def _target_obstacle(self, now: float) -> ObstacleTrack | None:
+        """The target as a mover to keep clear of, or None when no estimate is fresh.
+
+        From the sonar's contact when this cycle saw it: it is the target's velocity
+        now, where the track's fit over track_window_s lags a turn by seconds (the
+        fuzzer's fuzz-1-0463: a target that turned back at an AUV was 5 m off its
+        fit). Otherwise from the fit. The keep-out adds target_margin_m and grows
+        with the fix's age. It is what the AUV hunts: no DAGRRT detours round it.
+        """
+        grow = self.planner.stale_margin
+        radius = self.p.target_radius + self.planner.config.target_margin_m
+        c = self._contact
+        if c is not None and now - c[0] <= self.p.plan_period_s + 1e-9:
+            t, cx, cy, vx, vy = c
+            age = now - t
+            x, y = cx + vx * age, cy + vy * age
+            return ObstacleTrack(x, y, vx, vy, radius + grow(age), guide_round=False)
+        est = self.target
+        if est is None or now - est.t > self.p.target_stale_s:
+            return None
+        tx, ty = est.at(now)
+        return ObstacleTrack(tx, ty, est.vx, est.vy, radius + grow(now - est.t), guide_round=False)
 
     def _neighbour_tracks(self, x: float, y: float, now: float) -> list[NeighbourTrack]:
         """Fresh neighbours near enough to (x, y) for the planner, dead-reckoned to `now`.

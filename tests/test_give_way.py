@@ -101,6 +101,29 @@ def test_an_auv_holding_its_point_gives_way_to_an_obstacle_crossing_it():
     assert closest_off < 1.0  # without it, the obstacle runs it down
 
 
+def test_an_auv_that_stopped_off_its_point_gives_way_where_it_is():
+    # fuzz-1-0168: an AUV arrives within goal_tolerance_m of its point, and the target's
+    # track misses the point by more than the keep-out but runs over the AUV.
+    cfg = PlannerConfig()
+    keep_out = 1.0 + cfg.body_radius_m  # the target's body and the AUV's hull
+    reach = keep_out + cfg.dynamic_margin_m
+    goal = (60.0, 60.0)
+    here = (60.0, 60.0 - 0.8 * cfg.goal_tolerance_m)  # stopped short, to the south
+    track_y = goal[1] - reach - 0.2  # the mover runs east south of the point: it misses it
+    assert here[1] - track_y < reach  # and runs over the AUV
+    planner = Planner(cfg, LIMITS, GridMap(np.zeros((120, 120), dtype=bool), 1.0), seed=1)
+    mover_track = [ObstacleTrack(55.0, track_y, 1.0, 0.0, 1.0, guide_round=False)]  # the target
+    plan = planner.plan(0.0, *here, 0.0, 0.0, 0.0, goal, mover_track, final_goal=True)
+    assert plan.info.mode == "give-way"
+    aside = plan.info.local_goal
+    assert aside[1] - track_y == pytest.approx(reach + cfg.give_way_margin_m)  # north of it
+    clear = [ObstacleTrack(55.0, track_y - 10.0, 1.0, 0.0, 1.0)]  # control: a track far off
+    plan = Planner(cfg, LIMITS, GridMap(np.zeros((120, 120), dtype=bool), 1.0), seed=1).plan(
+        0.0, *here, 0.0, 0.0, 0.0, goal, clear, final_goal=True
+    )
+    assert plan.info.mode == "arrived"
+
+
 def test_hull_drift_follows_the_worlds_drift_of_a_failed_auv():
     x, y, phi, v = 10.0, 20.0, 0.3, 1.5
     turn, decay, dt = 0.15, 0.02, 0.01
@@ -137,9 +160,10 @@ def test_a_neighbour_gone_silent_stays_a_drifting_hull_until_it_is_heard_again()
         200.0, 200.0, 0.0, 1.5, 40.0, p.hull_turn_rate, p.hull_speed_decay_per_s
     )
     assert (hull.x, hull.y, hull.vx, hull.vy) == pytest.approx((x, y, vx, vy))
-    r_d = p.planner.r_d_m - p.planner.body_radius_m
+    pc = p.planner  # kept as far from as a live neighbour, once the planner adds its body
+    keep = pc.r_d_m + pc.neighbour_margin_m - pc.body_radius_m - pc.dynamic_margin_m
     assert hull.radius == pytest.approx(
-        r_d + min(p.silent_hull_growth_cap_m, 40.0 * p.silent_hull_growth_m_s)
+        keep + min(p.silent_hull_growth_cap_m, 40.0 * p.silent_hull_growth_m_s)
     )
     assert not hull.guide_round
     agent.on_message(3, _state(late, 230.0, 200.0, 0.0, 1.0), late)  # heard again: alive
@@ -167,3 +191,31 @@ def test_a_hull_the_sonar_sees_is_not_also_kept_as_a_silent_one():
     agent.on_observation(obs, 10.0)
     assert agent._silent_neighbours(10.0) == []
     assert len(agent._remembered_hulls(10.0)) == 1
+
+
+def test_the_target_is_kept_clear_of_where_the_sonar_sees_it_going_not_where_the_fit_lags():
+    # fuzz-1-0463: the target turned back at an AUV, and the track's fit over its
+    # window still had it going the old way, 5 m off.
+    agent = _agent()
+    margin = agent.p.target_radius + agent.planner.config.target_margin_m
+    for k in range(20):  # 10 s of fixes heading east at 1.9 m/s
+        t = 0.5 * k
+        agent.on_observation(
+            Observation(k, t, 100.0, 100.0, 0.0, 0.0, 0.0, target_fix=(t, 150.0 + 1.9 * t, 120.0)),
+            t,
+        )
+    now = 10.0  # the sonar sees it now, turned back west
+    seen = Contact("target", 0, 168.0, 120.0, -1.9, 0.0, 1.0)
+    agent.on_observation(Observation(20, now, 100.0, 100.0, 0.0, 0.0, 0.0, (seen,)), now)
+    kept = agent._target_obstacle(now)
+    assert (kept.x, kept.y, kept.vx, kept.vy) == pytest.approx((168.0, 120.0, -1.9, 0.0))
+    assert kept.radius == pytest.approx(margin) and not kept.guide_round
+    later = now + 5.0  # the contact is old, the fix is not: the fit again
+    agent.on_observation(
+        Observation(30, later, 100.0, 100.0, 0.0, 0.0, 0.0, target_fix=(later, 159.0, 120.0)),
+        later,
+    )
+    fit = agent._target_obstacle(later)
+    est = agent.target
+    assert (fit.x, fit.y) == pytest.approx(est.at(later))
+    assert (fit.vx, fit.vy) == pytest.approx((est.vx, est.vy))

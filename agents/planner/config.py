@@ -97,11 +97,22 @@ class PlannerConfig:
         0.5, min=0.0, unit="m", help="extra clearance to a dynamic obstacle's circle (our choice)"
     )
     neighbour_margin_m: float = param(
-        1.0,
+        2.0,
         min=0.0,
         unit="m",
-        help="extra distance beyond R_d kept from other AUVs' predicted paths; absorbs "
-        "prediction error (they turn; their state is a message old) (our choice)",
+        help="extra distance beyond R_d kept from other AUVs' predicted paths (and from"
+        " failed hulls); absorbs prediction error: they turn, and their state is a message"
+        " old (our choice: at 1.0 two AUVs turning towards each other, each predicting the"
+        " other straight on, came inside R_d in 31 of the first 513 fuzzed scenarios)",
+    )
+    target_margin_m: float = param(
+        3.0,
+        min=0.0,
+        unit="m",
+        help="extra distance beyond dynamic_margin_m kept from the target's predicted path;"
+        " absorbs the error of its constant-velocity estimate, which lags its turns and"
+        " carries the fix's noise (our choice: with 0.0 the target ran into AUVs that could"
+        " have moved away in 31 of the first 513 fuzzed scenarios, with 3.0 in 2 of those 31)",
     )
     neighbour_drift_m_s: float = param(
         2.0,

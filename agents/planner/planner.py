@@ -150,19 +150,28 @@ class Planner:
             return MovingSet.empty()
         return MovingSet(np.array(rows, dtype=float).T)
 
-    def _give_way(self, goal: Point, obstacles: MovingSet) -> Point | None:
-        """Where to hold instead of `goal` while a mover's track crosses it (give_way)."""
+    def _give_way(self, goal: Point, here: Point, obstacles: MovingSet) -> Point | None:
+        """Where to hold instead of `goal` while a mover's track crosses it (give_way).
+
+        The AUV's own position is watched first: an AUV that has arrived holds
+        where it stopped, up to goal_tolerance_m off its point, and a mover whose
+        track misses the point can still run into it there (the fuzzer's fuzz-1-0168:
+        the target passed 2.4 m from the point and 1.3 m from the AUV on it).
+        """
         cfg = self.config
         if not obstacles.size:
             return None
         movers = MovingSet(obstacles.state.copy())
         movers.state[4] += cfg.dynamic_margin_m
-        found = threat(goal[0], goal[1], movers, cfg.give_way_watch_s)
+        for point in (here, goal):
+            found = threat(point[0], point[1], movers, cfg.give_way_watch_s)
+            if found is not None:
+                break
         was, self._giving_way = self._giving_way, found is not None
         if found is None:
             return None
         self._counters["give_ways"] += not was  # each time it starts giving way
-        return step_aside(goal[0], goal[1], movers, found[0], cfg.give_way_margin_m)
+        return step_aside(point[0], point[1], movers, found[0], cfg.give_way_margin_m)
 
     def _keep_out(self, age_s: float) -> float:
         """R_d around a neighbour reported `age_s` ago (see `stale_margin`)."""
@@ -327,7 +336,7 @@ class Planner:
         obstacle_set = self._obstacle_set(obstacles)
         aside = None
         if final_goal and cfg.give_way and dist <= cfg.give_way_range_m:
-            aside = self._give_way(goal, obstacle_set)
+            aside = self._give_way(goal, (x, y), obstacle_set)
             if aside is not None:
                 goal = aside
                 dist = math.hypot(goal[0] - x, goal[1] - y)
