@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from agents.planner import Planner, PlannerConfig, traditional_dwa_config
 from agents.planner.dwa import DwaCore
@@ -115,6 +116,26 @@ def test_fallback_when_nothing_is_admissible():
     assert plan.v_cmd == 0.0 and abs(plan.w_cmd) == LIMITS.w_max
     assert plan.w_cmd > 0  # more free water to the north (left) than the south edge
     assert planner.counters["fallbacks"] == 1
+
+
+@pytest.mark.parametrize(
+    ("other_xy", "phi", "v", "at_least"),
+    [((30.0, 34.5), 0.0, 1.0, 7.5), ((31.0, 25.5), 0.3, 1.5, 8.5)],
+)
+def test_evading_a_neighbour_already_inside_its_margin_moves_away_from_it(
+    other_xy, phi, v, at_least
+):
+    """Inside the margin the closest approach is now, the same for most samples: the
+    tie goes to the sample that ends farthest off (fuzz-1-0081), not the first found."""
+    from agents.planner import NeighbourTrack
+
+    planner = Planner(PlannerConfig(), LIMITS, open_chart(), seed=4)
+    other = NeighbourTrack(2, *other_xy, 0.0, 0.0)  # at rest, 4.5 m off: inside R_d + margin
+    plan = planner.plan(0.0, 30.0, 30.0, phi, v, 0.0, (60.0, 30.0), neighbours=[other])
+    assert plan.info.mode == "evade"
+    end = plan.info.chosen_xy[-1]
+    # (the first of the tied samples ends 6.5 and 7.3 m off)
+    assert math.hypot(end[0] - other_xy[0], end[1] - other_xy[1]) >= at_least
 
 
 def test_evades_when_a_neighbour_leaves_no_admissible_sample():

@@ -189,7 +189,11 @@ class _Admissibility(NamedTuple):
     nbr_gap: Array | None  # (S,) smallest gap to a near AUV beyond its margin, None if none
     n_obstacles: int
     n_neighbours: int
+    movers: MovingSet  # the near movers the gaps were measured to: obstacles, then AUVs
 
+
+# Samples whose worst gap to movers is within this of the best count as tied in `evade`.
+EVADE_TIE_M = 0.1
 
 # Where a sample's straight stop is checked against movers: fractions of its duration.
 STOP_POINTS = np.array([0.25, 0.5, 0.75, 1.0])
@@ -424,7 +428,7 @@ class DwaCore:
         adm = self._admissibility(x, y, v, v_axis, roll, obstacles, neighbours)
         if not adm.ok.any():
             total = np.full(self.samples, -np.inf)
-            return self._evaluation(roll, adm.ok, total, -1, self._evade(adm))
+            return self._evaluation(roll, adm.ok, total, -1, self._evade(adm, roll))
         batch = Trajectories(
             roll.end_x,
             roll.end_y,
@@ -509,7 +513,7 @@ class DwaCore:
                 nbr_gap = gaps[n_obs:].min(axis=0) - cfg.neighbour_margin_m
                 ok &= nbr_gap >= 0.0
         return _Admissibility(
-            ok, static_ok, static_clear, free_dist, dyn_gap, nbr_gap, n_obs, n_nbrs
+            ok, static_ok, static_clear, free_dist, dyn_gap, nbr_gap, n_obs, n_nbrs, movers
         )
 
     def _near_movers(
@@ -560,19 +564,36 @@ class DwaCore:
             self.probe_step,
         )
 
-    def _evade(self, adm: _Admissibility) -> int:
-        """With none admissible: the statically safe sample keeping most gap from movers, or -1."""
+    def _evade(self, adm: _Admissibility, roll: _Rollout) -> int:
+        """With none admissible: the statically safe sample keeping most gap from movers, or -1.
+
+        Movers block every sample (one heading at us, say): rather than braking
+        blindly, keep the most distance among the statically safe ones. Once a mover
+        is inside its margin, the closest approach is where the AUV is now, the same
+        for most samples; among those within EVADE_TIE_M of the best, the one that
+        ends the horizon farthest from the movers wins, so the AUV moves away rather
+        than along (the fuzzer's fuzz-1-0081: an AUV in evade drove at 2 m/s onto a
+        neighbour at rest, the first of 270 tied samples).
+        """
         if not adm.static_ok.any() or (adm.dyn_gap is None and adm.nbr_gap is None):
             return -1
-        # Movers block every sample (one heading at us, say): rather than
-        # braking blindly, keep the most distance among the statically safe ones.
+        cfg = self.cfg
         worst = np.full(self.samples, np.inf)
         if adm.dyn_gap is not None:
-            worst = np.minimum(worst, adm.dyn_gap - self.cfg.dynamic_margin_m)
+            worst = np.minimum(worst, adm.dyn_gap - cfg.dynamic_margin_m)
         if adm.nbr_gap is not None:
             worst = np.minimum(worst, adm.nbr_gap)
         worst[~adm.static_ok] = -np.inf
-        return int(np.argmax(worst))
+        tied = worst >= worst.max() - EVADE_TIE_M
+        st = adm.movers.state
+        t_end = self.t[-1]
+        margin = np.full(adm.movers.size, cfg.neighbour_margin_m)
+        margin[: adm.n_obstacles] = cfg.dynamic_margin_m
+        dx = roll.end_x[None, :] - (st[0] + st[2] * t_end)[:, None]  # (N, S)
+        dy = roll.end_y[None, :] - (st[1] + st[3] * t_end)[:, None]
+        end_gap = (np.hypot(dx, dy) - (st[4] + margin)[:, None]).min(axis=0)
+        end_gap[~tied] = -np.inf
+        return int(np.argmax(end_gap))
 
     def sum_critics(
         self, cycle: CycleInputs, batch: Trajectories, admissible: NDArray[np.bool_]
