@@ -26,6 +26,7 @@ from swarm.cli import (
     config,
     experiments,
     fuzz,
+    hosts,
     kill,
     launch,
     netem,
@@ -52,6 +53,7 @@ COMMANDS = (
     restart,
     netem,
     router,
+    hosts,
     tls,
     config,
 )
