@@ -1,0 +1,93 @@
+"""Record the AUV nodes' statuses as JSON lines: who leads, in which term, seen from one host.
+
+    python -m swarm.netns.recorder --swarm S --connect EP [--tls DIR] [--key-file K]
+
+Started inside a host's namespace and connected to that host's own node, it keeps
+hearing the node when the host is cut off from the switch (the traffic never leaves
+the namespace), so a test sees the cut-off side of a partition too. Each status
+that passes the swarm's message check becomes one line on stdout:
+
+    {"at": 1234.5, "id": 3, "t": 52.1, "role": "leader", "term": 4, "leader": 3,
+     "has_quorum": true}
+
+`at` is CLOCK_MONOTONIC, shared by every process of the machine; `t` the node's
+clock (sim seconds). It stops on SIGTERM, SIGINT or the end of its parent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+import time
+from typing import Any
+
+from swarm.live.common import swarm_key, tls_files
+from swarm.net.auth import SwarmAuth
+from swarm.net.authcodec import make_codec
+from swarm.net.bus import Keys
+from swarm.net.messages import NodeStatus, status_key
+from swarm.net.zenohbus import open_session
+
+
+def status_line(sender: int, msg: NodeStatus, at: float) -> dict[str, Any]:
+    """What one status says about leadership."""
+    return {
+        "at": round(at, 4),
+        "id": sender,
+        "t": round(msg.t, 3),
+        "role": msg.role,
+        "term": msg.term,
+        "leader": msg.leader,
+        "has_quorum": msg.has_quorum,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m swarm.netns.recorder", description=__doc__)
+    p.add_argument("--swarm", required=True, help="the swarm id")
+    p.add_argument("--connect", action="append", required=True, metavar="EP")
+    p.add_argument("--tls", default=None, metavar="DIR", help="this host's `swarm tls` directory")
+    p.add_argument("--key-file", default=None, help="the swarm's key (else $SWARM_KEY)")
+    p.add_argument("--zenoh-auth", action="store_true", help="authenticate the transport too")
+    args = p.parse_args(argv)
+    key = swarm_key(args.key_file)
+    auth = None if key is None else SwarmAuth(key)
+    codec = make_codec(args.swarm, auth)
+    session = open_session(
+        [],
+        args.connect,
+        mode="client",
+        transport_key=key if args.zenoh_auth else None,
+        tls=tls_files(args.tls),
+    )
+    lock = threading.Lock()
+
+    def on_status(sample: Any) -> None:
+        r = codec.decode(bytes(sample.payload))
+        key_expr = str(sample.key_expr)
+        if r is None or not isinstance(r.msg, NodeStatus) or not key_expr.endswith(f"/{r.sender}"):
+            return
+        line = json.dumps(status_line(r.sender, r.msg, time.monotonic()))
+        with lock:
+            sys.stdout.write(line + "\n")
+            sys.stdout.flush()
+
+    sub = session.declare_subscriber(status_key(Keys(args.swarm), "*"), on_status)
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    print(json.dumps({"recording": args.swarm}), flush=True)
+    try:
+        while not done.wait(0.5):
+            pass
+    finally:
+        sub.undeclare()
+        session.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

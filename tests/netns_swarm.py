@@ -1,0 +1,179 @@
+"""Test harness for swarms across hosts: each node in its own network namespace.
+
+`NetnsSwarm` makes the hosts (`swarm.netns`), issues every host a certificate and
+the swarm a key, and starts the router(s), the AUVs and the world, each in its own
+namespace with mutual TLS and transport authentication, connected only to the
+routers' addresses on the switch. In each AUV's namespace a recorder
+(`swarm.netns.recorder`) listens to that AUV's node alone, so the statuses of a
+host that is cut off are still recorded. `close()` removes everything.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from swarm.netns import harness
+from swarm.netns.topology import make_topology, new_tag
+from swarm.ops.certs import make_certs
+from tests.live_swarm import REPO, SCENARIO, swarm_pids
+
+ROUTER_PORT = 7447
+NODE_PORT = 7448
+CLI = [sys.executable, "-m", "swarm.cli"]
+
+
+class NetnsSwarm:
+    """A router or two, the world and N AUVs, each a host; with a recorder per AUV."""
+
+    def __init__(
+        self,
+        folder: Path,
+        auvs: int = 5,
+        routers: int = 1,
+        speed: float = 2.0,
+        scenario: str = SCENARIO,
+        world_args: tuple[str, ...] = ("--keep-running", "--duration", "3600"),
+    ) -> None:
+        self.folder = folder
+        self.speed = speed
+        self.topology = make_topology(new_tag(), routers=routers, auvs=auvs)
+        self.swarm = f"netns-{self.topology.tag}"
+        self.hosts = harness.Hosts(self.topology)
+        self.n_auvs = auvs
+        names = self.topology.names()
+        make_certs(folder / "certs", names, extra_sans=[h.address for h in self.topology.hosts])
+        self.key = folder / "swarm.key"
+        self.key.write_text(secrets.token_hex(32) + "\n")
+        self.key.chmod(0o600)
+        self.routers = [f"tls/{h.address}:{ROUTER_PORT}" for h in self.topology.routers]
+        self.env = {**os.environ, "PYTHONPATH": str(REPO)}
+        self._logs: list[IO[bytes]] = []
+        self.scenario = scenario
+        self.world_args = world_args
+        self.result = folder / "result.json"
+
+    # --- starting ---------------------------------------------------------------------------
+    def _log(self, name: str) -> IO[bytes]:
+        f = open(self.folder / f"{name}.log", "ab")  # noqa: SIM115 (closed in close())
+        self._logs.append(f)
+        return f
+
+    def _secure(self, host: str) -> list[str]:
+        tls = ["--tls", str(self.folder / "certs" / host)]
+        return [*tls, "--zenoh-auth", "--key-file", str(self.key)]
+
+    def _node(self, host: str) -> list[str]:
+        address = self.topology.host(host).address
+        connect = [a for ep in self.routers for a in ("--connect", ep)]
+        return ["--swarm", self.swarm, *connect, "--listen", f"tls/{address}:{NODE_PORT}"]
+
+    def start(self) -> NetnsSwarm:
+        self.hosts.up()
+        for i, r in enumerate(self.topology.routers):
+            others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
+            argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
+            self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
+        time.sleep(1.0)
+        for i in range(1, self.n_auvs + 1):
+            self.start_auv(i)
+            self.start_recorder(i)
+        argv = [*CLI, "node", "world", self.scenario, *self._node("world"), *self._secure("world")]
+        argv += ["--speed", str(self.speed), "--result-file", str(self.result), *self.world_args]
+        self.world = self.hosts.spawn("world", argv, self._log("world"), self.env)
+        return self
+
+    def start_auv(self, i: int) -> None:
+        host = f"auv{i}"
+        argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host)]
+        argv += [*self._secure(host), "--speed", str(self.speed)]
+        argv += ["--state-file", str(self.folder / f"auv{i}.raft")]
+        self.hosts.spawn(host, argv, self._log(host), self.env)
+
+    def start_recorder(self, i: int) -> None:
+        """A recorder in AUV i's namespace, on AUV i's own endpoint only."""
+        host = f"auv{i}"
+        own = f"tls/{self.topology.host(host).address}:{NODE_PORT}"
+        argv = [sys.executable, "-m", "swarm.netns.recorder", "--swarm", self.swarm]
+        argv += ["--connect", own, *self._secure(host)]
+        out = open(self.folder / f"status{i}.jsonl", "ab")  # noqa: SIM115
+        self._logs.append(out)
+        self.hosts.spawn(host, argv, out, self.env)
+
+    # --- watching ---------------------------------------------------------------------------
+    def statuses(self, i: int) -> list[dict[str, Any]]:
+        """What AUV i's recorder heard from AUV i itself, in order."""
+        path = self.folder / f"status{i}.jsonl"
+        if not path.exists():
+            return []
+        out = []
+        for line in path.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except ValueError:
+                continue  # a line still being written
+            if row.get("id") == i:
+                out.append(row)
+        return out
+
+    def latest(self) -> dict[int, dict[str, Any]]:
+        """Each AUV's newest status as heard in its own host."""
+        out = {}
+        for i in range(1, self.n_auvs + 1):
+            rows = self.statuses(i)
+            if rows:
+                out[i] = rows[-1]
+        return out
+
+    def leaders(self, among: set[int] | None = None) -> set[tuple[int, int]]:
+        """(id, term) of the AUVs whose newest status says they lead."""
+        return {
+            (i, s["term"])
+            for i, s in self.latest().items()
+            if s["role"] == "leader" and (among is None or i in among)
+        }
+
+    def wait(self, pred: Callable[[], Any], timeout: float, what: str) -> Any:
+        deadline = time.monotonic() + timeout
+        while True:
+            v = pred()
+            if v:
+                return v
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            time.sleep(0.05)
+
+    def terms_led(self) -> dict[int, set[int]]:
+        """term -> every AUV that said it led in that term, over every status recorded."""
+        led: dict[int, set[int]] = {}
+        for i in range(1, self.n_auvs + 1):
+            for s in self.statuses(i):
+                if s["role"] == "leader":
+                    led.setdefault(s["term"], set()).add(i)
+        return led
+
+    # --- stopping ---------------------------------------------------------------------------
+    def close(self) -> None:
+        try:
+            self.hosts.down()
+        finally:
+            for f in self._logs:
+                f.close()
+        assert not swarm_pids(self.swarm), "a node outlived its hosts"
+        assert not [n for n in harness.namespaces() if self.topology.tag in n]
+
+    def __enter__(self) -> NetnsSwarm:
+        try:
+            return self.start()
+        except BaseException:
+            self.close()
+            raise
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
