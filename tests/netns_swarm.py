@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -55,6 +56,8 @@ class NetnsSwarm:
         self.routers = [f"tls/{h.address}:{ROUTER_PORT}" for h in self.topology.routers]
         self.env = {**os.environ, "PYTHONPATH": str(REPO)}
         self._logs: list[IO[bytes]] = []
+        self.router_procs: dict[int, subprocess.Popen[bytes]] = {}
+        self.auv_procs: dict[int, subprocess.Popen[bytes]] = {}
         self.scenario = scenario
         self.world_args = world_args
         self.result = folder / "result.json"
@@ -76,10 +79,8 @@ class NetnsSwarm:
 
     def start(self) -> NetnsSwarm:
         self.hosts.up()
-        for i, r in enumerate(self.topology.routers):
-            others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
-            argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
-            self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
+        for i in range(len(self.routers)):
+            self.start_router(i)
         time.sleep(1.0)
         for i in range(1, self.n_auvs + 1):
             self.start_auv(i)
@@ -89,12 +90,31 @@ class NetnsSwarm:
         self.world = self.hosts.spawn("world", argv, self._log("world"), self.env)
         return self
 
+    def start_router(self, i: int) -> None:
+        """Router i (0-based), listening on its address and connected to the other routers."""
+        r = self.topology.routers[i]
+        others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
+        argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
+        self.router_procs[i] = self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
+
+    def kill_router(self, i: int) -> None:
+        """SIGKILL router i, as a machine that loses power."""
+        proc = self.router_procs.pop(i)
+        proc.kill()
+        proc.wait(10)
+
     def start_auv(self, i: int) -> None:
         host = f"auv{i}"
         argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host)]
         argv += [*self._secure(host), "--speed", str(self.speed)]
         argv += ["--state-file", str(self.folder / f"auv{i}.raft")]
-        self.hosts.spawn(host, argv, self._log(host), self.env)
+        self.auv_procs[i] = self.hosts.spawn(host, argv, self._log(host), self.env)
+
+    def kill_auv(self, i: int) -> None:
+        """SIGKILL AUV i's node (its Raft state stays in its state file)."""
+        proc = self.auv_procs.pop(i)
+        proc.kill()
+        proc.wait(10)
 
     def start_recorder(self, i: int) -> None:
         """A recorder in AUV i's namespace, on AUV i's own endpoint only."""
@@ -138,6 +158,14 @@ class NetnsSwarm:
             for i, s in self.latest().items()
             if s["role"] == "leader" and (among is None or i in among)
         }
+
+    def settled(self) -> set[tuple[int, int]] | None:
+        """The one (leader, term) that every AUV's newest status follows, or None."""
+        leaders = self.leaders()
+        if len(leaders) != 1 or len(self.latest()) < self.n_auvs:
+            return None
+        ((lead, _),) = leaders
+        return leaders if all(s["leader"] == lead for s in self.latest().values()) else None
 
     def wait(self, pred: Callable[[], Any], timeout: float, what: str) -> Any:
         deadline = time.monotonic() + timeout

@@ -51,19 +51,10 @@ def _first(swarm: NetnsSwarm, ids: set[int], after: float, pred: Pred) -> Status
     return min(rows, key=lambda s: s["at"]) if rows else None
 
 
-def _settled(swarm: NetnsSwarm) -> set[tuple[int, int]] | None:
-    """The one (leader, term) that every AUV's newest status follows, or None."""
-    leaders = swarm.leaders()
-    if len(leaders) != 1:
-        return None
-    ((lead, _),) = leaders
-    return leaders if all(s["leader"] == lead for s in swarm.latest().values()) else None
-
-
 def _cut_the_leader(swarm: NetnsSwarm) -> tuple[float, float]:
     """Cut the leader's host, then rejoin it once it has stepped down and a new leader is
     elected: (sim seconds from the cut to the new leader, to the old one stepping down)."""
-    ((old, term),) = swarm.wait(lambda: _settled(swarm), 60, "one leader that everyone follows")
+    ((old, term),) = swarm.wait(swarm.settled, 60, "one leader that everyone follows")
     rest = set(range(1, swarm.n_auvs + 1)) - {old}
     cut_at = time.monotonic()
     swarm.hosts.cut(f"auv{old}")

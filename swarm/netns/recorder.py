@@ -24,12 +24,14 @@ import threading
 import time
 from typing import Any
 
+import zenoh
+
 from swarm.live.common import swarm_key, tls_files
 from swarm.net.auth import SwarmAuth
 from swarm.net.authcodec import make_codec
 from swarm.net.bus import Keys
 from swarm.net.messages import NodeStatus, status_key
-from swarm.net.zenohbus import open_session
+from swarm.net.zenohbus import SessionError, open_session
 
 
 def status_line(sender: int, msg: NodeStatus, at: float) -> dict[str, Any]:
@@ -45,6 +47,22 @@ def status_line(sender: int, msg: NodeStatus, at: float) -> dict[str, Any]:
     }
 
 
+def _open_when_listening(
+    connect: list[str], transport_key: bytes | None, tls: str | None, wait_s: float
+) -> zenoh.Session:
+    """A client session on `connect`, retried until the node there listens or wait_s ends."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            return open_session(
+                [], connect, "client", transport_key=transport_key, tls=tls_files(tls)
+            )
+        except SessionError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m swarm.netns.recorder", description=__doc__)
     p.add_argument("--swarm", required=True, help="the swarm id")
@@ -52,16 +70,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tls", default=None, metavar="DIR", help="this host's `swarm tls` directory")
     p.add_argument("--key-file", default=None, help="the swarm's key (else $SWARM_KEY)")
     p.add_argument("--zenoh-auth", action="store_true", help="authenticate the transport too")
+    p.add_argument(
+        "--wait-s",
+        type=float,
+        default=30.0,
+        help="keep trying this long for the node to listen (it may start after the recorder)",
+    )
     args = p.parse_args(argv)
     key = swarm_key(args.key_file)
     auth = None if key is None else SwarmAuth(key)
     codec = make_codec(args.swarm, auth)
-    session = open_session(
-        [],
-        args.connect,
-        mode="client",
-        transport_key=key if args.zenoh_auth else None,
-        tls=tls_files(args.tls),
+    session = _open_when_listening(
+        args.connect, key if args.zenoh_auth else None, args.tls, args.wait_s
     )
     lock = threading.Lock()
 
