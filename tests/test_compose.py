@@ -1,0 +1,51 @@
+"""docker-compose.yml runs what the namespace tests run: two routers, mutual TLS and
+transport authentication, every node connected to both routers. No container engine
+is available here, so the file is held to the harness's topology by reading it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from tests.netns_swarm import NODE_PORT, ROUTER_PORT, NetnsSwarm
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _flags(argv: list[str]) -> dict[str, list[str]]:
+    """Each --flag's values (a flag without a value gets ''), in order."""
+    out: dict[str, list[str]] = {}
+    for k, a in enumerate(argv):
+        if a.startswith("--"):
+            nxt = argv[k + 1] if k + 1 < len(argv) else ""
+            out.setdefault(a, []).append("" if nxt.startswith("--") else nxt)
+    return out
+
+
+def test_the_compose_file_has_the_harness_hosts_with_two_routers_tls_and_authentication(
+    tmp_path: Path,
+) -> None:
+    compose = yaml.safe_load((REPO / "docker-compose.yml").read_text())
+    services = compose["services"]
+    harness = NetnsSwarm(tmp_path, auvs=5, routers=2)  # the namespace tests' layout
+    assert list(services) == harness.topology.names()
+    routers = [h.name for h in harness.topology.routers]
+    router_eps = {f"tls/{r}:{ROUTER_PORT}" for r in routers}
+    for name, svc in services.items():
+        flags = _flags(svc["command"])
+        assert flags["--tls"] == ["/app/certs/self"], name
+        assert f"./certs/{name}:/app/certs/self:ro" in svc["volumes"], name
+        assert "--zenoh-auth" in flags, name
+        if name in routers:
+            assert flags["--listen"] == [f"tls/0.0.0.0:{ROUTER_PORT}"], name
+            assert set(flags["--connect"]) == router_eps - {f"tls/{name}:{ROUTER_PORT}"}, name
+            continue
+        assert set(flags["--connect"]) == router_eps, name  # both routers, as in the tests
+        assert flags["--listen"] == [f"tls/0.0.0.0:{NODE_PORT}"], name
+        assert set(compose["x-node"]["depends_on"]) == set(routers)
+        # the harness starts the same node with the same kinds of endpoint and security
+        ours = _flags(harness._node(name) + harness._secure(name))
+        assert len(ours["--connect"]) == len(flags["--connect"])
+        assert all(ep.startswith("tls/") for ep in ours["--connect"] + ours["--listen"])
+        assert {"--tls", "--zenoh-auth"} <= set(ours)
