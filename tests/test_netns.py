@@ -173,3 +173,33 @@ def test_the_hosts_command_explains_what_it_needs(capsys, monkeypatch):
     monkeypatch.setattr(harness, "unavailable", lambda: "making network namespaces needs root")
     assert main(["hosts", "list"]) == 2
     assert "needs root" in capsys.readouterr().err
+
+
+@pytest.mark.netns
+@needs_netns
+def test_a_split_puts_two_sides_on_two_bridges_and_heal_joins_them_again():
+    topo = make_topology(new_tag(), routers=1, auvs=3, world=False)
+    with harness.Hosts(topo) as hosts:
+        _listen(hosts, "router1", 7447)
+        _listen(hosts, "auv1", 7448)
+        hosts.split(["auv1", "auv2"])
+        assert _connects(hosts, "auv2", "auv1", 7448)  # the minority side reaches itself
+        assert not _connects(hosts, "auv2", "router1", 7447)  # but not the other side
+        assert _connects(hosts, "auv3", "router1", 7447)
+        assert not _connects(hosts, "auv3", "auv1", 7448)
+        hosts.heal()
+        assert _connects(hosts, "auv2", "router1", 7447)
+        assert _connects(hosts, "auv3", "auv1", 7448)
+
+
+def test_the_guard_runs_nothing_when_its_starter_is_gone_and_execs_the_command_otherwise(
+    tmp_path,
+):
+    marker = tmp_path / "ran"
+    cmd = [sys.executable, "-c", f"open({str(marker)!r}, 'w').close()"]
+    guard = [sys.executable, "-m", "swarm.netns.guard"]
+    wrong_parent = subprocess.run([*guard, "1", "--", *cmd])  # its parent is us, not pid 1
+    assert wrong_parent.returncode == 70 and not marker.exists()
+    ran = subprocess.run([*guard, str(os.getpid()), "--", *cmd])
+    assert ran.returncode == 0 and marker.exists()
+    assert subprocess.run([*guard, "x"], capture_output=True).returncode == 2

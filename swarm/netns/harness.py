@@ -8,8 +8,9 @@ namespace (which deletes their links with them). As a context manager it is
 
 Nothing outlives its owner:
 - every spawned process gets SIGTERM from the kernel when the process that spawned
-  it dies (`setpriv --pdeathsig`, which survives the exec into the command), so a
-  SIGKILLed test leaves no node running;
+  it dies (`swarm.netns.guard`: PR_SET_PDEATHSIG, which survives the exec into the
+  command, and no command at all if the spawner died first), so a SIGKILLed test
+  leaves no node running;
 - `down` also kills whatever else runs in the namespaces (`ip netns pids`);
 - a state file per swarm in STATE_DIR names its owner (pid and start time); `up`
   first sweeps the namespaces of swarms whose owner is dead, and `swarm hosts down`
@@ -36,6 +37,7 @@ from swarm.netns.topology import BRIDGE, HOST_LINK, PREFIX, Topology
 from swarm.ops.process import pid_alive, same_process, start_time
 
 STATE_DIR = Path("/run/swarm-netns")
+SPLIT_BRIDGE = "br1"  # the other side of a split, in the switch namespace
 
 
 class NetnsError(RuntimeError):
@@ -48,9 +50,8 @@ def unavailable() -> str | None:
         return "network namespaces are Linux only"
     if os.geteuid() != 0:
         return "making network namespaces needs root"
-    for tool in ("ip", "setpriv"):
-        if shutil.which(tool) is None:
-            return f"no `{tool}` on PATH (iproute2, util-linux)"
+    if shutil.which("ip") is None:
+        return "no `ip` on PATH (iproute2)"
     probe = f"{PREFIX}-probe-{os.getpid()}"
     made = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True)
     if made.returncode != 0:
@@ -246,7 +247,8 @@ class Hosts:
     ) -> subprocess.Popen[bytes]:
         """Run `argv` inside `host`; the kernel sends it SIGTERM when this process dies."""
         ns = self.topology.host(host).netns
-        cmd = ["ip", "netns", "exec", ns, "setpriv", "--pdeathsig", "TERM", "--", *argv]
+        guard = [sys.executable, "-m", "swarm.netns.guard", str(os.getpid()), "--"]
+        cmd = ["ip", "netns", "exec", ns, *guard, *argv]
         proc = subprocess.Popen(
             cmd,
             stdin=subprocess.DEVNULL,
@@ -291,3 +293,18 @@ class Hosts:
     def rejoin(self, host: str) -> None:
         """Bring `host`'s switch port back up."""
         ip("-n", self.topology.switch, "link", "set", self.topology.host(host).port, "up")
+
+    def split(self, hosts: Sequence[str]) -> None:
+        """Move `hosts`' switch ports onto a second bridge: they reach each other, and
+        nobody else (a partition of the network into two sides)."""
+        sw = self.topology.switch
+        if ip("-n", sw, "link", "show", SPLIT_BRIDGE, check=False).returncode != 0:
+            ip("-n", sw, "link", "add", SPLIT_BRIDGE, "type", "bridge")
+            ip("-n", sw, "link", "set", SPLIT_BRIDGE, "up")
+        for name in hosts:
+            ip("-n", sw, "link", "set", self.topology.host(name).port, "master", SPLIT_BRIDGE)
+
+    def heal(self) -> None:
+        """Every port back on the one bridge."""
+        for h in self.topology.hosts:
+            ip("-n", self.topology.switch, "link", "set", h.port, "master", BRIDGE)
