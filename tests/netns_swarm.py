@@ -41,15 +41,20 @@ class NetnsSwarm:
         speed: float = 2.0,
         scenario: str = SCENARIO,
         world_args: tuple[str, ...] = ("--keep-running", "--duration", "3600"),
+        outsider: bool = False,
     ) -> None:
         self.folder = folder
         self.speed = speed
-        self.topology = make_topology(new_tag(), routers=routers, auvs=auvs)
+        # An outsider is a host on the same switch with certificates from another CA
+        # and no key: folder/"other"/outsider.
+        self.topology = make_topology(new_tag(), routers=routers, auvs=auvs, outsider=outsider)
         self.swarm = f"netns-{self.topology.tag}"
         self.hosts = harness.Hosts(self.topology)
         self.n_auvs = auvs
-        names = self.topology.names()
+        names = [n for n in self.topology.names() if n != "outsider"]
         make_certs(folder / "certs", names, extra_sans=[h.address for h in self.topology.hosts])
+        if outsider:
+            make_certs(folder / "other", ["outsider"])
         self.key = folder / "swarm.key"
         self.key.write_text(secrets.token_hex(32) + "\n")
         self.key.chmod(0o600)
