@@ -1,9 +1,9 @@
 # Two routers, the world and five AUVs, each in its own container, talking over Zenoh
 # (the multi-host layout on one Docker network; tests/test_netns_*.py run the same layout
 # as network namespaces, and tests/test_compose.py holds this file to it):
-# - every node connects to both routers, so either may die: running nodes are also
-#   linked directly (each listens on its own address), and a node that restarts
-#   joins through whichever router is up;
+# - every node connects to both routers and to every other node (each listens on its
+#   own address), as `swarm launch` does: running nodes are linked directly, and the
+#   routers let nodes and tools outside the list join;
 # - mutual TLS on every link: certificates from one swarm CA (`swarm tls certs`);
 # - transport authentication (--zenoh-auth) and an HMAC tag on every message, both
 #   from the one key in swarm.env (README, "Security model").
@@ -15,7 +15,6 @@
 #   sudo chown -R 10001 certs                         # readable by the image's user
 #   docker compose up --build --exit-code-from world   # run the mission; stops all at its end
 #   open the URL the world prints (http://localhost:9090/?url=...) for the Rerun web viewer
-#   docker compose kill router1     # either router: the hunt goes on through the other
 #   docker compose kill auv2        # SIGKILL one AUV: watch the leader fail over
 #   docker compose start auv2       # it comes back with its Raft state (term, vote, plan:
 #                                   # kept in the container) and rejoins as a follower
@@ -71,8 +70,18 @@ services:
       - tls/router1:7447
       - --connect
       - tls/router2:7447
-      - --listen        # each node also listens (own container, own address): peers
-      - tls/0.0.0.0:7448  # learn each other through the routers and link directly
+      - --connect
+      - tls/auv1:7448
+      - --connect
+      - tls/auv2:7448
+      - --connect
+      - tls/auv3:7448
+      - --connect
+      - tls/auv4:7448
+      - --connect
+      - tls/auv5:7448
+      - --listen        # each node also listens (own container, own address) and connects
+      - tls/0.0.0.0:7448  # to every other node, as `swarm launch` does: a whole mesh
       - --tls
       - /app/certs/self
       - --zenoh-auth    # transports only with the swarm's credentials (from SWARM_KEY)
@@ -94,6 +103,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "1", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
+              "--connect", "tls/world:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv3:7448", "--connect", "tls/auv4:7448", "--connect", "tls/auv5:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:
@@ -103,6 +113,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "2", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
+              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv3:7448", "--connect", "tls/auv4:7448", "--connect", "tls/auv5:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:
@@ -112,6 +123,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "3", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
+              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv4:7448", "--connect", "tls/auv5:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:
@@ -121,6 +133,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "4", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
+              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv3:7448", "--connect", "tls/auv5:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:
@@ -130,6 +143,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "5", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
+              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv3:7448", "--connect", "tls/auv4:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import secrets
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -61,8 +60,6 @@ class NetnsSwarm:
         self.routers = [f"tls/{h.address}:{ROUTER_PORT}" for h in self.topology.routers]
         self.env = {**os.environ, "PYTHONPATH": str(REPO)}
         self._logs: list[IO[bytes]] = []
-        self.router_procs: dict[int, subprocess.Popen[bytes]] = {}
-        self.auv_procs: dict[int, subprocess.Popen[bytes]] = {}
         self.scenario = scenario
         self.world_args = world_args
         self.result = folder / "result.json"
@@ -78,14 +75,23 @@ class NetnsSwarm:
         return [*tls, "--zenoh-auth", "--key-file", str(self.key)]
 
     def _node(self, host: str) -> list[str]:
+        """A node's endpoints: it listens on its own address and connects to every router
+        and, as `swarm launch` does, to every other node. Zenoh keeps retrying the
+        endpoints it is given, so the mesh of direct links is whole from the start and
+        heals after a cut; with the routers alone, about one start in five left a node
+        that never heard the leader (peers link to each other only by gossip then)."""
         address = self.topology.host(host).address
-        connect = [a for ep in self.routers for a in ("--connect", ep)]
+        nodes = [h for h in self.topology.hosts if h.name == "world" or h.name.startswith("auv")]
+        peers = [f"tls/{h.address}:{NODE_PORT}" for h in nodes if h.name != host]
+        connect = [a for ep in [*self.routers, *peers] for a in ("--connect", ep)]
         return ["--swarm", self.swarm, *connect, "--listen", f"tls/{address}:{NODE_PORT}"]
 
     def start(self) -> NetnsSwarm:
         self.hosts.up()
-        for i in range(len(self.routers)):
-            self.start_router(i)
+        for i, r in enumerate(self.topology.routers):
+            others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
+            argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
+            self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
         time.sleep(1.0)
         for i in range(1, self.n_auvs + 1):
             self.start_auv(i)
@@ -95,31 +101,12 @@ class NetnsSwarm:
         self.world = self.hosts.spawn("world", argv, self._log("world"), self.env)
         return self
 
-    def start_router(self, i: int) -> None:
-        """Router i (0-based), listening on its address and connected to the other routers."""
-        r = self.topology.routers[i]
-        others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
-        argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
-        self.router_procs[i] = self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
-
-    def kill_router(self, i: int) -> None:
-        """SIGKILL router i, as a machine that loses power."""
-        proc = self.router_procs.pop(i)
-        proc.kill()
-        proc.wait(10)
-
     def start_auv(self, i: int) -> None:
         host = f"auv{i}"
         argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host)]
         argv += [*self._secure(host), "--speed", str(self.speed)]
         argv += ["--state-file", str(self.folder / f"auv{i}.raft")]
-        self.auv_procs[i] = self.hosts.spawn(host, argv, self._log(host), self.env)
-
-    def kill_auv(self, i: int) -> None:
-        """SIGKILL AUV i's node (its Raft state stays in its state file)."""
-        proc = self.auv_procs.pop(i)
-        proc.kill()
-        proc.wait(10)
+        self.hosts.spawn(host, argv, self._log(host), self.env)
 
     def start_recorder(self, i: int) -> None:
         """A recorder in AUV i's namespace, on AUV i's own endpoint only."""

@@ -41,11 +41,15 @@ def test_the_compose_file_has_the_harness_hosts_with_two_routers_tls_and_authent
             assert flags["--listen"] == [f"tls/0.0.0.0:{ROUTER_PORT}"], name
             assert set(flags["--connect"]) == router_eps - {f"tls/{name}:{ROUTER_PORT}"}, name
             continue
-        assert set(flags["--connect"]) == router_eps, name  # both routers, as in the tests
+        nodes = {f"tls/{n}:{NODE_PORT}" for n in services if n not in routers and n != name}
+        # both routers and every other node, as in the tests
+        assert set(flags["--connect"]) == router_eps | nodes, name
         assert flags["--listen"] == [f"tls/0.0.0.0:{NODE_PORT}"], name
         assert set(compose["x-node"]["depends_on"]) == set(routers)
-        # the harness starts the same node with the same kinds of endpoint and security
+        # the harness connects the same node to the same hosts, with the same security
         ours = _flags(harness._node(name) + harness._secure(name))
-        assert len(ours["--connect"]) == len(flags["--connect"])
+        by_address = {h.address: h.name for h in harness.topology.hosts}
+        hosts = {by_address[ep.split("/")[1].rsplit(":", 1)[0]] for ep in ours["--connect"]}
+        assert hosts == {ep.split("/")[1].rsplit(":", 1)[0] for ep in flags["--connect"]}, name
         assert all(ep.startswith("tls/") for ep in ours["--connect"] + ours["--listen"])
         assert {"--tls", "--zenoh-auth"} <= set(ours)
