@@ -1,7 +1,7 @@
 """The tree shows the architecture: imports point down the layers; the pure parts stay pure.
 
     world <- agents <- swarm.net <- swarm.mission <- {swarm.sim, swarm.live}
-          <- {swarm.viz, swarm.ops, swarm.lab} <- swarm.cli
+          <- {swarm.viz, swarm.ops, swarm.lab, swarm.netns} <- swarm.cli
 
 Every import of every module is read from its source (ast), lazy imports
 inside functions included, so a layer cannot be skipped by importing late.
@@ -26,11 +26,13 @@ RANK = {
     "swarm.viz": 5,
     "swarm.ops": 5,
     "swarm.lab": 5,
+    "swarm.netns": 5,
     "swarm.cli": 6,
 }
 # Sideways arrows between packages of one layer that the design wants.
 SIDEWAYS = {
     ("swarm.lab", "swarm.ops"),  # `swarm bench live` drives a swarm as an operator does
+    ("swarm.netns", "swarm.ops"),  # hosts' processes are named and watched as the launcher's
 }
 # What the pure parts may never import: I/O, clocks, concurrency, the transport.
 IMPURE = {
