@@ -75,10 +75,9 @@ def test_the_target_keep_out_grows_with_its_estimates_age() -> None:
         (tgt,) = [o for o in seen[0] if not o.guide_round]
         return tgt.radius
 
-    assert target_radius(13.5) == pytest.approx(agent.p.target_radius)
-    assert target_radius(23.0) == pytest.approx(
-        agent.p.target_radius + agent.planner.stale_margin(10.0)
-    )
+    base = agent.p.target_radius + agent.planner.config.target_margin_m
+    assert target_radius(13.5) == pytest.approx(base)
+    assert target_radius(23.0) == pytest.approx(base + agent.planner.stale_margin(10.0))
 
 
 class _Stop:
