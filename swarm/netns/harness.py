@@ -170,7 +170,6 @@ def held(tag: str) -> Hosts:
     if state is None or not state.get("topology"):
         raise KeyError(f"no swarm {tag} here (swarm hosts list)")
     hosts = Hosts(Topology.from_json(state["topology"]), held=state.get("pid") is None)
-    hosts._up = True
     return hosts
 
 
@@ -182,7 +181,6 @@ class Hosts:
         self.topology = topology
         self.held = held
         self.procs: list[subprocess.Popen[bytes]] = []
-        self._up = False
 
     # --- making and removing ------------------------------------------------------------
     def up(self) -> Hosts:
@@ -199,7 +197,6 @@ class Hosts:
         }
         # The state first: if this process dies half way, the next sweep finds the owner dead.
         _state_file(topo.tag).write_text(json.dumps(state))
-        self._up = True
         try:
             sw = topo.switch
             ip("netns", "add", sw)
@@ -223,7 +220,6 @@ class Hosts:
         """Stop the processes this object spawned, then everything in the namespaces, and
         delete the namespaces; the names deleted."""
         self.stop(grace_s)
-        self._up = False
         return remove(self.topology.tag)
 
     def __enter__(self) -> Hosts:
