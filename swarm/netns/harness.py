@@ -169,8 +169,7 @@ def held(tag: str) -> Hosts:
     state = _read_state(tag)
     if state is None or not state.get("topology"):
         raise KeyError(f"no swarm {tag} here (swarm hosts list)")
-    hosts = Hosts(Topology.from_json(state["topology"]), held=state.get("pid") is None)
-    return hosts
+    return Hosts(Topology.from_json(state["topology"]), held=state.get("pid") is None)
 
 
 class Hosts:
