@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -63,6 +64,8 @@ class NetnsSwarm:
         self.scenario = scenario
         self.world_args = world_args
         self.result = folder / "result.json"
+        self.router_procs: dict[int, subprocess.Popen[bytes]] = {}
+        self.auv_procs: dict[int, subprocess.Popen[bytes]] = {}
 
     # --- starting ---------------------------------------------------------------------------
     def _log(self, name: str) -> IO[bytes]:
@@ -74,54 +77,76 @@ class NetnsSwarm:
         tls = ["--tls", str(self.folder / "certs" / host)]
         return [*tls, "--zenoh-auth", "--key-file", str(self.key)]
 
-    def _node(self, host: str) -> list[str]:
+    def _node(self, host: str, routers_only: bool = False) -> list[str]:
         """A node's endpoints: it listens on its own address and connects to every router
         and, as `swarm launch` does, to every other node. Zenoh keeps retrying the
         endpoints it is given, so the mesh of direct links is whole from the start and
         heals after a cut; with the routers alone, about one start in five left a node
-        that never heard the leader (peers link to each other only by gossip then)."""
+        that never heard the leader (peers link to each other only by gossip then).
+        With `routers_only` it is given the routers alone, as a node that knows no
+        other address joins."""
         address = self.topology.host(host).address
         nodes = [h for h in self.topology.hosts if h.name == "world" or h.name.startswith("auv")]
         peers = [f"tls/{h.address}:{NODE_PORT}" for h in nodes if h.name != host]
+        if routers_only:
+            peers = []
         connect = [a for ep in [*self.routers, *peers] for a in ("--connect", ep)]
         return ["--swarm", self.swarm, *connect, "--listen", f"tls/{address}:{NODE_PORT}"]
 
     def start(self) -> NetnsSwarm:
         self.hosts.up()
-        for i, r in enumerate(self.topology.routers):
-            others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
-            argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
-            self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
+        for i in range(len(self.topology.routers)):
+            self.start_router(i)
         time.sleep(1.0)
         for i in range(1, self.n_auvs + 1):
             self.start_auv(i)
-            self.start_recorder(i)
+            self.start_recorder(f"auv{i}")
         argv = [*CLI, "node", "world", self.scenario, *self._node("world"), *self._secure("world")]
         argv += ["--speed", str(self.speed), "--result-file", str(self.result), *self.world_args]
         self.world = self.hosts.spawn("world", argv, self._log("world"), self.env)
+        self.start_recorder("world")
         return self
 
-    def start_auv(self, i: int) -> None:
+    def start_router(self, i: int) -> None:
+        """Router i (0-based), listening on its address and connected to the other routers."""
+        r = self.topology.routers[i]
+        others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
+        argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
+        self.router_procs[i] = self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
+
+    def start_auv(self, i: int, routers_only: bool = False) -> None:
         host = f"auv{i}"
-        argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host)]
+        argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host, routers_only)]
         argv += [*self._secure(host), "--speed", str(self.speed)]
         argv += ["--state-file", str(self.folder / f"auv{i}.raft")]
-        self.hosts.spawn(host, argv, self._log(host), self.env)
+        self.auv_procs[i] = self.hosts.spawn(host, argv, self._log(host), self.env)
 
-    def start_recorder(self, i: int) -> None:
-        """A recorder in AUV i's namespace, on AUV i's own endpoint only."""
-        host = f"auv{i}"
+    def start_recorder(self, host: str) -> None:
+        """A recorder in the host's namespace, on its node's own endpoint only: the AUV's
+        statuses, or for the world's host the world's."""
         own = f"tls/{self.topology.host(host).address}:{NODE_PORT}"
         argv = [sys.executable, "-m", "swarm.netns.recorder", "--swarm", self.swarm]
-        argv += ["--connect", own, *self._secure(host)]
-        out = open(self.folder / f"status{i}.jsonl", "ab")  # noqa: SIM115
+        argv += ["--connect", own, *self._secure(host), *(["--world"] if host == "world" else [])]
+        out = open(self.folder / f"status-{host}.jsonl", "ab")  # noqa: SIM115
         self._logs.append(out)
         self.hosts.spawn(host, argv, out, self.env)
+
+    def kill_router(self, i: int) -> None:
+        """SIGKILL router i (0-based), as a machine that loses power."""
+        proc = self.router_procs.pop(i)
+        proc.kill()
+        proc.wait(10)
+
+    def kill_auv(self, i: int) -> None:
+        """SIGKILL AUV i's node (its Raft state stays in its state file)."""
+        proc = self.auv_procs.pop(i)
+        proc.kill()
+        proc.wait(10)
 
     # --- watching ---------------------------------------------------------------------------
     def statuses(self, i: int) -> list[dict[str, Any]]:
         """What AUV i's recorder heard from AUV i itself, in order."""
-        path = self.folder / f"status{i}.jsonl"
+        path = self.folder / f"status-auv{i}.jsonl"
         if not path.exists():
             return []
         out = []
@@ -133,6 +158,20 @@ class NetnsSwarm:
             if row.get("id") == i:
                 out.append(row)
         return out
+
+    def poses(self) -> list[dict[str, Any]]:
+        """The world's statuses as its host's recorder heard them: {"at", "t", "poses":
+        {"3": [x, y, v]}}, in order."""
+        path = self.folder / "status-world.jsonl"
+        rows = []
+        for line in path.read_text().splitlines() if path.exists() else []:
+            try:
+                row = json.loads(line)
+            except ValueError:
+                continue
+            if "poses" in row:
+                rows.append(row)
+        return rows
 
     def latest(self) -> dict[int, dict[str, Any]]:
         """Each AUV's newest status as heard in its own host."""

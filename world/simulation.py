@@ -63,6 +63,9 @@ class WorldSetup:
     static_returns: bool = False  # report each AUV's sonar returns off the static map
     sonar_sees_auvs: bool = False  # the sonar reports live AUVs too (kind "auv"), not only hulls
     static_scan_period_s: float = 0.0  # how often to scan them (0: every tick)
+    # A command older than this (s) is dropped: the vehicle stops (0: never; the
+    # scenario's vehicle.command_timeout_s)
+    command_timeout_s: float = 0.0
     seed: int = 0
 
 
@@ -97,6 +100,8 @@ class World:
         self.x, self.y, self.phi = init[:, 0].copy(), init[:, 1].copy(), init[:, 2].copy()
         self.v, self.w = init[:, 3].copy(), np.zeros(n)
         self.v_cmd, self.w_cmd = np.zeros(n), np.zeros(n)
+        self.commanded_at = np.zeros(n)  # sim time of each AUV's newest command
+        self.silent_ticks = np.zeros(n, dtype=np.int64)  # ticks stopped for want of one
         self.failed = np.zeros(n, dtype=bool)
         self.fail_turn = np.zeros(n)
         self.fail_decay = np.zeros(n)  # a failed AUV's speed decay rate (1/s)
@@ -161,10 +166,15 @@ class World:
 
     # --- control inputs ------------------------------------------------------------
     def set_command(self, auv_id: int, v: float, w: float) -> None:
+        """The AUV's computer commands speed and turn rate. The autopilot holds them for
+        `command_timeout_s` and then stops the vehicle: a computer cut off from its
+        vehicle (a killed node, a host cut off the network) must not leave it driving
+        on its last command forever."""
         i = self.index.get(auv_id)
         if i is None or self.failed[i]:
             return
         self.v_cmd[i], self.w_cmd[i] = v, w
+        self.commanded_at[i] = self.t
 
     def fail(
         self,
@@ -286,8 +296,14 @@ class World:
             )
         if len(self.obstacles):
             self.obstacles.step(dt, self.rng)
-        v_cmd = np.where(self.failed, self.v * (1.0 - self.fail_decay * dt), self.v_cmd)
-        w_cmd = np.where(self.failed, self.fail_turn, self.w_cmd)
+        v_cmd, w_cmd = self.v_cmd, self.w_cmd
+        if s.command_timeout_s > 0.0:
+            silent = self.t - self.commanded_at > s.command_timeout_s + 1e-9
+            if silent.any():
+                self.silent_ticks += silent & ~self.failed
+                v_cmd, w_cmd = np.where(silent, 0.0, v_cmd), np.where(silent, 0.0, w_cmd)
+        v_cmd = np.where(self.failed, self.v * (1.0 - self.fail_decay * dt), v_cmd)
+        w_cmd = np.where(self.failed, self.fail_turn, w_cmd)
         self.x, self.y, self.phi, self.v, self.w = step(
             self.x, self.y, self.phi, self.v, self.w, v_cmd, w_cmd, s.limits, dt
         )

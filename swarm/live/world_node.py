@@ -551,6 +551,12 @@ class WorldNode:
             "behind_max_s": round(self.behind_max_s, 3),
             "late_ticks": self.late_ticks,
             "lost_auvs": sorted(self.lost),
+            # sim seconds each AUV's vehicle stood stopped for want of a fresh command
+            "command_timeout_s": {
+                str(aid): round(float(n) * self.world.dt, 3)
+                for aid, n in zip(self.world.ids, self.world.silent_ticks, strict=True)
+                if n
+            },
             "bus": dict(self.bus.stats),
         }
         text = json.dumps(out)

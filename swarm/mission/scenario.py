@@ -90,6 +90,16 @@ class VehicleSection:
     body_radius_m: float = param(
         1.0, min=0.1, max=20.0, unit="m", help="AUV hull radius used for collisions with the map"
     )
+    command_timeout_s: float = param(
+        2.0,
+        min=0.0,
+        max=600.0,
+        unit="s",
+        help="the autopilot holds a command this long; with no newer one it stops (zero speed"
+        " and turn rate) until its computer commands again, as vehicles do when their mission"
+        " computer goes silent; 0: hold the last command forever (our choice; the paper's"
+        " vehicles are never cut off)",
+    )
 
 
 @dataclass(frozen=True)

@@ -86,6 +86,7 @@ def world_setup(loaded: LoadedScenario, seed: int) -> WorldSetup:
         static_returns=s.sensing.static_map == "sonar",
         sonar_sees_auvs=sonar_sees_auvs(s),
         static_scan_period_s=s.sensing.static_scan_period_s,
+        command_timeout_s=s.vehicle.command_timeout_s,
         seed=seed,
     )
 

@@ -1,6 +1,6 @@
 """Record the AUV nodes' statuses as JSON lines: who leads, in which term, seen from one host.
 
-    python -m swarm.netns.recorder --swarm S --connect EP [--tls DIR] [--key-file K]
+    python -m swarm.netns.recorder --swarm S --connect EP [--world] [--tls DIR] [--key-file K]
 
 Started inside a host's namespace and connected to that host's own node, it keeps
 hearing the node when the host is cut off from the switch (the traffic never leaves
@@ -9,6 +9,12 @@ that passes the swarm's message check becomes one line on stdout:
 
     {"at": 1234.5, "id": 3, "t": 52.1, "role": "leader", "term": 4, "leader": 3,
      "has_quorum": true}
+
+With --world, connected to the world's host, it records the world's statuses
+instead (id 0): where each vehicle is and how fast it goes, as the world integrates
+it, so a test sees what a cut-off AUV's vehicle does:
+
+    {"at": 1234.6, "id": 0, "t": 52.2, "poses": {"3": [x, y, v]}}
 
 `at` is CLOCK_MONOTONIC, shared by every process of the machine; `t` the node's
 clock (sim seconds). It stops on SIGTERM, SIGINT or the end of its parent.
@@ -29,8 +35,8 @@ import zenoh
 from swarm.live.common import swarm_key, tls_files
 from swarm.net.auth import SwarmAuth
 from swarm.net.authcodec import make_codec
-from swarm.net.bus import Keys
-from swarm.net.messages import NodeStatus, status_key
+from swarm.net.bus import WORLD_ID, Keys
+from swarm.net.messages import NodeStatus, WorldStatus, status_key, world_status_key
 from swarm.net.zenohbus import SessionError, open_session
 
 
@@ -45,6 +51,12 @@ def status_line(sender: int, msg: NodeStatus, at: float) -> dict[str, Any]:
         "leader": msg.leader,
         "has_quorum": msg.has_quorum,
     }
+
+
+def world_line(msg: WorldStatus, at: float) -> dict[str, Any]:
+    """Where each vehicle is and how fast it goes, as one world status says."""
+    poses = {str(p.id): [round(p.x, 3), round(p.y, 3), round(p.v, 4)] for p in msg.poses}
+    return {"at": round(at, 4), "id": WORLD_ID, "t": round(msg.t, 3), "poses": poses}
 
 
 def _open_when_listening(
@@ -71,6 +83,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--key-file", default=None, help="the swarm's key (else $SWARM_KEY)")
     p.add_argument("--zenoh-auth", action="store_true", help="authenticate the transport too")
     p.add_argument(
+        "--world", action="store_true", help="record the world's statuses, not the AUVs'"
+    )
+    p.add_argument(
         "--wait-s",
         type=float,
         default=30.0,
@@ -85,17 +100,29 @@ def main(argv: list[str] | None = None) -> int:
     )
     lock = threading.Lock()
 
+    def write(row: dict[str, Any]) -> None:
+        with lock:
+            sys.stdout.write(json.dumps(row) + "\n")
+            sys.stdout.flush()
+
     def on_status(sample: Any) -> None:
         r = codec.decode(bytes(sample.payload))
         key_expr = str(sample.key_expr)
         if r is None or not isinstance(r.msg, NodeStatus) or not key_expr.endswith(f"/{r.sender}"):
             return
-        line = json.dumps(status_line(r.sender, r.msg, time.monotonic()))
-        with lock:
-            sys.stdout.write(line + "\n")
-            sys.stdout.flush()
+        write(status_line(r.sender, r.msg, time.monotonic()))
 
-    sub = session.declare_subscriber(status_key(Keys(args.swarm), "*"), on_status)
+    def on_world(sample: Any) -> None:
+        r = codec.decode(bytes(sample.payload))
+        if r is None or r.sender != WORLD_ID or not isinstance(r.msg, WorldStatus):
+            return
+        write(world_line(r.msg, time.monotonic()))
+
+    keys = Keys(args.swarm)
+    if args.world:
+        sub = session.declare_subscriber(world_status_key(keys), on_world)
+    else:
+        sub = session.declare_subscriber(status_key(keys, "*"), on_status)
     done = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: done.set())
