@@ -1,9 +1,11 @@
 # Two routers, the world and five AUVs, each in its own container, talking over Zenoh
 # (the multi-host layout on one Docker network; tests/test_netns_*.py run the same layout
 # as network namespaces, and tests/test_compose.py holds this file to it):
-# - every node connects to both routers and to every other node (each listens on its
-#   own address), as `swarm launch` does: running nodes are linked directly, and the
-#   routers let nodes and tools outside the list join;
+# - every node connects to both routers and to the nodes before it in this file (each
+#   listens on its own address), as `swarm launch` does: every pair of running nodes is
+#   linked directly, dialled from one end only (Zenoh redials what it dialled; with both
+#   ends dialling, a cut longer than the link lease can leave a pair that never hears
+#   each other again), and the routers let nodes and tools outside the list join;
 # - mutual TLS on every link: certificates from one swarm CA (`swarm tls certs`);
 # - transport authentication (--zenoh-auth) and an HMAC tag on every message, both
 #   from the one key in swarm.env (README, "Security model").
@@ -41,7 +43,7 @@ services:
   router1:
     <<: *node
     depends_on: []
-    command: ["router", "--listen", "tls/0.0.0.0:7447", "--connect", "tls/router2:7447",
+    command: ["router", "--listen", "tls/0.0.0.0:7447",
               "--tls", "/app/certs/self", "--zenoh-auth"]
     volumes:
       - ./certs/router1:/app/certs/self:ro
@@ -70,18 +72,8 @@ services:
       - tls/router1:7447
       - --connect
       - tls/router2:7447
-      - --connect
-      - tls/auv1:7448
-      - --connect
-      - tls/auv2:7448
-      - --connect
-      - tls/auv3:7448
-      - --connect
-      - tls/auv4:7448
-      - --connect
-      - tls/auv5:7448
-      - --listen        # each node also listens (own container, own address) and connects
-      - tls/0.0.0.0:7448  # to every other node, as `swarm launch` does: a whole mesh
+      - --listen        # each node also listens (own container, own address); the AUVs
+      - tls/0.0.0.0:7448  # dial the world and the AUVs before them: a whole mesh
       - --tls
       - /app/certs/self
       - --zenoh-auth    # transports only with the swarm's credentials (from SWARM_KEY)
@@ -103,7 +95,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "1", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
-              "--connect", "tls/world:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv3:7448", "--connect", "tls/auv4:7448", "--connect", "tls/auv5:7448",
+              "--connect", "tls/world:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:
@@ -113,7 +105,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "2", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
-              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv3:7448", "--connect", "tls/auv4:7448", "--connect", "tls/auv5:7448",
+              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:
@@ -123,7 +115,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "3", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
-              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv4:7448", "--connect", "tls/auv5:7448",
+              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv2:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:
@@ -133,7 +125,7 @@ services:
     <<: *node
     command: ["node", "auv", "--id", "4", "${SCENARIO:-configs/table1.toml}",
               "--swarm", "compose", "--connect", "tls/router1:7447", "--connect", "tls/router2:7447",
-              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv3:7448", "--connect", "tls/auv5:7448",
+              "--connect", "tls/world:7448", "--connect", "tls/auv1:7448", "--connect", "tls/auv2:7448", "--connect", "tls/auv3:7448",
               "--listen", "tls/0.0.0.0:7448", "--tls", "/app/certs/self", "--zenoh-auth", "--plans",
               "--speed", "${SPEED:-1}"]
     volumes:

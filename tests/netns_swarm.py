@@ -73,23 +73,26 @@ class NetnsSwarm:
         self._logs.append(f)
         return f
 
-    def _secure(self, host: str) -> list[str]:
+    def secure(self, host: str) -> list[str]:
         tls = ["--tls", str(self.folder / "certs" / host)]
         return [*tls, "--zenoh-auth", "--key-file", str(self.key)]
 
     def _node(self, host: str, routers_only: bool = False) -> list[str]:
         """A node's endpoints: it listens on its own address and connects to every router
-        and, as `swarm launch` does, to every other node. Zenoh keeps retrying the
-        endpoints it is given, so the mesh of direct links is whole from the start and
-        heals after a cut; with the routers alone, about one start in five left a node
-        that never heard the leader (peers link to each other only by gossip then).
-        With `routers_only` it is given the routers alone, as a node that knows no
-        other address joins."""
+        and, as `swarm launch` does, to the nodes before it (the world, then the AUVs in
+        order), so that every pair of nodes is linked directly and dialled from one end
+        only. Zenoh redials what it dialled, so the mesh is whole from the start and
+        heals after a cut. With the routers alone, about one start in five left a node
+        that never heard the leader (peers link to each other only by gossip then); and
+        with both ends of a pair dialling, a cut longer than the link lease left pairs
+        that never heard each other again (zenoh issue 2806). With `routers_only` it is
+        given the routers alone, as a node that knows no other address joins."""
         address = self.topology.host(host).address
-        nodes = [h for h in self.topology.hosts if h.name == "world" or h.name.startswith("auv")]
-        peers = [f"tls/{h.address}:{NODE_PORT}" for h in nodes if h.name != host]
-        if routers_only:
-            peers = []
+        nodes = [
+            h.name for h in self.topology.hosts if h.name == "world" or h.name.startswith("auv")
+        ]
+        before = [] if routers_only else nodes[: nodes.index(host)]
+        peers = [f"tls/{self.topology.host(n).address}:{NODE_PORT}" for n in before]
         connect = [a for ep in [*self.routers, *peers] for a in ("--connect", ep)]
         return ["--swarm", self.swarm, *connect, "--listen", f"tls/{address}:{NODE_PORT}"]
 
@@ -101,23 +104,23 @@ class NetnsSwarm:
         for i in range(1, self.n_auvs + 1):
             self.start_auv(i)
             self.start_recorder(f"auv{i}")
-        argv = [*CLI, "node", "world", self.scenario, *self._node("world"), *self._secure("world")]
+        argv = [*CLI, "node", "world", self.scenario, *self._node("world"), *self.secure("world")]
         argv += ["--speed", str(self.speed), "--result-file", str(self.result), *self.world_args]
         self.world = self.hosts.spawn("world", argv, self._log("world"), self.env)
         self.start_recorder("world")
         return self
 
     def start_router(self, i: int) -> None:
-        """Router i (0-based), listening on its address and connected to the other routers."""
+        """Router i (0-based), listening on its address and dialling the routers before it."""
         r = self.topology.routers[i]
-        others = [a for ep in self.routers if ep != self.routers[i] for a in ("--connect", ep)]
-        argv = [*CLI, "router", "--listen", self.routers[i], *others, *self._secure(r.name)]
+        others = [a for ep in self.routers[:i] for a in ("--connect", ep)]
+        argv = [*CLI, "router", "--listen", self.routers[i], *others, *self.secure(r.name)]
         self.router_procs[i] = self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
 
     def start_auv(self, i: int, routers_only: bool = False) -> None:
         host = f"auv{i}"
         argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host, routers_only)]
-        argv += [*self._secure(host), "--speed", str(self.speed)]
+        argv += [*self.secure(host), "--speed", str(self.speed)]
         argv += ["--state-file", str(self.folder / f"auv{i}.raft")]
         self.auv_procs[i] = self.hosts.spawn(host, argv, self._log(host), self.env)
 
@@ -126,7 +129,7 @@ class NetnsSwarm:
         statuses, or for the world's host the world's."""
         own = f"tls/{self.topology.host(host).address}:{NODE_PORT}"
         argv = [sys.executable, "-m", "swarm.netns.recorder", "--swarm", self.swarm]
-        argv += ["--connect", own, *self._secure(host), *(["--world"] if host == "world" else [])]
+        argv += ["--connect", own, *self.secure(host), *(["--world"] if host == "world" else [])]
         out = open(self.folder / f"status-{host}.jsonl", "ab")  # noqa: SIM115
         self._logs.append(out)
         self.hosts.spawn(host, argv, out, self.env)

@@ -1,6 +1,7 @@
 """docker-compose.yml runs what the namespace tests run: two routers, mutual TLS and
-transport authentication, every node connected to both routers. No container engine
-is available here, so the file is held to the harness's topology by reading it."""
+transport authentication, every node connected to both routers and to the nodes
+before it. No container engine is available here, so the file is held to the
+harness's topology by reading it."""
 
 from __future__ import annotations
 
@@ -37,17 +38,20 @@ def test_the_compose_file_has_the_harness_hosts_with_two_routers_tls_and_authent
         assert flags["--tls"] == ["/app/certs/self"], name
         assert f"./certs/{name}:/app/certs/self:ro" in svc["volumes"], name
         assert "--zenoh-auth" in flags, name
+        # Every pair is dialled from one end: a router dials the routers before it, a
+        # node both routers and the nodes before it, as in the tests.
         if name in routers:
             assert flags["--listen"] == [f"tls/0.0.0.0:{ROUTER_PORT}"], name
-            assert set(flags["--connect"]) == router_eps - {f"tls/{name}:{ROUTER_PORT}"}, name
+            before = routers[: routers.index(name)]
+            assert flags.get("--connect", []) == [f"tls/{r}:{ROUTER_PORT}" for r in before], name
             continue
-        nodes = {f"tls/{n}:{NODE_PORT}" for n in services if n not in routers and n != name}
-        # both routers and every other node, as in the tests
-        assert set(flags["--connect"]) == router_eps | nodes, name
+        nodes = [n for n in services if n not in routers]
+        before = {f"tls/{n}:{NODE_PORT}" for n in nodes[: nodes.index(name)]}
+        assert set(flags["--connect"]) == router_eps | before, name
         assert flags["--listen"] == [f"tls/0.0.0.0:{NODE_PORT}"], name
         assert set(compose["x-node"]["depends_on"]) == set(routers)
         # the harness connects the same node to the same hosts, with the same security
-        ours = _flags(harness._node(name) + harness._secure(name))
+        ours = _flags(harness._node(name) + harness.secure(name))
         by_address = {h.address: h.name for h in harness.topology.hosts}
         hosts = {by_address[ep.split("/")[1].rsplit(":", 1)[0]] for ep in ours["--connect"]}
         assert hosts == {ep.split("/")[1].rsplit(":", 1)[0] for ep in flags["--connect"]}, name

@@ -49,6 +49,9 @@ _STAMP = struct.Struct("<d")
 LATENCY_SAMPLES = 2048  # latency samples kept between two reads
 
 
+BLOCKED_LINK_CLOSE_US = 500_000  # a link that cannot take a message for 0.5 s is dead
+
+
 def open_session(
     listen: Sequence[str] = (),
     connect: Sequence[str] = (),
@@ -76,6 +79,13 @@ def open_session(
     c.insert_json5("listen/endpoints", json.dumps(list(listen)))
     c.insert_json5("connect/endpoints", json.dumps([e for e in connect if e not in listen]))
     c.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    # Zenoh's own messages (declarations, liveliness) wait this long for a full link
+    # queue before the link is closed; its default of 5 s let one node whose links to a
+    # cut-off host expired stop routing to everyone for 10 s (tests/test_netns_split.py).
+    c.insert_json5(
+        "transport/link/tx/queue/congestion_control/block/wait_before_close",
+        json.dumps(BLOCKED_LINK_CLOSE_US),
+    )
     if tls is not None:
         c.insert_json5("transport/link/protocols", json.dumps(["tls"]))
         c.insert_json5("transport/link/tls", json.dumps(tls.zenoh_settings()))

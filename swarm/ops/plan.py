@@ -3,7 +3,12 @@
 A launch is the world and one process per AUV (`python -m swarm.cli node ...`),
 wired as a full mesh of explicit Zenoh endpoints in peer mode (no router, no
 multicast: two swarms never meet): every process, the launcher included,
-listens on its own loopback endpoint and connects to all the others.
+listens on its own loopback endpoint and connects to those before it (the
+launcher, the world, then the AUVs in order). Every pair is linked and dialled
+from one end only: Zenoh redials what it dialled, so a restarted node is
+dialled again by those after it, and a pair that both dial each other can be
+left, after a stall longer than the link lease, with a link on which neither
+hears the other (zenoh issue 2806; tests/test_netns_split.py).
 
 Nothing here starts a process or opens a socket: the plan is computed from the
 options, the loaded scenario, the ports chosen and the log directory. The argv
@@ -69,7 +74,7 @@ def plan_launch(
     result_file = logdir / "result.json"
 
     def connects(own: str) -> list[str]:
-        return [x for e in every if e != own for x in ("--connect", e)]
+        return [x for e in every[: every.index(own)] for x in ("--connect", e)]
 
     world = ["node", "world", *common, "--listen", eps["world"], *connects(eps["world"])]
     world += ["--rerun", rerun, "--result-file", str(result_file)]
