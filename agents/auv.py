@@ -92,6 +92,11 @@ class AgentParams:
     # its frame, and one heard in another's frame is avoided for `reported_obstacle_s`.
     share_obstacle_speed: float = 0.5
     reported_obstacle_s: float = 0.0
+    # With a method that re-elects: an AUV acts on the replicated plan at most this long
+    # after it last stood in a quorum (followed a leader it heard, or led one acknowledged
+    # by a majority); then it holds where it is until it does again. An AUV cut off from
+    # the majority does not hunt on a plan nobody keeps current (inf: it always does).
+    plan_lease_s: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -188,6 +193,7 @@ class AuvAgent:
         self._provisional: TaskState | None = None
         self._provisional_t = -math.inf
         self._seen_leader = False
+        self._quorum_t = -math.inf  # when this node last stood in a quorum (plan_lease_s)
         self.goal: tuple[float, float] | None = None
         self.mode = "idle"
         self.counters: dict[str, int] = {"plans": 0, "tasks_proposed": 0}
@@ -570,10 +576,20 @@ class AuvAgent:
         est = self.target
         fresh = est if est and now - est.t <= self.p.target_stale_s else None
         task = self.raft.task
+        if self.raft.has_quorum:
+            self._quorum_t = now
+        elif task is not None and self._plan_lapsed(now):
+            return None
         if task is None and self.p.provisional_plan and self.strategy.plans_ring:
             task = self._provisional_task(now)
         goal = self.strategy.goal(Situation(now, obs.x, obs.y, fresh, task))
         return None if goal is None else self._inside_area(goal)
+
+    def _plan_lapsed(self, now: float) -> bool:
+        """Whether the replicated plan is past its lease (`plan_lease_s`). Without
+        re-election (method no-consensus) followers keep the assignment they had, the
+        paper's Table 6 failure mode."""
+        return self.p.method.reelect and now - self._quorum_t > self.p.plan_lease_s
 
     def _inside_area(self, goal: Goal) -> Goal:
         """The goal, moved inside the mission area by area_margin_m where it lies outside.

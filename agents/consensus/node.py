@@ -59,9 +59,10 @@ Rules implemented (Raft paper section 5, thesis 4.2.3 and 9.6, etcd):
 Losing the majority: a leader needs votes from a majority of `members`, not of
 the nodes alive, so with 3 of 5 dead no one can be elected and survivors can
 never split into two leaders. A leader left in the minority steps down by
-CheckQuorum. Survivors keep the last agreed task state (`task`, which the
-hunting layer keeps following) and report `has_quorum` False until a majority
-is back.
+CheckQuorum. Survivors keep the last agreed task state (`task`) and report
+`has_quorum` False until a majority is back; the hunting layer follows that
+task for a lease after it last stood in a quorum (`AgentParams.plan_lease_s`),
+then holds.
 
 Crash and restart. What Raft persists is `hard_state`: term, vote and the
 task register (the single-register stand-in for the log). A host writes it to

@@ -227,6 +227,18 @@ class AgentSection:
         " it, dead-reckoned at the velocity seen: a hull drifting out of the 120-degree"
         " window is still there (0 = only what the sonar sees now)",
     )
+    plan_lease_elections: float = param(
+        3.0,
+        min=0.0,
+        max=100.0,
+        help="an AUV acts on the leader's plan at most this many election timeouts"
+        " (consensus.election_timeout_max_s; in cycles over the acoustic protocol) after it"
+        " last stood in a quorum (followed a leader it heard, or led one a majority"
+        " acknowledged), then holds where it is until it does again: an AUV cut off from"
+        " the majority does not hunt on a stale plan, while a failover (well within one"
+        " timeout and a vote) keeps it going. Not with method no-consensus, whose followers"
+        " keep their assignment (Table 6). 0: act on the last plan forever (our choice)",
+    )
     neighbour_stale_s: float = param(
         3.0,
         min=0.0,

@@ -8,6 +8,7 @@ the same vehicles, limits, seeds and perturbed initial states.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -158,4 +159,7 @@ def agent_params(
         plan_hold_s=plan_hold_s,
         provisional_plan=s.comms.frames,
         reported_obstacle_s=reported_obstacle_s,
+        plan_lease_s=agent.plan_lease_elections * consensus.election_timeout_max_s
+        if agent.plan_lease_elections > 0
+        else math.inf,
     )
