@@ -65,6 +65,10 @@ class AgentParams:
     contact_sigma_m: float = 0.5  # std of a sonar contact position
     track_window_s: float = 10.0  # sliding window of the target's CV fit
     hull_memory_s: float = 10.0  # avoid a hull this long after the sonar last saw it
+    # avoid a moving obstacle this long after the sonar last saw it, dead-reckoned, its
+    # keep-out grown by obstacle_memory_growth_m_s per second since
+    obstacle_memory_s: float = 5.0
+    obstacle_memory_growth_m_s: float = 0.5
     neighbour_stale_s: float = 3.0  # ignore a neighbour's state older than this
     target_stale_s: float = 30.0  # beyond this the target estimate is too old to chase
     static_map: str = "chart"  # "chart": plan on the chart; "sonar": on the AUV's own returns
@@ -182,6 +186,7 @@ class AuvAgent:
         self.track = TargetTrack(params.track_window_s)
         self._contact: tuple[float, float, float, float, float] | None = None
         self._hulls: dict[int, tuple[float, Contact]] = {}  # failed AUV id -> (t seen, contact)
+        self._movers_seen: dict[int, tuple[float, Contact]] = {}  # obstacle id -> (t seen, contact)
         # live AUV id -> (t seen, contact): the sonar's view of a neighbour, fresher than
         # its last frame over an acoustic channel (sensing.sonar_sees_auvs)
         self._sonar_auvs: dict[int, tuple[float, Contact]] = {}
@@ -359,6 +364,8 @@ class AuvAgent:
             if c.kind == "target":
                 self._contact = (obs.t, c.x, c.y, c.vx, c.vy)
                 self._measure(obs.t, c.x, c.y, self.p.contact_sigma_m)
+            elif c.kind == "obstacle":
+                self._movers_seen[c.id] = (obs.t, c)
             elif c.kind == "hull":
                 self._hulls[c.id] = (obs.t, c)
                 self._sonar_auvs.pop(c.id, None)
@@ -390,6 +397,7 @@ class AuvAgent:
             for c in obs.contacts
             if c.kind == "obstacle"
         ]
+        obstacles += self._remembered_obstacles(obs.t)
         obstacles += self._remembered_hulls(obs.t)
         obstacles += self._silent_neighbours(now)
         if self.p.frame_protocol:
@@ -527,6 +535,27 @@ class AuvAgent:
                 )
                 if not near:
                     out.append(ObstacleTrack(x, y, r.vx, r.vy, radius))
+        return out
+
+    def _remembered_obstacles(self, t: float) -> list[ObstacleTrack]:
+        """Moving obstacles the sonar saw within obstacle_memory_s but not now, dead-reckoned
+        to `t`, their keep-out grown with the time since (their velocity wanders).
+
+        The sonar's window is 120 degrees: an AUV turning on the spot near its point, or
+        circling it, loses sight of an obstacle beside it and turned back onto it with
+        no memory of it (fuzz-1-0126: seen at 12.6 m, out of the window for 5 s, seen
+        again 3.2 m off, too late to keep clear).
+        """
+        out = []
+        for oid, (seen, c) in list(self._movers_seen.items()):
+            age = t - seen
+            if age > self.p.obstacle_memory_s:
+                del self._movers_seen[oid]
+                continue
+            if age <= 0.0:
+                continue  # in this observation's contacts
+            r = c.radius + self.p.obstacle_memory_growth_m_s * age
+            out.append(ObstacleTrack(c.x + c.vx * age, c.y + c.vy * age, c.vx, c.vy, r))
         return out
 
     def _remembered_hulls(self, t: float) -> list[ObstacleTrack]:

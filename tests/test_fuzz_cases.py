@@ -8,6 +8,12 @@ acoustic) and fuzz-1-0016 (AUV 6 into AUV 4 at 315.0 s, 2.1 m/s, acoustic). They
 first, second and seventh of the first 259 runs of `swarm fuzz --scenarios 1000 --seed 1`
 by their worst contact; the third and the others between (fuzz-1-0094, 0046, 0235, 0057)
 still have an AUV-caused contact after the fixes (the closing note of issue 32).
+
+Two more from the same campaign, after those fixes (commit 2fb374e): fuzz-1-0918
+(acoustic: AUV 3, inside the disc AUV 6's 8 s old frame had grown to, fled it at 2 m/s
+onto AUV 7 at rest, at 164.7 s) and fuzz-1-0126 (AUV 2, turning near its point, lost a
+moving obstacle out of its sonar's window and turned back onto it at 94.5 s). The first
+is answered in `DwaCore._evade`, the second by `agent.obstacle_memory_s`.
 """
 
 from __future__ import annotations
@@ -22,7 +28,9 @@ from tests.golden import REPO
 CASES = REPO / "tests" / "data" / "fuzz"
 
 
-@pytest.mark.parametrize("name", ["fuzz-1-0152", "fuzz-1-0225", "fuzz-1-0016"])
+@pytest.mark.parametrize(
+    "name", ["fuzz-1-0152", "fuzz-1-0225", "fuzz-1-0016", "fuzz-1-0918", "fuzz-1-0126"]
+)
 def test_no_auv_drives_into_a_body_it_knows_of(name: str) -> None:
     loaded = load_scenario(CASES / f"{name}.toml")
     result = InProcessRun(loaded, None, loaded.config.seed).run().to_json()

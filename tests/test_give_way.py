@@ -219,3 +219,20 @@ def test_the_target_is_kept_clear_of_where_the_sonar_sees_it_going_not_where_the
     est = agent.target
     assert (fit.x, fit.y) == pytest.approx(est.at(later))
     assert (fit.vx, fit.vy) == pytest.approx((est.vx, est.vy))
+
+
+def test_a_moving_obstacle_out_of_the_sonar_s_window_is_remembered_dead_reckoned():
+    # fuzz-1-0126: turning near its point, an AUV lost an obstacle out of the 120-degree
+    # window and turned back onto it 5 s later.
+    agent = _agent()
+    p = agent.p
+    seen = Contact("obstacle", 7, 120.0, 100.0, -1.0, 0.5, 5.7)
+    agent.on_observation(Observation(100, 10.0, 100.0, 100.0, 0.0, 0.0, 0.0, (seen,)), 10.0)
+    assert agent._remembered_obstacles(10.0) == []  # seen now: it is in the contacts
+    later = 10.0 + 3.0
+    agent.on_observation(Observation(130, later, 100.0, 100.0, 3.0, 0.0, 0.0), later)
+    (kept,) = agent._remembered_obstacles(later)
+    assert (kept.x, kept.y, kept.vx, kept.vy) == pytest.approx((117.0, 101.5, -1.0, 0.5))
+    assert kept.radius == pytest.approx(5.7 + 3.0 * p.obstacle_memory_growth_m_s)
+    assert kept.guide_round  # a mover DAGRRT may plan round, as when seen
+    assert agent._remembered_obstacles(10.0 + p.obstacle_memory_s + 0.1) == []  # forgotten

@@ -138,6 +138,27 @@ def test_evading_a_neighbour_already_inside_its_margin_moves_away_from_it(
     assert math.hypot(end[0] - other_xy[0], end[1] - other_xy[1]) >= at_least
 
 
+@pytest.mark.parametrize(("still_x", "at_least"), [(20.0, 6.0), (22.0, 5.0)])
+def test_evading_a_stale_neighbour_s_disc_does_not_run_onto_a_neighbour_it_is_clear_of(
+    still_x, at_least
+):
+    """fuzz-1-0918: an AUV inside the disc a neighbour's 8 s old frame has grown to
+    fled it at full speed onto a neighbour at rest ahead. The one it is clear of now
+    is kept clear (R_d + margin = 6 m), or entered least when it cannot be (at 8 m
+    ahead and 2 m/s, no sample keeps 6 m: it brakes and turns). On the old rule both
+    ran on at 2 m/s, ending 4.0 and 2.1 m from it."""
+    from agents.planner import NeighbourTrack
+
+    planner = Planner(PlannerConfig(), LIMITS, open_chart(), seed=4)
+    behind = NeighbourTrack(2, 47.0, 30.0, math.pi, 2.0, age_s=8.0)  # gaining on us
+    still = NeighbourTrack(3, still_x, 30.5, 0.0, 0.0)
+    nbrs = [behind, still]
+    plan = planner.plan(0.0, 30.0, 30.0, math.pi, 2.0, 0.0, (60.0, 30.0), neighbours=nbrs)
+    assert plan.info.mode == "evade"
+    xy = plan.info.chosen_xy
+    assert np.hypot(xy[:, 0] - still_x, xy[:, 1] - 30.5).min() >= at_least
+
+
 def test_evades_when_a_neighbour_leaves_no_admissible_sample():
     """An AUV crossing close ahead: nothing stays clear of its prediction, so keep most gap."""
     from agents.planner import NeighbourTrack

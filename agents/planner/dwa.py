@@ -190,6 +190,7 @@ class _Admissibility(NamedTuple):
     n_obstacles: int
     n_neighbours: int
     movers: MovingSet  # the near movers the gaps were measured to: obstacles, then AUVs
+    gaps: Array | None  # (N, S) each mover's smallest gap beyond its keep-out (no margin)
 
 
 # Samples whose worst gap to movers is within this of the best count as tied in `evade`.
@@ -503,7 +504,7 @@ class DwaCore:
         movers, n_obs = self._near_movers(x, y, reach, obstacles, neighbours)
         n_nbrs = movers.size - n_obs
         static_ok = ok.copy()
-        dyn_gap = nbr_gap = None
+        dyn_gap = nbr_gap = gaps = None
         if movers.size:
             gaps = self._min_gaps(roll, movers, n_obs)
             if n_obs:
@@ -513,7 +514,7 @@ class DwaCore:
                 nbr_gap = gaps[n_obs:].min(axis=0) - cfg.neighbour_margin_m
                 ok &= nbr_gap >= 0.0
         return _Admissibility(
-            ok, static_ok, static_clear, free_dist, dyn_gap, nbr_gap, n_obs, n_nbrs, movers
+            ok, static_ok, static_clear, free_dist, dyn_gap, nbr_gap, n_obs, n_nbrs, movers, gaps
         )
 
     def _near_movers(
@@ -568,27 +569,37 @@ class DwaCore:
         """With none admissible: the statically safe sample keeping most gap from movers, or -1.
 
         Movers block every sample (one heading at us, say): rather than braking
-        blindly, keep the most distance among the statically safe ones. Once a mover
-        is inside its margin, the closest approach is where the AUV is now, the same
-        for most samples; among those within EVADE_TIE_M of the best, the one that
-        ends the horizon farthest from the movers wins, so the AUV moves away rather
-        than along (the fuzzer's fuzz-1-0081: an AUV in evade drove at 2 m/s onto a
-        neighbour at rest, the first of 270 tied samples).
+        blindly, keep the most distance among the statically safe ones. Two rules
+        keep that from running onto something else:
+        - A mover the AUV is outside the margin of now is not traded for one it is
+          already inside: only the samples that keep clear of every mover it is clear
+          of count, or if none can, those that enter their margins least
+          (fuzz-1-0918: inside the 20 m disc a neighbour's stale frame had grown to, an
+          AUV fled it at 2 m/s onto a neighbour at rest, known to the centimetre).
+        - Once a mover is inside its margin, the closest approach is where the AUV is
+          now, the same for most samples; among those within EVADE_TIE_M of the best,
+          the one that ends the horizon farthest from the movers wins, so the AUV moves
+          away rather than along (fuzz-1-0081: the first of 270 tied samples drove onto
+          a neighbour at rest).
         """
-        if not adm.static_ok.any() or (adm.dyn_gap is None and adm.nbr_gap is None):
+        if not adm.static_ok.any() or adm.gaps is None:
             return -1
         cfg = self.cfg
-        worst = np.full(self.samples, np.inf)
-        if adm.dyn_gap is not None:
-            worst = np.minimum(worst, adm.dyn_gap - cfg.dynamic_margin_m)
-        if adm.nbr_gap is not None:
-            worst = np.minimum(worst, adm.nbr_gap)
-        worst[~adm.static_ok] = -np.inf
-        tied = worst >= worst.max() - EVADE_TIE_M
         st = adm.movers.state
-        t_end = self.t[-1]
         margin = np.full(adm.movers.size, cfg.neighbour_margin_m)
         margin[: adm.n_obstacles] = cfg.dynamic_margin_m
+        beyond = adm.gaps - margin[:, None]  # (N, S)
+        worst = beyond.min(axis=0)
+        worst[~adm.static_ok] = -np.inf
+        x, y = roll.origin
+        clear_now = np.hypot(st[0] - x, st[1] - y) - st[4] - margin >= 0.0
+        if clear_now.any() and not clear_now.all():
+            # first what the clear ones lose: nothing for a sample that keeps clear of them
+            loss = np.minimum(beyond[clear_now].min(axis=0), 0.0)
+            loss[~adm.static_ok] = -np.inf
+            worst[loss < loss.max() - EVADE_TIE_M] = -np.inf
+        tied = worst >= worst.max() - EVADE_TIE_M
+        t_end = self.t[-1]
         dx = roll.end_x[None, :] - (st[0] + st[2] * t_end)[:, None]  # (N, S)
         dy = roll.end_y[None, :] - (st[1] + st[3] * t_end)[:, None]
         end_gap = (np.hypot(dx, dy) - (st[4] + margin)[:, None]).min(axis=0)

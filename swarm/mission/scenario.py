@@ -227,6 +227,24 @@ class AgentSection:
         " it, dead-reckoned at the velocity seen: a hull drifting out of the 120-degree"
         " window is still there (0 = only what the sonar sees now)",
     )
+    obstacle_memory_s: float = param(
+        5.0,
+        min=0.0,
+        max=60.0,
+        unit="s",
+        help="an AUV keeps avoiding a moving obstacle this long after its sonar last saw it,"
+        " dead-reckoned at the velocity seen: one beside an AUV that turns on the spot"
+        " leaves the 120-degree window and is still there (0 = only what the sonar sees"
+        " now; our choice)",
+    )
+    obstacle_memory_growth_m_s: float = param(
+        0.5,
+        min=0.0,
+        max=10.0,
+        unit="m/s",
+        help="a remembered obstacle's keep-out grows by this per second since the sonar saw"
+        " it: its velocity wanders (our choice)",
+    )
     plan_lease_elections: float = param(
         3.0,
         min=0.0,

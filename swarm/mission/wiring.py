@@ -146,6 +146,8 @@ def agent_params(
         standoff_band_m=s.agent.standoff_band_m,
         await_plan_s=s.agent.await_plan_s,
         hull_memory_s=s.agent.hull_memory_s,
+        obstacle_memory_s=s.agent.obstacle_memory_s,
+        obstacle_memory_growth_m_s=s.agent.obstacle_memory_growth_m_s,
         neighbour_stale_s=neighbour_stale_s,
         target_stale_s=target_stale_s,
         seed=int(np.random.SeedSequence([seed, auv_id]).generate_state(1)[0]),
