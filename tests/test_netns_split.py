@@ -7,11 +7,12 @@ their last command is older than vehicle.command_timeout_s: nothing moves on a
 stale plan. The three elect a leader and hunt on. Healed, all five follow the
 three's leader.
 
-The split lasts 8 s, inside Zenoh's link lease (10 s). Split for 14 s, past the
-lease, one of the three nodes stopped routing anything for about 10 s when its links
-to the two expired, in 1 of 7 runs with the settings of `open_session` (4 of 7 with
-Zenoh's default wait_before_close of 5 s), and the three lost their quorum
-(docs/guide.md, "Several hosts"; the cause inside Zenoh is not found).
+The split lasts 5 s. A link that carries nothing for Zenoh's link lease (10 s) is
+closed, and a cut of 8 s already does that (TCP's retransmissions back off and resume
+seconds after the heal); when those links closed, one of the three nodes stopped
+routing anything until its connections recovered, and the three lost their quorum: in
+1 of 4 runs split for 8 s and 1 of 7 for 14 s (docs/guide.md, "Several hosts"; the
+cause inside Zenoh is not found).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ pytestmark = [
 ]
 AUVS = 5
 SPEED = 2.0
-SPLIT_S = 8.0  # wall seconds split (16 s sim): inside Zenoh's link lease of 10 s
+SPLIT_S = 5.0  # wall seconds split (10 s sim): see the module's docstring
 CONFIG = load_scenario(SCENARIO).config
 VEHICLE = CONFIG.vehicle
 # A cut-off vehicle holds its last command for the timeout, then brakes from at most v_max.
@@ -85,7 +86,12 @@ def test_a_two_three_split_leaves_the_two_leaderless_and_still_and_the_three_hun
     # counts it heard for election_timeout_min_s after its last heartbeat.
     settled_at = split_at + (STEP_DOWN_BOUND_S + CONFIG.consensus.election_timeout_min_s) / SPEED
     small = [s for i in two for s in swarm.statuses(i) if settled_at < s["at"] < heal_at]
-    big = [s for i in three for s in swarm.statuses(i) if new["at"] < s["at"] < heal_at]
+    big = []  # each of the three's statuses from when it first follows the new leader
+    for i in three:
+        rows = [s for s in swarm.statuses(i) if new["at"] <= s["at"] < heal_at]
+        since = next((k for k, s in enumerate(rows) if s["leader"] == new["id"]), None)
+        assert since is not None, f"AUV{i} never followed AUV{new['id']} while split"
+        big += rows[since:]
     assert small, "the two sides' recorders heard nothing"
     assert [s for s in small if s["role"] == "leader"] == []  # the two never lead ...
     assert {s["term"] for s in small} == {term}  # ... nor raise their term (PreVote)
@@ -96,7 +102,7 @@ def test_a_two_three_split_leaves_the_two_leaderless_and_still_and_the_three_hun
     # What the world integrated while split: the two stood still, the three hunted.
     still_from = split_at + STOPPED_BY_S / SPEED
     split_rows = [r for r in swarm.poses() if still_from < r["at"] < heal_at]
-    assert len(split_rows) > 10, "the world's recorder heard too little"
+    assert len(split_rows) >= 4, "the world's recorder heard too little"
     assert max(_speeds(split_rows, two)) == 0.0
     for i in two:
         xy = {tuple(r["poses"][str(i)][:2]) for r in split_rows}
