@@ -80,8 +80,9 @@ def open_session(
     c.insert_json5("connect/endpoints", json.dumps([e for e in connect if e not in listen]))
     c.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
     # Zenoh's own messages (declarations, liveliness) wait this long for a full link
-    # queue before the link is closed; its default of 5 s let one node whose links to a
-    # cut-off host expired stop routing to everyone for 10 s (tests/test_netns_split.py).
+    # queue before the link is closed. With its default of 5 s, a node whose links to a
+    # cut-off host expired stopped routing to everyone more often (docs/guide.md,
+    # "Several hosts": 4 of 7 runs of a 14 s split, against 1 of 7).
     c.insert_json5(
         "transport/link/tx/queue/congestion_control/block/wait_before_close",
         json.dumps(BLOCKED_LINK_CLOSE_US),
