@@ -20,11 +20,21 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
+import pytest
+
 from swarm.netns import harness
 from swarm.netns.topology import make_topology, new_tag
 from swarm.ops.certs import make_certs
 from tests.live_swarm import REPO, SCENARIO, swarm_pids
 
+# The marks of every test that runs a swarm of hosts: skipped, with the reason, where the
+# machine cannot make namespaces.
+WHY = harness.unavailable()
+NETNS_SWARM_MARKS = [
+    pytest.mark.netns,
+    pytest.mark.live,
+    pytest.mark.skipif(WHY is not None, reason=f"no network namespaces: {WHY}"),
+]
 ROUTER_PORT = 7447
 NODE_PORT = 7448
 CLI = [sys.executable, "-m", "swarm.cli"]

@@ -7,17 +7,9 @@ import json
 import sys
 from pathlib import Path
 
-import pytest
+from tests.netns_swarm import NETNS_SWARM_MARKS, ROUTER_PORT, NetnsSwarm
 
-from swarm.netns import harness
-from tests.netns_swarm import ROUTER_PORT, NetnsSwarm
-
-WHY = harness.unavailable()
-pytestmark = [
-    pytest.mark.netns,
-    pytest.mark.live,
-    pytest.mark.skipif(WHY is not None, reason=f"no network namespaces: {WHY}"),
-]
+pytestmark = NETNS_SWARM_MARKS
 
 # Inside the outsider's namespace: every way in it has, then forged traffic on the swarm's keys.
 ATTEMPTS = """

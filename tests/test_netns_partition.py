@@ -16,19 +16,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import pytest
-
 from swarm.mission.scenario import load_scenario
-from swarm.netns import harness
 from tests.live_swarm import SCENARIO
-from tests.netns_swarm import NetnsSwarm
+from tests.netns_swarm import NETNS_SWARM_MARKS, NetnsSwarm
 
-WHY = harness.unavailable()
-pytestmark = [
-    pytest.mark.netns,
-    pytest.mark.live,
-    pytest.mark.skipif(WHY is not None, reason=f"no network namespaces: {WHY}"),
-]
+pytestmark = NETNS_SWARM_MARKS
 AUVS = 5
 CUTS = 10
 Status = dict[str, Any]

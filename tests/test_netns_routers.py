@@ -19,17 +19,9 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
+from tests.netns_swarm import NETNS_SWARM_MARKS, NetnsSwarm
 
-from swarm.netns import harness
-from tests.netns_swarm import NetnsSwarm
-
-WHY = harness.unavailable()
-pytestmark = [
-    pytest.mark.netns,
-    pytest.mark.live,
-    pytest.mark.skipif(WHY is not None, reason=f"no network namespaces: {WHY}"),
-]
+pytestmark = NETNS_SWARM_MARKS
 AUVS = 5
 KILLS = 10
 SPEED = 2.0

@@ -22,20 +22,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-import pytest
-
 from swarm.mission.scenario import load_scenario
-from swarm.netns import harness
 from tests.live_swarm import SCENARIO
-from tests.netns_swarm import NetnsSwarm
+from tests.netns_swarm import NETNS_SWARM_MARKS, NetnsSwarm
 from tests.test_netns_partition import ELECTION_BOUND_S, STEP_DOWN_BOUND_S, _first
 
-WHY = harness.unavailable()
-pytestmark = [
-    pytest.mark.netns,
-    pytest.mark.live,
-    pytest.mark.skipif(WHY is not None, reason=f"no network namespaces: {WHY}"),
-]
+pytestmark = NETNS_SWARM_MARKS
 AUVS = 5
 SPEED = 2.0
 SPLIT_S = 5.0  # wall seconds split (10 s sim): see the module's docstring

@@ -7,17 +7,9 @@ import json
 import time
 from pathlib import Path
 
-import pytest
+from tests.netns_swarm import NETNS_SWARM_MARKS, NetnsSwarm
 
-from swarm.netns import harness
-from tests.netns_swarm import NetnsSwarm
-
-WHY = harness.unavailable()
-pytestmark = [
-    pytest.mark.netns,
-    pytest.mark.live,
-    pytest.mark.skipif(WHY is not None, reason=f"no network namespaces: {WHY}"),
-]
+pytestmark = NETNS_SWARM_MARKS
 
 
 def test_a_swarm_of_hosts_hunts_to_encirclement_over_tls_and_authenticated_transports(
