@@ -546,17 +546,12 @@ class AuvAgent:
         no memory of it (fuzz-1-0126: seen at 12.6 m, out of the window for 5 s, seen
         again 3.2 m off, too late to keep clear).
         """
-        out = []
-        for oid, (seen, c) in list(self._movers_seen.items()):
-            age = t - seen
-            if age > self.p.obstacle_memory_s:
-                del self._movers_seen[oid]
-                continue
-            if age <= 0.0:
-                continue  # in this observation's contacts
-            r = c.radius + self.p.obstacle_memory_growth_m_s * age
-            out.append(ObstacleTrack(c.x + c.vx * age, c.y + c.vy * age, c.vx, c.vy, r))
-        return out
+        growth = self.p.obstacle_memory_growth_m_s
+        return [
+            ObstacleTrack(x, y, c.vx, c.vy, c.radius + growth * age)
+            for c, age, x, y in _recall(self._movers_seen, t, self.p.obstacle_memory_s)
+            if age > 0.0  # else it is in this observation's contacts
+        ]
 
     def _remembered_hulls(self, t: float) -> list[ObstacleTrack]:
         """Failed AUVs' hulls seen within hull_memory_s, dead-reckoned to `t`.
@@ -565,16 +560,10 @@ class AuvAgent:
         round it; and it may drift out of the sonar's window while it comes closer (an
         AUV holding its slot does not turn to look), so it is remembered for a while.
         """
-        out = []
-        for hid, (seen, c) in list(self._hulls.items()):
-            age = t - seen
-            if age > self.p.hull_memory_s:
-                del self._hulls[hid]
-                continue
-            r = max(c.radius, self._hull_radius)
-            x, y = c.x + c.vx * age, c.y + c.vy * age
-            out.append(ObstacleTrack(x, y, c.vx, c.vy, r, guide_round=False))
-        return out
+        return [
+            ObstacleTrack(x, y, c.vx, c.vy, max(c.radius, self._hull_radius), guide_round=False)
+            for c, _, x, y in _recall(self._hulls, t, self.p.hull_memory_s)
+        ]
 
     def _silent_neighbours(self, now: float) -> list[ObstacleTrack]:
         """Neighbours whose states stopped: each is still a hull, drifting from its last state.
@@ -661,6 +650,21 @@ class AuvAgent:
             target=tgt,
             goal=self.goal,
         )
+
+
+def _recall(
+    seen: dict[int, tuple[float, Contact]], t: float, memory_s: float
+) -> list[tuple[Contact, float, float, float]]:
+    """What the sonar saw within memory_s of `t`, each as (contact, age, x, y) with its
+    position dead-reckoned to `t`; older sightings are forgotten (removed from `seen`)."""
+    out = []
+    for key, (when, c) in list(seen.items()):
+        age = t - when
+        if age > memory_s:
+            del seen[key]
+            continue
+        out.append((c, age, c.x + c.vx * age, c.y + c.vy * age))
+    return out
 
 
 def hull_drift(

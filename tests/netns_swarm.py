@@ -40,6 +40,17 @@ NODE_PORT = 7448
 CLI = [sys.executable, "-m", "swarm.cli"]
 
 
+def recorded(path: Path) -> list[dict[str, Any]]:
+    """The rows a recorder (`swarm.netns.recorder`) has written to `path` so far."""
+    rows = []
+    for line in path.read_text().splitlines() if path.exists() else []:
+        try:
+            rows.append(json.loads(line))
+        except ValueError:
+            continue  # a line still being written
+    return rows
+
+
 class NetnsSwarm:
     """A router or two, the world and N AUVs, each a host; with a recorder per AUV."""
 
@@ -75,7 +86,6 @@ class NetnsSwarm:
         self.world_args = world_args
         self.result = folder / "result.json"
         self.router_procs: dict[int, subprocess.Popen[bytes]] = {}
-        self.auv_procs: dict[int, subprocess.Popen[bytes]] = {}
 
     # --- starting ---------------------------------------------------------------------------
     def _log(self, name: str) -> IO[bytes]:
@@ -87,7 +97,7 @@ class NetnsSwarm:
         tls = ["--tls", str(self.folder / "certs" / host)]
         return [*tls, "--zenoh-auth", "--key-file", str(self.key)]
 
-    def _node(self, host: str, routers_only: bool = False) -> list[str]:
+    def _node(self, host: str) -> list[str]:
         """A node's endpoints: it listens on its own address and connects to every router
         and, as `swarm launch` does, to the nodes before it (the world, then the AUVs in
         order), so that every pair of nodes is linked directly and dialled from one end
@@ -95,13 +105,12 @@ class NetnsSwarm:
         heals after a cut. With the routers alone, about one start in five left a node
         that never heard the leader (peers link to each other only by gossip then); and
         with both ends of a pair dialling, a cut longer than the link lease left pairs
-        that never heard each other again (zenoh issue 2806). With `routers_only` it is
-        given the routers alone, as a node that knows no other address joins."""
+        that never heard each other again (zenoh issue 2806)."""
         address = self.topology.host(host).address
         nodes = [
             h.name for h in self.topology.hosts if h.name == "world" or h.name.startswith("auv")
         ]
-        before = [] if routers_only else nodes[: nodes.index(host)]
+        before = nodes[: nodes.index(host)]
         peers = [f"tls/{self.topology.host(n).address}:{NODE_PORT}" for n in before]
         connect = [a for ep in [*self.routers, *peers] for a in ("--connect", ep)]
         return ["--swarm", self.swarm, *connect, "--listen", f"tls/{address}:{NODE_PORT}"]
@@ -127,12 +136,12 @@ class NetnsSwarm:
         argv = [*CLI, "router", "--listen", self.routers[i], *others, *self.secure(r.name)]
         self.router_procs[i] = self.hosts.spawn(r.name, argv, self._log(r.name), self.env)
 
-    def start_auv(self, i: int, routers_only: bool = False) -> None:
+    def start_auv(self, i: int) -> None:
         host = f"auv{i}"
-        argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host, routers_only)]
+        argv = [*CLI, "node", "auv", self.scenario, "--id", str(i), *self._node(host)]
         argv += [*self.secure(host), "--speed", str(self.speed)]
         argv += ["--state-file", str(self.folder / f"auv{i}.raft")]
-        self.auv_procs[i] = self.hosts.spawn(host, argv, self._log(host), self.env)
+        self.hosts.spawn(host, argv, self._log(host), self.env)
 
     def start_recorder(self, host: str) -> None:
         """A recorder in the host's namespace, on its node's own endpoint only: the AUV's
@@ -150,41 +159,15 @@ class NetnsSwarm:
         proc.kill()
         proc.wait(10)
 
-    def kill_auv(self, i: int) -> None:
-        """SIGKILL AUV i's node (its Raft state stays in its state file)."""
-        proc = self.auv_procs.pop(i)
-        proc.kill()
-        proc.wait(10)
-
     # --- watching ---------------------------------------------------------------------------
     def statuses(self, i: int) -> list[dict[str, Any]]:
         """What AUV i's recorder heard from AUV i itself, in order."""
-        path = self.folder / f"status-auv{i}.jsonl"
-        if not path.exists():
-            return []
-        out = []
-        for line in path.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except ValueError:
-                continue  # a line still being written
-            if row.get("id") == i:
-                out.append(row)
-        return out
+        return [r for r in recorded(self.folder / f"status-auv{i}.jsonl") if r.get("id") == i]
 
     def poses(self) -> list[dict[str, Any]]:
         """The world's statuses as its host's recorder heard them: {"at", "t", "poses":
         {"3": [x, y, v]}}, in order."""
-        path = self.folder / "status-world.jsonl"
-        rows = []
-        for line in path.read_text().splitlines() if path.exists() else []:
-            try:
-                row = json.loads(line)
-            except ValueError:
-                continue
-            if "poses" in row:
-                rows.append(row)
-        return rows
+        return [r for r in recorded(self.folder / "status-world.jsonl") if "poses" in r]
 
     def latest(self) -> dict[int, dict[str, Any]]:
         """Each AUV's newest status as heard in its own host."""

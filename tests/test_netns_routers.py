@@ -14,12 +14,11 @@ hears nobody, while the swarm goes on with its leader over its direct links.
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-from tests.netns_swarm import NETNS_SWARM_MARKS, NetnsSwarm
+from tests.netns_swarm import NETNS_SWARM_MARKS, NetnsSwarm, recorded
 
 pytestmark = NETNS_SWARM_MARKS
 AUVS = 5
@@ -29,36 +28,27 @@ DOWN_S = 4.0  # wall seconds each router stays dead
 HEAR_ALL_S = 20.0  # wall seconds a client on the router left may take to hear every AUV
 
 
-def _client(swarm: NetnsSwarm, router: int, out: Path) -> subprocess.Popen[bytes]:
-    """A recorder on auv1's host that knows only router `router` (0-based)'s address."""
-    argv = [sys.executable, "-m", "swarm.netns.recorder", "--swarm", swarm.swarm]
-    argv += ["--connect", swarm.routers[router], *swarm.secure("auv1")]
-    return swarm.hosts.spawn("auv1", argv, out.open("wb"), swarm.env)
-
-
 def _heard(out: Path) -> set[int]:
-    ids = set()
-    for line in out.read_text().splitlines() if out.exists() else []:
-        try:
-            ids.add(json.loads(line).get("id"))
-        except ValueError:
-            continue
-    return ids - {None}
+    return {r["id"] for r in recorded(out) if "id" in r}
 
 
 def _hears_all_through(swarm: NetnsSwarm, router: int, out: Path, wait_s: float) -> float | None:
-    """Seconds until a client on `router` heard every AUV, None if it did not in wait_s."""
+    """Seconds until a client on auv1's host that knows only router `router` (0-based)'s
+    address heard every AUV, None if it did not in wait_s."""
+    argv = [sys.executable, "-m", "swarm.netns.recorder", "--swarm", swarm.swarm]
+    argv += ["--connect", swarm.routers[router], *swarm.secure("auv1")]
     started = time.monotonic()
-    proc = _client(swarm, router, out)
-    try:
-        while time.monotonic() - started < wait_s:
-            if _heard(out) >= set(range(1, swarm.n_auvs + 1)):
-                return time.monotonic() - started
-            time.sleep(0.1)
-        return None
-    finally:
-        proc.terminate()
-        proc.wait(10)
+    with out.open("wb") as log:
+        proc = swarm.hosts.spawn("auv1", argv, log, swarm.env)
+        try:
+            while time.monotonic() - started < wait_s:
+                if _heard(out) >= set(range(1, swarm.n_auvs + 1)):
+                    return time.monotonic() - started
+                time.sleep(0.1)
+            return None
+        finally:
+            proc.terminate()
+            proc.wait(10)
 
 
 def test_with_two_routers_either_may_die_and_the_hunt_goes_on_with_no_election(
